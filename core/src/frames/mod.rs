@@ -1,0 +1,7 @@
+//! Frames of the scanner: lidar `L`, base `B`, world `W` (DESIGN.md, "Frames").
+
+mod lidar_mount;
+mod planar_pose;
+
+pub use lidar_mount::{LidarMount, MountAngles, beam_point_in_lidar};
+pub use planar_pose::{PlanarPose, wrap_angle};

@@ -1,0 +1,5 @@
+//! Differential-drive wheel odometry with the corrected kinematics of DESIGN.md.
+
+mod diff_drive;
+
+pub use diff_drive::{DiffDrive, WheelOdometry, integrate_arc};

@@ -1,0 +1,5 @@
+//! The robot description: geometry and the sensors' figures, stored in every recording.
+
+mod description;
+
+pub use description::{EncoderSpec, ImuSpec, LidarSpec, RobotDescription};

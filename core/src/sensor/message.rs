@@ -1,0 +1,96 @@
+//! One message of a recording, sensor or truth, tagged by its topic.
+
+use crate::sensor::{ImuSample, LidarScan, WheelState};
+use crate::truth::{BeamHits, TruthPose};
+
+/// The topics of a recording (DESIGN.md, "Data contracts").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Topic {
+    /// `/scan`, `sensor_msgs/msg/LaserScan`.
+    Scan,
+    /// `/imu`, `sensor_msgs/msg/Imu`.
+    Imu,
+    /// `/joint_states`, `sensor_msgs/msg/JointState`.
+    JointStates,
+    /// `/truth/pose`, `geometry_msgs/msg/PoseStamped` (simulations only).
+    TruthPose,
+    /// `/truth/hits`, `scantwin_msgs/msg/BeamHits` (simulations only).
+    TruthHits,
+}
+
+impl Topic {
+    /// Every topic, in a fixed order.
+    pub const ALL: [Topic; 5] =
+        [Topic::Scan, Topic::Imu, Topic::JointStates, Topic::TruthPose, Topic::TruthHits];
+
+    /// The topic name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Topic::Scan => "/scan",
+            Topic::Imu => "/imu",
+            Topic::JointStates => "/joint_states",
+            Topic::TruthPose => "/truth/pose",
+            Topic::TruthHits => "/truth/hits",
+        }
+    }
+
+    /// The ROS 2 message type.
+    pub fn schema_name(self) -> &'static str {
+        match self {
+            Topic::Scan => "sensor_msgs/msg/LaserScan",
+            Topic::Imu => "sensor_msgs/msg/Imu",
+            Topic::JointStates => "sensor_msgs/msg/JointState",
+            Topic::TruthPose => "geometry_msgs/msg/PoseStamped",
+            Topic::TruthHits => "scantwin_msgs/msg/BeamHits",
+        }
+    }
+
+    /// Whether the topic is ground truth (never read by an estimator).
+    pub fn is_truth(self) -> bool {
+        matches!(self, Topic::TruthPose | Topic::TruthHits)
+    }
+
+    /// The topic with this name.
+    pub fn from_name(name: &str) -> Option<Topic> {
+        Topic::ALL.into_iter().find(|t| t.name() == name)
+    }
+}
+
+/// One message of a recording.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Message {
+    /// A lidar revolution.
+    Scan(LidarScan),
+    /// An IMU sample.
+    Imu(ImuSample),
+    /// A wheel-encoder reading.
+    Wheels(WheelState),
+    /// The true pose of the base (simulations only).
+    TruthPose(TruthPose),
+    /// The true hit point of each beam of one scan (simulations only).
+    TruthHits(BeamHits),
+}
+
+impl Message {
+    /// The message's time stamp, ns.
+    pub fn stamp_ns(&self) -> i64 {
+        match self {
+            Message::Scan(m) => m.stamp_ns,
+            Message::Imu(m) => m.stamp_ns,
+            Message::Wheels(m) => m.stamp_ns,
+            Message::TruthPose(m) => m.stamp_ns,
+            Message::TruthHits(m) => m.stamp_ns,
+        }
+    }
+
+    /// The topic the message travels on.
+    pub fn topic(&self) -> Topic {
+        match self {
+            Message::Scan(_) => Topic::Scan,
+            Message::Imu(_) => Topic::Imu,
+            Message::Wheels(_) => Topic::JointStates,
+            Message::TruthPose(_) => Topic::TruthPose,
+            Message::TruthHits(_) => Topic::TruthHits,
+        }
+    }
+}
