@@ -21,7 +21,11 @@ pub struct MountAngles {
 impl MountAngles {
     /// Angles from `[α, β, γ]`.
     pub fn from_array(angles_rad: [f64; 3]) -> Self {
-        Self { alpha_rad: angles_rad[0], beta_rad: angles_rad[1], gamma_rad: angles_rad[2] }
+        Self {
+            alpha_rad: angles_rad[0],
+            beta_rad: angles_rad[1],
+            gamma_rad: angles_rad[2],
+        }
     }
 
     /// `[α, β, γ]`.
@@ -57,7 +61,10 @@ pub struct LidarMount {
 impl LidarMount {
     /// A mount with the given lever arm and angles.
     pub fn new(angles: MountAngles, lever_arm_m: [f64; 3]) -> Self {
-        Self { angles, lever_arm_m }
+        Self {
+            angles,
+            lever_arm_m,
+        }
     }
 
     /// The same lever arm with other angles.
@@ -111,10 +118,18 @@ mod tests {
 
     #[test]
     fn rotation_is_rz_ry_rx() {
-        let angles = MountAngles { alpha_rad: -0.0058, beta_rad: 0.0126, gamma_rad: 0.0355 };
+        let angles = MountAngles {
+            alpha_rad: -0.0058,
+            beta_rad: 0.0126,
+            gamma_rad: 0.0355,
+        };
         let expected = rz(angles.alpha_rad) * ry(angles.beta_rad) * rx(angles.gamma_rad);
         assert!((angles.rotation().matrix() - expected.matrix()).abs().max() < EPS);
-        let large = MountAngles { alpha_rad: 0.7, beta_rad: -1.1, gamma_rad: 2.3 };
+        let large = MountAngles {
+            alpha_rad: 0.7,
+            beta_rad: -1.1,
+            gamma_rad: 2.3,
+        };
         let expected = rz(0.7) * ry(-1.1) * rx(2.3);
         assert!((large.rotation().matrix() - expected.matrix()).abs().max() < EPS);
     }
@@ -124,7 +139,12 @@ mod tests {
         // The intended Eq. 13 with the erratum fixed: (1,2) = cα sβ sγ − sα cγ,
         // (1,3) = cα sβ cγ + sα sγ.
         let (a, b, g) = (0.3, -0.2, 0.5);
-        let m = MountAngles { alpha_rad: a, beta_rad: b, gamma_rad: g }.rotation();
+        let m = MountAngles {
+            alpha_rad: a,
+            beta_rad: b,
+            gamma_rad: g,
+        }
+        .rotation();
         let (sa, ca, sb, cb, sg, cg) = (a.sin(), a.cos(), b.sin(), b.cos(), g.sin(), g.cos());
         let expected = nalgebra::Matrix3::new(
             ca * cb,
@@ -149,17 +169,29 @@ mod tests {
         let a = 0.1_f64;
 
         // Yaw α about z turns the left beam toward −x: (−sin α, cos α, 0); up stays up.
-        let r = MountAngles { alpha_rad: a, ..Default::default() }.rotation();
+        let r = MountAngles {
+            alpha_rad: a,
+            ..Default::default()
+        }
+        .rotation();
         assert!((r * left - Vector3::new(-a.sin(), a.cos(), 0.0)).norm() < EPS);
         assert!((r * up - up).norm() < EPS);
 
         // Pitch β about y tilts the up beam forward: (sin β, 0, cos β); left stays.
-        let r = MountAngles { beta_rad: a, ..Default::default() }.rotation();
+        let r = MountAngles {
+            beta_rad: a,
+            ..Default::default()
+        }
+        .rotation();
         assert!((r * up - Vector3::new(a.sin(), 0.0, a.cos())).norm() < EPS);
         assert!((r * left - left).norm() < EPS);
 
         // Roll γ about x turns the scan plane in itself: left → (0, cos γ, sin γ).
-        let r = MountAngles { gamma_rad: a, ..Default::default() }.rotation();
+        let r = MountAngles {
+            gamma_rad: a,
+            ..Default::default()
+        }
+        .rotation();
         assert!((r * left - Vector3::new(0.0, a.cos(), a.sin())).norm() < EPS);
         assert!((r * up - Vector3::new(0.0, -a.sin(), a.cos())).norm() < EPS);
     }
@@ -175,7 +207,11 @@ mod tests {
     #[test]
     fn base_from_lidar_is_rotation_then_lever_arm() {
         let mount = LidarMount::new(
-            MountAngles { alpha_rad: 0.02, beta_rad: -0.01, gamma_rad: 0.03 },
+            MountAngles {
+                alpha_rad: 0.02,
+                beta_rad: -0.01,
+                gamma_rad: 0.03,
+            },
             [0.12, 0.0, 0.35],
         );
         let p_l = beam_point_in_lidar(2.5, 1.0);

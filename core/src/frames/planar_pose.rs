@@ -9,7 +9,11 @@ use super::LidarMount;
 /// Wraps an angle to (−π, π].
 pub fn wrap_angle(angle_rad: f64) -> f64 {
     let wrapped = (angle_rad + PI).rem_euclid(TAU) - PI;
-    if wrapped <= -PI { wrapped + TAU } else { wrapped }
+    if wrapped <= -PI {
+        wrapped + TAU
+    } else {
+        wrapped
+    }
 }
 
 /// The base in the world: position (X, Y) on the floor, heading θ, and, going beyond
@@ -33,7 +37,13 @@ pub struct PlanarPose {
 impl PlanarPose {
     /// A level pose.
     pub fn new(x_m: f64, y_m: f64, yaw_rad: f64) -> Self {
-        Self { x_m, y_m, yaw_rad, roll_rad: 0.0, pitch_rad: 0.0 }
+        Self {
+            x_m,
+            y_m,
+            yaw_rad,
+            roll_rad: 0.0,
+            pitch_rad: 0.0,
+        }
     }
 
     /// `world_from_base` (paper Eq. 11, extended by roll and pitch):
@@ -114,7 +124,10 @@ mod tests {
         let beta = 0.05_f64;
         let pose = PlanarPose::default();
         let mount = LidarMount::new(
-            MountAngles { beta_rad: beta, ..Default::default() },
+            MountAngles {
+                beta_rad: beta,
+                ..Default::default()
+            },
             [0.2, 0.0, 0.4],
         );
         let p = pose.beam_point_in_world(&mount, 2.0, FRAC_PI_2);
@@ -132,7 +145,11 @@ mod tests {
             pitch_rad: -0.03,
         };
         let mount = LidarMount::new(
-            MountAngles { alpha_rad: -0.0058, beta_rad: 0.0126, gamma_rad: 0.0355 },
+            MountAngles {
+                alpha_rad: -0.0058,
+                beta_rad: 0.0126,
+                gamma_rad: 0.0355,
+            },
             [0.15, 0.0, 0.42],
         );
         let world_from_lidar = pose.world_from_lidar(&mount);
@@ -140,12 +157,18 @@ mod tests {
         assert!(identity.translation.vector.norm() < EPS);
         assert!(identity.rotation.angle() < EPS);
         let q = Point3::new(0.3, -1.2, 2.2);
-        assert!((world_from_lidar.inverse_transform_point(&(world_from_lidar * q)) - q).norm() < EPS);
+        assert!(
+            (world_from_lidar.inverse_transform_point(&(world_from_lidar * q)) - q).norm() < EPS
+        );
     }
 
     #[test]
     fn roll_and_pitch_compose_after_yaw() {
-        let pose = PlanarPose { yaw_rad: FRAC_PI_2, pitch_rad: 0.1, ..Default::default() };
+        let pose = PlanarPose {
+            yaw_rad: FRAC_PI_2,
+            pitch_rad: 0.1,
+            ..Default::default()
+        };
         // The base's forward axis pitched nose-down by 0.1 then turned to +y.
         let forward = pose.world_from_base() * Vector3::x();
         assert!((forward - Vector3::new(0.0, 0.1_f64.cos(), -0.1_f64.sin())).norm() < EPS);

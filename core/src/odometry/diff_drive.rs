@@ -21,7 +21,10 @@ pub struct DiffDrive {
 impl DiffDrive {
     /// Body velocity `(v, ω)` from the wheels' ground speeds (m/s).
     pub fn body_velocity(&self, left_mps: f64, right_mps: f64) -> (f64, f64) {
-        ((right_mps + left_mps) / 2.0, (right_mps - left_mps) / (2.0 * self.half_track_m))
+        (
+            (right_mps + left_mps) / 2.0,
+            (right_mps - left_mps) / (2.0 * self.half_track_m),
+        )
     }
 
     /// The wheels' ground speeds `(left, right)` for a body velocity: the inverse of
@@ -48,7 +51,11 @@ pub fn integrate_arc(pose: &PlanarPose, v_mps: f64, omega_rps: f64, dt_s: f64) -
     let dtheta = omega_rps * dt_s;
     // Chord length factor sin(x)/x and the heading of the chord: θ + Δθ/2.
     let half = 0.5 * dtheta;
-    let sinc = if half.abs() < 1e-6 { 1.0 - half * half / 6.0 } else { half.sin() / half };
+    let sinc = if half.abs() < 1e-6 {
+        1.0 - half * half / 6.0
+    } else {
+        half.sin() / half
+    };
     let chord = ds * sinc;
     let heading = pose.yaw_rad + half;
     PlanarPose {
@@ -72,7 +79,11 @@ pub struct WheelOdometry {
 impl WheelOdometry {
     /// Starts at `pose`; the first wheel state only sets the reference angles.
     pub fn new(drive: DiffDrive, pose: PlanarPose) -> Self {
-        Self { drive, pose, last: None }
+        Self {
+            drive,
+            pose,
+            last: None,
+        }
     }
 
     /// The current pose.
@@ -90,7 +101,10 @@ impl WheelOdometry {
         let r = self.drive.wheel_radius_m;
         let left = r * (to.left_angle_rad - from.left_angle_rad);
         let right = r * (to.right_angle_rad - from.right_angle_rad);
-        ((left + right) / 2.0, (right - left) / (2.0 * self.drive.half_track_m))
+        (
+            (left + right) / 2.0,
+            (right - left) / (2.0 * self.drive.half_track_m),
+        )
     }
 
     /// Takes one wheel state and returns the new pose.
@@ -109,7 +123,10 @@ mod tests {
     use super::*;
     use std::f64::consts::{PI, TAU};
 
-    const DRIVE: DiffDrive = DiffDrive { wheel_radius_m: 0.035, half_track_m: 0.1 };
+    const DRIVE: DiffDrive = DiffDrive {
+        wheel_radius_m: 0.035,
+        half_track_m: 0.1,
+    };
 
     fn wheels(stamp_ns: i64, left: f64, right: f64) -> WheelState {
         WheelState {

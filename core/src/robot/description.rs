@@ -75,7 +75,11 @@ pub struct EncoderSpec {
 
 impl Default for EncoderSpec {
     fn default() -> Self {
-        Self { rate_hz: 50.0, counts_per_rev: 1600, distance_sigma_fraction: 0.01 }
+        Self {
+            rate_hz: 50.0,
+            counts_per_rev: 1600,
+            distance_sigma_fraction: 0.01,
+        }
     }
 }
 
@@ -100,7 +104,10 @@ impl Default for RobotDescription {
     /// 0.15 m ahead of the axle and 0.30 m up.
     fn default() -> Self {
         Self {
-            drive: DiffDrive { wheel_radius_m: 0.035, half_track_m: 0.1 },
+            drive: DiffDrive {
+                wheel_radius_m: 0.035,
+                half_track_m: 0.1,
+            },
             lidar_mount: LidarMount::new(MountAngles::default(), [0.15, 0.0, 0.30]),
             lidar: LidarSpec::default(),
             imu: ImuSpec::default(),

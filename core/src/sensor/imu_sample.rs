@@ -33,6 +33,16 @@ impl ImuSample {
 
     /// A diagonal covariance with the given variances.
     pub fn diagonal_covariance(variances: [f64; 3]) -> [f64; 9] {
-        [variances[0], 0.0, 0.0, 0.0, variances[1], 0.0, 0.0, 0.0, variances[2]]
+        [
+            variances[0],
+            0.0,
+            0.0,
+            0.0,
+            variances[1],
+            0.0,
+            0.0,
+            0.0,
+            variances[2],
+        ]
     }
 }

@@ -63,7 +63,12 @@ impl LidarScan {
     /// `(index, angle_rad, range_m, stamp_ns)` of every valid beam.
     pub fn valid_beams(&self) -> impl Iterator<Item = (usize, f64, f64, i64)> + '_ {
         (0..self.len()).filter(|&i| self.is_valid(i)).map(|i| {
-            (i, self.beam_angle_rad(i), f64::from(self.ranges_m[i]), self.beam_stamp_ns(i))
+            (
+                i,
+                self.beam_angle_rad(i),
+                f64::from(self.ranges_m[i]),
+                self.beam_stamp_ns(i),
+            )
         })
     }
 

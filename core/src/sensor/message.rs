@@ -20,8 +20,13 @@ pub enum Topic {
 
 impl Topic {
     /// Every topic, in a fixed order.
-    pub const ALL: [Topic; 5] =
-        [Topic::Scan, Topic::Imu, Topic::JointStates, Topic::TruthPose, Topic::TruthHits];
+    pub const ALL: [Topic; 5] = [
+        Topic::Scan,
+        Topic::Imu,
+        Topic::JointStates,
+        Topic::TruthPose,
+        Topic::TruthHits,
+    ];
 
     /// The topic name.
     pub fn name(self) -> &'static str {

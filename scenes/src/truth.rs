@@ -1,0 +1,41 @@
+//! Ground truth derived from the scene's geometry: named planes and room dimensions.
+
+use scantwin_core::truth::{TruthDimension, TruthPlane};
+
+use crate::Scene;
+
+impl Scene {
+    /// The room's six planes (normals into the room): `floor`, `ceiling`, `wall_x_min`,
+    /// `wall_x_max`, `wall_y_min`, `wall_y_max`.
+    pub fn truth_planes(&self) -> Vec<TruthPlane> {
+        let (lo, hi) = (self.room.min_m, self.room.max_m);
+        let plane = |name: &str, normal: [f64; 3], offset_m: f64| TruthPlane {
+            name: name.to_owned(),
+            normal,
+            offset_m,
+        };
+        vec![
+            plane("floor", [0.0, 0.0, 1.0], lo[2]),
+            plane("ceiling", [0.0, 0.0, -1.0], -hi[2]),
+            plane("wall_x_min", [1.0, 0.0, 0.0], lo[0]),
+            plane("wall_x_max", [-1.0, 0.0, 0.0], -hi[0]),
+            plane("wall_y_min", [0.0, 1.0, 0.0], lo[1]),
+            plane("wall_y_max", [0.0, -1.0, 0.0], -hi[1]),
+        ]
+    }
+
+    /// L1 (x extent), L2 (y extent), L3 (z extent) of the room.
+    pub fn truth_dimensions(&self) -> Vec<TruthDimension> {
+        let (lo, hi) = (self.room.min_m, self.room.max_m);
+        let dim = |name: &str, a: &str, b: &str, distance_m: f64| TruthDimension {
+            name: name.to_owned(),
+            planes: [a.to_owned(), b.to_owned()],
+            distance_m,
+        };
+        vec![
+            dim("L1", "wall_x_min", "wall_x_max", hi[0] - lo[0]),
+            dim("L2", "wall_y_min", "wall_y_max", hi[1] - lo[1]),
+            dim("L3", "floor", "ceiling", hi[2] - lo[2]),
+        ]
+    }
+}
