@@ -1,0 +1,293 @@
+//! The command-line contract of DESIGN.md ("Command line"): tests and tooling rely on it.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+/// A simulation-first digital twin of a push-broom 2D-lidar mobile 3D scanner.
+#[derive(Debug, Parser)]
+#[command(name = "scantwin", version, about, long_about = None)]
+pub struct Cli {
+    /// More log output (-v debug, -vv trace).
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    pub verbose: u8,
+
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// The paper's experiment end to end: calibrate, map the lab, measure, report.
+    Demo(DemoArgs),
+    /// Simulate a scene: writes DIR/recording.mcap and DIR/truth.json.
+    Simulate(SimulateArgs),
+    /// Calibrate the lidar's mount angles from a circle-drive recording.
+    Calibrate(CalibrateArgs),
+    /// Fuse odometry and IMU and assemble the 3D cloud of a recording.
+    Map(MapArgs),
+    /// Fit planes to a cloud and measure the room.
+    Measure(MeasureArgs),
+    /// Record the real (or emulated) devices into a recording.
+    Record(RecordArgs),
+    /// Emulate the devices of a simulated robot on pseudo-terminals.
+    Emulate(EmulateArgs),
+    /// Record and map online.
+    Live(LiveArgs),
+    /// Run a parameter grid in parallel and write one CSV row per run.
+    Sweep(SweepArgs),
+    /// List the built-in scenes.
+    Scenes,
+    /// Print performance figures.
+    Bench(BenchArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Output directory.
+    #[arg(long, default_value = "out/demo")]
+    pub out: PathBuf,
+}
+
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// A built-in scene name (see `scantwin scenes`) or a scene TOML file.
+    #[arg(long)]
+    pub scene: String,
+    /// Output directory (created if missing).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Seed of every random draw.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Injected lidar mount error ALPHA,BETA,GAMMA in radians (yaw, pitch, roll), e.g.
+    /// `--mount-error=-0.0058,0.0126,0.0355`.
+    #[arg(long, value_name = "ALPHA,BETA,GAMMA", allow_hyphen_values = true,
+          value_parser = parse_angles)]
+    pub mount_error: Option<[f64; 3]>,
+    /// Longitudinal wheel slip fraction (0.1: the encoders overstate distance by 10 %).
+    #[arg(long, default_value_t = 0.0)]
+    pub slip: f64,
+    /// Simulated duration in seconds (default: the scene's whole plan).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Turn every sensor noise off (truth-exact sensors, for regression checks).
+    #[arg(long)]
+    pub no_noise: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct CalibrateArgs {
+    /// The circle-drive recording.
+    pub recording: PathBuf,
+    /// Where to write the calibration (TOML).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Where to write the calibration report (JSON).
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Where to write a rerun recording of the calibration.
+    #[arg(long)]
+    pub rrd: Option<PathBuf>,
+}
+
+/// How `map` estimates the trajectory.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Fusion {
+    /// EKF of wheel odometry and IMU.
+    Ekf,
+    /// Wheel odometry alone.
+    Odometry,
+}
+
+#[derive(Debug, Args)]
+pub struct MapArgs {
+    /// The recording.
+    pub recording: PathBuf,
+    /// A calibration from `scantwin calibrate` (default: the recording's nominal mount).
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
+    /// Trajectory estimator.
+    #[arg(long, value_enum, default_value_t = Fusion::Ekf)]
+    pub fusion: Fusion,
+    /// The cloud: `.ply` (default), `.las` or `.laz`.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Where to write the map report (JSON).
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Where to write a rerun recording of the map.
+    #[arg(long)]
+    pub rrd: Option<PathBuf>,
+    /// Voxel size for downsampling, m.
+    #[arg(long)]
+    pub voxel: Option<f64>,
+}
+
+#[derive(Debug, Args)]
+pub struct MeasureArgs {
+    /// The cloud (PLY).
+    pub cloud: PathBuf,
+    /// The simulation's truth.json, to compare against.
+    #[arg(long)]
+    pub truth: Option<PathBuf>,
+    /// Where to write the measurement report (JSON).
+    #[arg(long)]
+    pub report: PathBuf,
+}
+
+#[derive(Debug, Args)]
+pub struct RecordArgs {
+    /// Serial port of the lidar.
+    #[arg(long)]
+    pub lidar: String,
+    /// Serial port of the IMU.
+    #[arg(long)]
+    pub imu: Option<String>,
+    /// Serial port of the base board.
+    #[arg(long)]
+    pub base: Option<String>,
+    /// The recording to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Stop after this many seconds (default: until interrupted).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Drive a plan: a scene name or file whose plan the base board follows.
+    #[arg(long)]
+    pub drive: Option<String>,
+}
+
+#[derive(Debug, Args)]
+pub struct EmulateArgs {
+    /// The scene to simulate.
+    #[arg(long)]
+    pub scene: String,
+    /// Where to create the lidar's pseudo-terminal link.
+    #[arg(long)]
+    pub lidar_pty: PathBuf,
+    /// Where to create the IMU's pseudo-terminal link.
+    #[arg(long)]
+    pub imu_pty: Option<PathBuf>,
+    /// Where to create the base board's pseudo-terminal link.
+    #[arg(long)]
+    pub base_pty: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct LiveArgs {
+    /// Serial port of the lidar.
+    #[arg(long)]
+    pub lidar: String,
+    /// Serial port of the IMU.
+    #[arg(long)]
+    pub imu: Option<String>,
+    /// Serial port of the base board.
+    #[arg(long)]
+    pub base: Option<String>,
+    /// Where to write the cloud when the viewer is not built in.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// The scene.
+    #[arg(long)]
+    pub scene: String,
+    /// A parameter and its values, NAME=V1,V2,… (repeatable).
+    #[arg(long = "param", allow_hyphen_values = true)]
+    pub params: Vec<String>,
+    /// Seeds per grid point.
+    #[arg(long, default_value_t = 1)]
+    pub seeds: u32,
+    /// Parallel jobs (default: all cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// The CSV to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Store the metrics as a baseline.
+    #[arg(long)]
+    pub write_baseline: Option<PathBuf>,
+    /// Compare against a stored baseline; exit non-zero on a regression.
+    #[arg(long)]
+    pub baseline: Option<PathBuf>,
+    /// Allowed relative worsening against the baseline.
+    #[arg(long)]
+    pub tolerance: Option<f64>,
+}
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// What to measure.
+    #[arg(value_enum)]
+    pub what: BenchTarget,
+}
+
+/// The benchmarks `scantwin bench` runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum BenchTarget {
+    /// Simulator: lidar rays/s and real-time factor.
+    Sim,
+}
+
+/// Parses `A,B,C` into three finite floats.
+fn parse_angles(text: &str) -> Result<[f64; 3], String> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    let [a, b, c] = parts.as_slice() else {
+        return Err(format!("expected three comma-separated angles in radians, got `{text}`"));
+    };
+    let parse = |s: &str| -> Result<f64, String> {
+        let v: f64 = s.parse().map_err(|_| format!("`{s}` is not a number"))?;
+        if v.is_finite() { Ok(v) } else { Err(format!("`{s}` is not finite")) }
+    };
+    Ok([parse(a)?, parse(b)?, parse(c)?])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn negative_mount_error_after_equals_parses() {
+        let cli = Cli::try_parse_from([
+            "scantwin",
+            "simulate",
+            "--scene",
+            "lab",
+            "--out",
+            "x",
+            "--mount-error=-0.0058,0.0126,0.0355",
+        ])
+        .unwrap();
+        let Command::Simulate(args) = cli.command else { panic!("not simulate") };
+        assert_eq!(args.mount_error, Some([-0.0058, 0.0126, 0.0355]));
+    }
+
+    #[test]
+    fn negative_mount_error_as_separate_value_parses() {
+        let cli = Cli::try_parse_from([
+            "scantwin", "simulate", "--scene", "lab", "--out", "x", "--mount-error", "-0.1,0,0",
+        ])
+        .unwrap();
+        let Command::Simulate(args) = cli.command else { panic!("not simulate") };
+        assert_eq!(args.mount_error, Some([-0.1, 0.0, 0.0]));
+    }
+
+    #[test]
+    fn bad_mount_error_is_refused() {
+        for bad in ["1,2", "a,b,c", "1,2,nan", "1,2,3,4"] {
+            let arg = format!("--mount-error={bad}");
+            let result =
+                Cli::try_parse_from(["scantwin", "simulate", "--scene", "lab", "--out", "x", &arg]);
+            assert!(result.is_err(), "{bad} accepted");
+        }
+    }
+
+    #[test]
+    fn clap_definition_is_consistent() {
+        use clap::CommandFactory;
+        Cli::command().debug_assert();
+    }
+}

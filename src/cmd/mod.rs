@@ -1,0 +1,36 @@
+//! One module per subcommand; `run` dispatches.
+
+use std::fmt;
+
+use crate::cli::Command;
+
+mod scenes;
+
+/// A subcommand whose issue is not done yet: reported with exit code 2, nothing written.
+#[derive(Debug)]
+pub struct NotImplemented(pub &'static str);
+
+impl fmt::Display for NotImplemented {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "`{}` is not implemented yet", self.0)
+    }
+}
+
+impl std::error::Error for NotImplemented {}
+
+/// Runs one subcommand.
+pub fn run(command: Command) -> anyhow::Result<()> {
+    match command {
+        Command::Scenes => scenes::run(),
+        Command::Demo(_) => Err(NotImplemented("demo").into()),
+        Command::Simulate(_) => Err(NotImplemented("simulate").into()),
+        Command::Calibrate(_) => Err(NotImplemented("calibrate").into()),
+        Command::Map(_) => Err(NotImplemented("map").into()),
+        Command::Measure(_) => Err(NotImplemented("measure").into()),
+        Command::Record(_) => Err(NotImplemented("record").into()),
+        Command::Emulate(_) => Err(NotImplemented("emulate").into()),
+        Command::Live(_) => Err(NotImplemented("live").into()),
+        Command::Sweep(_) => Err(NotImplemented("sweep").into()),
+        Command::Bench(_) => Err(NotImplemented("bench").into()),
+    }
+}
