@@ -22,6 +22,7 @@
 //! serial ports, a viewer or a clock: time is passed in as `stamp_ns`.
 
 pub mod cloud_io;
+pub mod collate;
 pub mod frames;
 pub mod odometry;
 pub mod recording;

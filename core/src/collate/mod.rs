@@ -1,0 +1,8 @@
+//! One place that puts the messages of all sensors in time order before the estimator
+//! (STYLE.md: cartographer's collator).
+
+mod collator;
+mod topic_counts;
+
+pub use collator::{Collator, CollatorStats, Released};
+pub use topic_counts::TopicCounts;
