@@ -28,4 +28,5 @@ pub mod odometry;
 pub mod recording;
 pub mod robot;
 pub mod sensor;
+pub mod trajectory;
 pub mod truth;
