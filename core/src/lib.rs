@@ -23,6 +23,7 @@
 
 pub mod cloud_io;
 pub mod collate;
+pub mod density;
 pub mod frames;
 pub mod odometry;
 pub mod recording;
