@@ -1,0 +1,505 @@
+//! [`RecordingReader`]: a recording's messages, streamed, in stamp order.
+
+use std::cmp::{Ordering, Reverse};
+use std::collections::{BTreeMap, BinaryHeap, VecDeque};
+use std::fs::File;
+use std::io::{BufReader, ErrorKind, Read};
+use std::path::{Path, PathBuf};
+
+use mcap::records::{Channel, Metadata, Record, op};
+use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+
+use super::error::RecordingError;
+use super::messages::decode_message;
+use super::metadata::{ROBOT_METADATA, TRUTH_METADATA, from_record};
+use super::schemas::MESSAGE_ENCODING;
+use crate::robot::RobotDescription;
+use crate::sensor::{Message, Topic};
+use crate::truth::SimulationTruth;
+
+/// How far behind the newest log time read a message may still arrive and be put in
+/// stamp order: 2 s. scantwin's writers store a scan when its revolution ends (≤ 0.2 s
+/// after its stamp); the window holds ~2 s of messages (~400 KB) in memory.
+pub const REORDER_WINDOW_NS: i64 = 2_000_000_000;
+
+/// Longest top-level record (a chunk, with scantwin's writer ≤ ~300 KiB) the reader
+/// accepts: a corrupt length cannot make it allocate more.
+pub const RECORD_LENGTH_LIMIT: usize = 64 * 1024 * 1024;
+
+/// What a reader has seen so far.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct ReadStats {
+    /// Messages yielded per topic.
+    pub message_counts: BTreeMap<Topic, u64>,
+    /// Messages skipped per topic name: topics scantwin does not know, and known topics
+    /// on a channel of another type ([`RecordingError::UnexpectedChannel`]).
+    pub skipped: BTreeMap<String, u64>,
+    /// Messages yielded out of stamp order: they arrived more than
+    /// [`REORDER_WINDOW_NS`] after a later-stamped one (not seen in scantwin's files).
+    pub late: u64,
+    /// Complete chunks read.
+    pub chunks: u64,
+    /// Corrupt chunks skipped.
+    pub corrupt_chunks: u64,
+}
+
+impl ReadStats {
+    /// Messages yielded on all topics.
+    pub fn total_messages(&self) -> u64 {
+        self.message_counts.values().sum()
+    }
+
+    /// Messages skipped on all topics.
+    pub fn total_skipped(&self) -> u64 {
+        self.skipped.values().sum()
+    }
+}
+
+/// Reads a recording written by [`super::RecordingWriter`] (or any MCAP file of ROS 2 CDR
+/// messages on scantwin's topics) as an iterator of `Result<Message, RecordingError>`.
+///
+/// - **Streaming**: the file is read front to back through a sans-IO MCAP reader; memory
+///   holds one chunk and the reorder window, never the file.
+/// - **Metadata**: [`RecordingReader::open`] reads up to the first chunk (or message),
+///   which in scantwin's files passes the `scantwin.robot` and `scantwin.truth` records
+///   written at creation. Metadata records after the first chunk are not looked for.
+/// - **Order**: messages come out sorted by stamp (ties in file order, so the output is
+///   deterministic) through a window of [`REORDER_WINDOW_NS`] of log time: after each
+///   chunk, the pending messages stamped at least 2 s before the newest log time read so
+///   far are released (all of them at the end). So a message up to 2 s late is always put
+///   in order; one later than that whose chunk comes after the release is yielded at once
+///   and counted in [`ReadStats::late`].
+/// - **Truncation**: a file whose writer was killed ends without footer, perhaps inside a
+///   chunk. The reader yields every message of every *complete* chunk (a chunk's messages
+///   are released only after its CRC checks), then ends; [`RecordingReader::truncated`]
+///   then says `true`. Truncation is not an error item: a killed recording is a normal
+///   outcome on a robot, and its messages are good. Check `truncated()` after the loop
+///   (iterate with `for m in &mut reader` or `reader.by_ref()`).
+/// - **Errors** are items: a message that does not decode, a corrupt chunk, a channel of
+///   the wrong type are reported and skipped, and reading goes on. Only an error that
+///   leaves the rest of the file unreadable (I/O, broken record framing) ends the stream,
+///   as its last item. Messages on topics scantwin does not know are skipped and counted
+///   ([`ReadStats::skipped`]), without an error.
+#[derive(Debug)]
+pub struct RecordingReader<R: Read = BufReader<File>> {
+    source: R,
+    linear: LinearReaderDebug,
+    state: State,
+}
+
+/// `LinearReader` is not `Debug`.
+struct LinearReaderDebug(LinearReader);
+
+impl std::fmt::Debug for LinearReaderDebug {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("LinearReader")
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum End {
+    /// Footer and end magic read.
+    Complete,
+    /// The file ends before its footer.
+    Truncated,
+    /// An error left the rest unreadable.
+    Failed,
+}
+
+#[derive(Debug)]
+enum Route {
+    Topic(Topic),
+    Skip(String),
+}
+
+#[derive(Debug)]
+struct Pending {
+    stamp_ns: i64,
+    seq: u64,
+    message: Message,
+}
+
+impl Pending {
+    fn key(&self) -> (i64, u64) {
+        (self.stamp_ns, self.seq)
+    }
+}
+
+impl PartialEq for Pending {
+    fn eq(&self, other: &Self) -> bool {
+        self.key() == other.key()
+    }
+}
+
+impl Eq for Pending {}
+
+impl PartialOrd for Pending {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Pending {
+    fn cmp(&self, other: &Self) -> Ordering {
+        self.key().cmp(&other.key())
+    }
+}
+
+/// Everything but the byte source and the MCAP state machine (split so a record borrowed
+/// from the latter can be handled while the former is updated).
+#[derive(Debug)]
+struct State {
+    path: PathBuf,
+    schemas: BTreeMap<u16, String>,
+    channels: BTreeMap<u16, Route>,
+    pending: BinaryHeap<Reverse<Pending>>,
+    errors: VecDeque<RecordingError>,
+    fatal: Option<RecordingError>,
+    next_seq: u64,
+    /// The newest log time read, ns.
+    watermark_ns: i64,
+    last_yielded_ns: Option<i64>,
+    robot: Option<RobotDescription>,
+    truth: Option<SimulationTruth>,
+    seen_record: bool,
+    seen_data: bool,
+    end: Option<End>,
+    stats: ReadStats,
+}
+
+impl RecordingReader<BufReader<File>> {
+    /// Opens the recording at `path` and reads its metadata (see the type's docs).
+    pub fn open(path: impl AsRef<Path>) -> Result<Self, RecordingError> {
+        let path = path.as_ref();
+        let file = File::open(path).map_err(|source| RecordingError::Io {
+            path: path.to_owned(),
+            action: "cannot open",
+            source,
+        })?;
+        Self::new(BufReader::with_capacity(64 * 1024, file), path)
+    }
+}
+
+impl<R: Read> RecordingReader<R> {
+    /// Reads a recording from `source`; `name` names it in errors.
+    pub fn new(source: R, name: impl Into<PathBuf>) -> Result<Self, RecordingError> {
+        let options = LinearReaderOptions::default()
+            .with_emit_chunks(true)
+            .with_record_length_limit(RECORD_LENGTH_LIMIT);
+        let mut reader = Self {
+            source,
+            linear: LinearReaderDebug(LinearReader::new_with_options(options)),
+            state: State {
+                path: name.into(),
+                schemas: BTreeMap::new(),
+                channels: BTreeMap::new(),
+                pending: BinaryHeap::new(),
+                errors: VecDeque::new(),
+                fatal: None,
+                next_seq: 0,
+                watermark_ns: i64::MIN,
+                last_yielded_ns: None,
+                robot: None,
+                truth: None,
+                seen_record: false,
+                seen_data: false,
+                end: None,
+                stats: ReadStats::default(),
+            },
+        };
+        while reader.state.end.is_none() && !reader.state.seen_data {
+            reader.advance();
+        }
+        if reader.state.end == Some(End::Failed)
+            && let Some(fatal) = reader.state.fatal.take()
+        {
+            return Err(fatal);
+        }
+        Ok(reader)
+    }
+
+    /// The file's path (or the name given to [`RecordingReader::new`]).
+    pub fn path(&self) -> &Path {
+        &self.state.path
+    }
+
+    /// The robot description of the `scantwin.robot` metadata record, if the file has one.
+    pub fn robot_description(&self) -> Option<RobotDescription> {
+        self.state.robot
+    }
+
+    /// The simulation truth of the `scantwin.truth` metadata record (simulations only).
+    pub fn truth(&self) -> Option<SimulationTruth> {
+        self.state.truth.clone()
+    }
+
+    /// Whether the file ends before its footer (a killed writer, an interrupted copy).
+    /// Final once the iterator has returned `None`; `true` earlier only if the cut was
+    /// already met.
+    pub fn truncated(&self) -> bool {
+        self.state.end == Some(End::Truncated)
+    }
+
+    /// Counts of what has been read so far.
+    pub fn stats(&self) -> &ReadStats {
+        &self.state.stats
+    }
+
+    /// Reads until one more top-level record has been handled, or the file ends.
+    fn advance(&mut self) {
+        loop {
+            match self.linear.0.next_event() {
+                None => {
+                    self.state.end = Some(End::Complete);
+                    return;
+                }
+                Some(Err(error)) => {
+                    self.state.on_read_error(error);
+                    return;
+                }
+                Some(Ok(LinearReadEvent::ReadRequest(need))) => {
+                    let buf = self.linear.0.insert(need);
+                    match read_some(&mut self.source, buf) {
+                        Ok(read) => self.linear.0.notify_read(read),
+                        Err(source) => {
+                            self.state.fail(RecordingError::Io {
+                                path: self.state.path.clone(),
+                                action: "cannot read",
+                                source,
+                            });
+                            return;
+                        }
+                    }
+                }
+                Some(Ok(LinearReadEvent::Record { opcode, data })) => {
+                    self.state.on_record(opcode, data);
+                    return;
+                }
+            }
+        }
+    }
+}
+
+impl<R: Read> Iterator for RecordingReader<R> {
+    type Item = Result<Message, RecordingError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        loop {
+            if let Some(error) = self.state.errors.pop_front() {
+                return Some(Err(error));
+            }
+            let ended = self.state.end.is_some();
+            if let Some(message) = self.state.pop(ended) {
+                return Some(Ok(message));
+            }
+            if ended {
+                return self.state.fatal.take().map(Err);
+            }
+            self.advance();
+        }
+    }
+}
+
+/// One `read`, retried on `Interrupted`; 0 means end of file.
+fn read_some(source: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    loop {
+        match source.read(buf) {
+            Err(e) if e.kind() == ErrorKind::Interrupted => continue,
+            result => return result,
+        }
+    }
+}
+
+impl State {
+    fn fail(&mut self, error: RecordingError) {
+        self.fatal = Some(error);
+        self.end = Some(End::Failed);
+    }
+
+    fn on_read_error(&mut self, error: mcap::McapError) {
+        use mcap::McapError as E;
+        match error {
+            E::BadMagic | E::UnexpectedEof if !self.seen_record => {
+                self.fail(RecordingError::NotMcap {
+                    path: self.path.clone(),
+                })
+            }
+            // The file ends inside a record, or between records before the footer.
+            E::UnexpectedEof => self.end = Some(End::Truncated),
+            // A killed writer's open chunk keeps its placeholder length, u64::MAX.
+            E::RecordTooLarge {
+                opcode: op::CHUNK,
+                len: u64::MAX,
+            } => self.end = Some(End::Truncated),
+            source => self.fail(RecordingError::Mcap {
+                path: self.path.clone(),
+                action: "read",
+                source,
+            }),
+        }
+    }
+
+    fn on_record(&mut self, opcode: u8, data: &[u8]) {
+        self.seen_record = true;
+        let record = match mcap::parse_record(opcode, data) {
+            Ok(record) => record,
+            Err(source) => {
+                self.errors.push_back(RecordingError::Mcap {
+                    path: self.path.clone(),
+                    action: "read",
+                    source,
+                });
+                return;
+            }
+        };
+        match record {
+            Record::Metadata(metadata) => self.on_metadata(&metadata),
+            Record::Chunk { header, data } => {
+                self.seen_data = true;
+                self.on_chunk(header, &data);
+            }
+            record => self.on_inner_record(record),
+        }
+    }
+
+    fn on_metadata(&mut self, metadata: &Metadata) {
+        let bad = |reason: String| RecordingError::BadMetadata {
+            path: self.path.clone(),
+            name: metadata.name.clone(),
+            reason,
+        };
+        match metadata.name.as_str() {
+            ROBOT_METADATA => match from_record(metadata) {
+                Ok(robot) => self.robot = Some(robot),
+                Err(reason) => self.errors.push_back(bad(reason)),
+            },
+            TRUTH_METADATA => match from_record(metadata) {
+                Ok(truth) => self.truth = Some(truth),
+                Err(reason) => self.errors.push_back(bad(reason)),
+            },
+            _ => {}
+        }
+    }
+
+    fn on_chunk(&mut self, header: mcap::records::ChunkHeader, data: &[u8]) {
+        let chunk_index = self.stats.chunks + self.stats.corrupt_chunks;
+        let corrupt = |source| RecordingError::CorruptChunk {
+            path: self.path.clone(),
+            chunk_index,
+            source,
+        };
+        // Decode the whole chunk first: its messages count only if its CRC checks.
+        let records: Result<Vec<Record<'_>>, _> =
+            mcap::read::ChunkReader::new(header, data).and_then(|records| records.collect());
+        match records {
+            Ok(records) => {
+                self.stats.chunks += 1;
+                for record in records {
+                    self.on_inner_record(record);
+                }
+            }
+            Err(source) => {
+                let error = corrupt(source);
+                self.stats.corrupt_chunks += 1;
+                self.errors.push_back(error);
+            }
+        }
+    }
+
+    fn on_inner_record(&mut self, record: Record<'_>) {
+        match record {
+            Record::Schema { header, .. } => {
+                self.schemas.entry(header.id).or_insert(header.name);
+            }
+            Record::Channel(channel) => self.on_channel(channel),
+            Record::Message { header, data } => {
+                self.seen_data = true;
+                self.on_message(header.channel_id, header.log_time, &data);
+            }
+            _ => {}
+        }
+    }
+
+    fn on_channel(&mut self, channel: Channel) {
+        // The summary section repeats the channels: the first definition stands.
+        if self.channels.contains_key(&channel.id) {
+            return;
+        }
+        let route = match Topic::from_name(&channel.topic) {
+            None => Route::Skip(channel.topic),
+            Some(topic) => {
+                let schema = self.schemas.get(&channel.schema_id);
+                if schema.map(String::as_str) == Some(topic.schema_name())
+                    && channel.message_encoding == MESSAGE_ENCODING
+                {
+                    Route::Topic(topic)
+                } else {
+                    self.errors.push_back(RecordingError::UnexpectedChannel {
+                        path: self.path.clone(),
+                        topic: channel.topic.clone(),
+                        schema: schema.cloned().unwrap_or_default(),
+                        message_encoding: channel.message_encoding.clone(),
+                        expected: topic.schema_name(),
+                    });
+                    Route::Skip(channel.topic)
+                }
+            }
+        };
+        self.channels.insert(channel.id, route);
+    }
+
+    fn on_message(&mut self, channel_id: u16, log_time_ns: u64, data: &[u8]) {
+        let log_time = i64::try_from(log_time_ns).unwrap_or(i64::MAX);
+        self.watermark_ns = self.watermark_ns.max(log_time);
+        match self.channels.get(&channel_id) {
+            None => self.errors.push_back(RecordingError::UnknownChannel {
+                path: self.path.clone(),
+                channel_id,
+            }),
+            Some(Route::Skip(topic)) => *self.stats.skipped.entry(topic.clone()).or_insert(0) += 1,
+            Some(&Route::Topic(topic)) => match decode_message(topic, data) {
+                Ok(message) => {
+                    let pending = Pending {
+                        stamp_ns: message.stamp_ns(),
+                        seq: self.next_seq,
+                        message,
+                    };
+                    self.next_seq += 1;
+                    self.pending.push(Reverse(pending));
+                }
+                Err(source) => self.errors.push_back(RecordingError::Decode {
+                    path: self.path.clone(),
+                    topic,
+                    log_time_ns,
+                    source,
+                }),
+            },
+        }
+    }
+
+    /// The earliest pending message, if it has left the reorder window (or `drain`).
+    fn pop(&mut self, drain: bool) -> Option<Message> {
+        let Reverse(top) = self.pending.peek()?;
+        let released = self.watermark_ns.saturating_sub(REORDER_WINDOW_NS);
+        if !drain && top.stamp_ns > released {
+            return None;
+        }
+        let Reverse(pending) = self.pending.pop()?;
+        if self
+            .last_yielded_ns
+            .is_some_and(|last| pending.stamp_ns < last)
+        {
+            self.stats.late += 1;
+        }
+        self.last_yielded_ns = Some(
+            self.last_yielded_ns
+                .map_or(pending.stamp_ns, |last| last.max(pending.stamp_ns)),
+        );
+        *self
+            .stats
+            .message_counts
+            .entry(pending.message.topic())
+            .or_insert(0) += 1;
+        Some(pending.message)
+    }
+}
