@@ -1,0 +1,63 @@
+//! scantwin's PLY point layout and the header text.
+
+/// The only format written and read.
+pub const PLY_FORMAT: &str = "binary_little_endian 1.0";
+
+/// The vertex properties, in order (PLY type, name).
+pub const VERTEX_PROPERTIES: [(&str, &str); 5] = [
+    ("float", "x"),
+    ("float", "y"),
+    ("float", "z"),
+    ("double", "time"),
+    ("uint", "scan"),
+];
+
+/// The layout as [`super::CloudIoError::WrongLayout`] prints it.
+pub const LAYOUT_TEXT: &str = "vertex: float x, float y, float z, double time, uint scan";
+
+/// Bytes of one point: 3 × f32, f64, u32, packed.
+pub const POINT_SIZE: usize = 24;
+
+/// Width of the zero-padded vertex count: the writer patches it in place on finish.
+pub const COUNT_DIGITS: usize = 10;
+
+/// The most points a file can hold (the count field's width).
+pub const MAX_POINTS: u64 = 9_999_999_999;
+
+/// PLY's other names of the same types (`float32` for `float`, …).
+pub fn canonical_type(ply_type: &str) -> &str {
+    match ply_type {
+        "float32" => "float",
+        "float64" => "double",
+        "uint32" => "uint",
+        "int32" => "int",
+        "uint8" => "uchar",
+        "int8" => "char",
+        "uint16" => "ushort",
+        "int16" => "short",
+        other => other,
+    }
+}
+
+/// The header before the count, and after it.
+pub fn header_parts() -> (String, String) {
+    let head = format!(
+        "ply\nformat {PLY_FORMAT}\n\
+         comment written by scantwin-core {}\n\
+         comment time: beam time in s on the recording's clock (stamp_ns * 1e-9)\n\
+         comment scan: index of the lidar revolution the point was measured in\n\
+         element vertex ",
+        env!("CARGO_PKG_VERSION")
+    );
+    let mut tail = String::from("\n");
+    for (ty, name) in VERTEX_PROPERTIES {
+        tail.push_str(&format!("property {ty} {name}\n"));
+    }
+    tail.push_str("end_header\n");
+    (head, tail)
+}
+
+/// The count field: zero-padded to [`COUNT_DIGITS`] (plain decimal to every reader).
+pub fn count_field(points: u64) -> String {
+    format!("{points:0width$}", width = COUNT_DIGITS)
+}

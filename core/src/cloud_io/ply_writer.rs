@@ -1,0 +1,146 @@
+//! [`PlyWriter`]: a point cloud streamed to binary little-endian PLY.
+
+use std::ffi::OsString;
+use std::fs::File;
+use std::io::{BufWriter, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+
+use super::error::CloudIoError;
+use super::layout::{MAX_POINTS, count_field, header_parts};
+
+/// Streams points to a PLY file (DESIGN.md: binary little-endian, float `x y z`, per-point
+/// `double time` and `uint scan`; Open3D, CloudCompare, PDAL and plyfile read it).
+///
+/// - **Streaming**: each point goes straight to a buffered file; memory does not grow.
+/// - **Vertex count**: the header is written first with a fixed-width, zero-padded count
+///   (`element vertex 0000000000`, 10 digits); [`PlyWriter::finish`] seeks back and
+///   patches in the real count. No temporary copy of the data is needed.
+/// - **Never a partial file presented as complete**: the points go to `PATH.partial`
+///   (e.g. `cloud.ply.partial`), renamed to `PATH` only by `finish`, after the count is
+///   patched and the data flushed. A writer dropped or killed before that leaves only the
+///   `.partial` file, whose header still says 0 points; an existing `PATH` is replaced
+///   atomically by the rename and left untouched until then.
+/// - **time**: the beam's time in seconds on the recording's clock, `stamp_ns × 1e-9`
+///   (absolute, like the MCAP log times, not relative to the first stamp); `f64` keeps
+///   sub-microsecond resolution even for Unix-epoch stamps.
+#[derive(Debug)]
+pub struct PlyWriter {
+    file: Option<BufWriter<File>>,
+    path: PathBuf,
+    partial_path: PathBuf,
+    count_offset: u64,
+    points: u64,
+}
+
+/// `path` with `.partial` appended.
+pub fn partial_path(path: &Path) -> PathBuf {
+    let mut name = OsString::from(path.as_os_str());
+    name.push(".partial");
+    PathBuf::from(name)
+}
+
+impl PlyWriter {
+    /// Starts `PATH.partial` and writes the header (see the type's docs).
+    pub fn create(path: impl AsRef<Path>) -> Result<Self, CloudIoError> {
+        let path = path.as_ref().to_owned();
+        let partial_path = partial_path(&path);
+        let io = |action| {
+            let p = partial_path.clone();
+            move |source| CloudIoError::Io {
+                path: p,
+                action,
+                source,
+            }
+        };
+        let file = File::create(&partial_path).map_err(io("cannot create"))?;
+        let mut file = BufWriter::with_capacity(256 * 1024, file);
+        let (head, tail) = header_parts();
+        file.write_all(head.as_bytes())
+            .and_then(|()| file.write_all(count_field(0).as_bytes()))
+            .and_then(|()| file.write_all(tail.as_bytes()))
+            .map_err(io("cannot write"))?;
+        Ok(Self {
+            file: Some(file),
+            path,
+            partial_path,
+            count_offset: head.len() as u64,
+            points: 0,
+        })
+    }
+
+    /// The final path (the file appears there on [`PlyWriter::finish`]).
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Points pushed so far.
+    pub fn len(&self) -> u64 {
+        self.points
+    }
+
+    /// Whether no point was pushed.
+    pub fn is_empty(&self) -> bool {
+        self.points == 0
+    }
+
+    fn io_error(&self, action: &'static str, source: std::io::Error) -> CloudIoError {
+        CloudIoError::Io {
+            path: self.partial_path.clone(),
+            action,
+            source,
+        }
+    }
+
+    /// Appends one point: position (m, world frame), beam time (s, see the type's docs),
+    /// scan (revolution) index.
+    pub fn push(
+        &mut self,
+        x: f32,
+        y: f32,
+        z: f32,
+        time: f64,
+        scan: u32,
+    ) -> Result<(), CloudIoError> {
+        if self.points >= MAX_POINTS {
+            return Err(CloudIoError::TooManyPoints {
+                path: self.path.clone(),
+                max: MAX_POINTS,
+            });
+        }
+        let mut record = [0u8; 24];
+        record[0..4].copy_from_slice(&x.to_le_bytes());
+        record[4..8].copy_from_slice(&y.to_le_bytes());
+        record[8..12].copy_from_slice(&z.to_le_bytes());
+        record[12..20].copy_from_slice(&time.to_le_bytes());
+        record[20..24].copy_from_slice(&scan.to_le_bytes());
+        let result = match &mut self.file {
+            Some(file) => file.write_all(&record),
+            None => Err(std::io::ErrorKind::BrokenPipe.into()),
+        };
+        result.map_err(|e| self.io_error("cannot write", e))?;
+        self.points += 1;
+        Ok(())
+    }
+
+    /// Patches the vertex count, flushes, syncs and renames `PATH.partial` to `PATH`.
+    /// Returns the number of points written.
+    pub fn finish(mut self) -> Result<u64, CloudIoError> {
+        let Some(file) = self.file.take() else {
+            return Err(self.io_error("cannot write", std::io::ErrorKind::BrokenPipe.into()));
+        };
+        let mut file = file
+            .into_inner()
+            .map_err(|e| self.io_error("cannot write", e.into_error()))?;
+        file.seek(SeekFrom::Start(self.count_offset))
+            .and_then(|_| file.write_all(count_field(self.points).as_bytes()))
+            .and_then(|()| file.sync_all())
+            .map_err(|e| self.io_error("cannot write", e))?;
+        drop(file);
+        std::fs::rename(&self.partial_path, &self.path).map_err(|source| CloudIoError::Io {
+            path: self.path.clone(),
+            action: "cannot rename the .partial file to",
+            source,
+        })?;
+        Ok(self.points)
+    }
+}
