@@ -24,6 +24,7 @@
 pub mod cloud_io;
 pub mod collate;
 pub mod density;
+pub mod ekf;
 pub mod frames;
 pub mod odometry;
 pub mod recording;

@@ -1,0 +1,99 @@
+//! The filter's settings, by default taken from the robot description.
+
+use serde::{Deserialize, Serialize};
+
+use crate::frames::PlanarPose;
+use crate::robot::RobotDescription;
+
+/// Which estimator runs behind [`super::Ekf`]'s interface.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FusionMode {
+    /// Wheel odometry predicts, IMU yaw and gyro rate update.
+    #[default]
+    Ekf,
+    /// Wheel odometry alone (dead reckoning, with its growing covariance); IMU samples
+    /// are counted and ignored.
+    Odometry,
+}
+
+/// Settings of [`super::Ekf`].
+///
+/// Noise model: each wheel's rolled distance `Δ` has variance
+/// `(distance_sigma_fraction)² · |Δ| · 1 m` ("σ ≈ 1 % per metre": errors accrue as a
+/// random walk in distance), the two wheels independent.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EkfConfig {
+    /// Estimator.
+    pub mode: FusionMode,
+    /// The pose at the first wheel reading: the world frame's placement. Default
+    /// identity (the world frame is the start pose).
+    pub start_pose: PlanarPose,
+    /// Wheel distance σ as a fraction of distance, per √metre (see above).
+    pub distance_sigma_fraction: f64,
+    /// σ of one IMU yaw reading, rad.
+    pub yaw_sigma_rad: f64,
+    /// σ of one gyro z-rate reading, rad/s.
+    pub gyro_sigma_rps: f64,
+    /// Prior σ of the gyro's z bias, rad/s.
+    pub gyro_bias_sigma_rps: f64,
+    /// Random walk of the gyro bias, rad/s per √s.
+    pub gyro_bias_walk_rps_per_sqrt_s: f64,
+    /// Estimate the offset of the IMU's yaw zero (otherwise it stays at its first
+    /// reading's value, and that reading's noise becomes a constant heading bias).
+    pub estimate_yaw_offset: bool,
+    /// Random walk of the IMU's yaw offset (yaw drift), rad per √s.
+    pub yaw_offset_walk_rad_per_sqrt_s: f64,
+    /// Use IMU yaw updates.
+    pub use_yaw: bool,
+    /// Use gyro rate updates.
+    pub use_gyro: bool,
+    /// Estimate the gyro bias (otherwise it is held at exactly zero).
+    pub estimate_gyro_bias: bool,
+    /// Mahalanobis gate of the yaw update: innovations with `ν²/S` above it are
+    /// rejected (χ² with one degree of freedom; 10.83 is p = 0.001).
+    pub yaw_gate_chi2: f64,
+    /// Mahalanobis gate of the gyro update (χ², one degree of freedom).
+    pub gyro_gate_chi2: f64,
+    /// Put the IMU's roll and pitch (unfiltered, latest sample) into the output poses.
+    pub imu_roll_pitch: bool,
+    /// Longest an IMU sample waits for the wheel reading that brackets it, ns; older
+    /// waiting samples are dropped (and counted) so memory stays bounded when the
+    /// wheels fall silent.
+    pub max_imu_wait_ns: i64,
+}
+
+impl EkfConfig {
+    /// The EKF with the figures of `robot` and the defaults above.
+    pub fn from_robot(robot: &RobotDescription) -> Self {
+        Self {
+            mode: FusionMode::Ekf,
+            start_pose: PlanarPose::default(),
+            distance_sigma_fraction: robot.encoder.distance_sigma_fraction,
+            yaw_sigma_rad: robot.imu.yaw_sigma_rad,
+            gyro_sigma_rps: robot.imu.gyro_sigma_rps,
+            gyro_bias_sigma_rps: 1.0_f64.to_radians(),
+            gyro_bias_walk_rps_per_sqrt_s: 0.01_f64.to_radians(),
+            estimate_yaw_offset: true,
+            yaw_offset_walk_rad_per_sqrt_s: 0.0,
+            use_yaw: true,
+            use_gyro: true,
+            estimate_gyro_bias: true,
+            yaw_gate_chi2: 10.83,
+            gyro_gate_chi2: 10.83,
+            imu_roll_pitch: false,
+            max_imu_wait_ns: 200_000_000,
+        }
+    }
+
+    /// The same settings with another mode.
+    pub fn with_mode(self, mode: FusionMode) -> Self {
+        Self { mode, ..self }
+    }
+}
+
+impl Default for EkfConfig {
+    fn default() -> Self {
+        Self::from_robot(&RobotDescription::default())
+    }
+}

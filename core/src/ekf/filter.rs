@@ -1,0 +1,387 @@
+//! The extended Kalman filter over `(X, Y, θ, ω, b, o)`; see [`super::motion_model`].
+
+use std::collections::VecDeque;
+
+use nalgebra::{Matrix2, Matrix6, RowVector6, Vector6};
+
+use super::motion_model::{BIAS, OFFSET, OMEGA, THETA, X, Y};
+use super::{EkfConfig, EkfStats, FusionMode, WheelIncrement, predict_mean, prediction_jacobians};
+use crate::frames::{PlanarPose, wrap_angle};
+use crate::robot::RobotDescription;
+use crate::sensor::{ImuSample, Message, WheelState};
+use crate::trajectory::StampedPose;
+
+/// The filter's state at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EkfState {
+    /// Time of the state, ns.
+    pub stamp_ns: i64,
+    /// `(X, Y, θ, ω, b, o)`: m, m, rad, rad/s, rad/s, rad.
+    pub x: Vector6<f64>,
+    /// Covariance of `x`.
+    pub p: Matrix6<f64>,
+}
+
+/// The parts of an IMU message the filter uses, each `None` when not finite.
+#[derive(Debug, Clone, Copy)]
+struct ImuReading {
+    stamp_ns: i64,
+    yaw_rad: Option<f64>,
+    gyro_z_rps: Option<f64>,
+    roll_pitch_rad: Option<(f64, f64)>,
+}
+
+/// Fuses wheel odometry (prediction) with IMU yaw and gyro rate (updates).
+///
+/// * **Time.** Messages must come in time order (put them through a
+///   [`crate::collate::Collator`]). A reading not newer than its sensor's previous one
+///   is rejected; the trajectory starts at the first wheel reading, at
+///   [`EkfConfig::start_pose`]. An IMU sample waits for the wheel reading after it; the
+///   wheel increment is then split at the sample's stamp (constant wheel speeds within
+///   the interval), so each update is applied at its own instant.
+/// * **Prediction** (paper Eqs. 5–6 with the exact arc): [`super::motion_model`].
+/// * **Updates** on the *predicted* state (DESIGN.md erratum of Eq. 9):
+///   `x = x⁻ + K (z − h(x⁻))`, `K = P⁻Hᵀ(HP⁻Hᵀ + R)⁻¹`, `P = (I − KH)P⁻(I − KH)ᵀ + KRKᵀ`
+///   (Joseph form of Eq. 10). IMU yaw: `h(x) = θ + o`, the innovation wrapped to
+///   (−π, π]. The IMU's yaw has an arbitrary zero while the world frame is the start
+///   pose, so the offset o is a state: the first yaw reading ψ₀ initialises it to
+///   `ψ₀ − θ̂(t₀)` with variance `P_θθ + R` (correlated with θ), and later readings
+///   refine it (while the heading is still known from the start, e.g. at rest). With
+///   [`EkfConfig::estimate_yaw_offset`] off, o stays fixed at that first value. Gyro:
+///   `h(x) = ω + b`.
+/// * **Gating.** An innovation ν with `ν²/S` above the sensor's χ² threshold is
+///   rejected and counted; so is a NaN or infinite component (only that component).
+///
+/// [`FusionMode::Odometry`] runs the prediction only: its poses equal
+/// [`crate::odometry::WheelOdometry`]'s bit for bit.
+#[derive(Debug, Clone)]
+pub struct Ekf {
+    config: EkfConfig,
+    half_track_m: f64,
+    wheel_radius_m: f64,
+    state: Option<EkfState>,
+    last_wheels: Option<WheelState>,
+    last_imu_stamp_ns: Option<i64>,
+    pending_imu: VecDeque<ImuReading>,
+    yaw_offset_initialised: bool,
+    roll_pitch_rad: (f64, f64),
+    output: VecDeque<StampedPose>,
+    stats: EkfStats,
+}
+
+impl Ekf {
+    /// A filter for `robot` (its drive geometry) with `config` (its noise figures,
+    /// usually [`EkfConfig::from_robot`]).
+    pub fn new(robot: &RobotDescription, config: EkfConfig) -> Self {
+        Self {
+            config,
+            half_track_m: robot.drive.half_track_m,
+            wheel_radius_m: robot.drive.wheel_radius_m,
+            state: None,
+            last_wheels: None,
+            last_imu_stamp_ns: None,
+            pending_imu: VecDeque::new(),
+            yaw_offset_initialised: false,
+            roll_pitch_rad: (0.0, 0.0),
+            output: VecDeque::new(),
+            stats: EkfStats::default(),
+        }
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &EkfConfig {
+        &self.config
+    }
+
+    /// The current state (`None` before the first wheel reading).
+    pub fn state(&self) -> Option<&EkfState> {
+        self.state.as_ref()
+    }
+
+    /// What the filter did with each sensor's readings.
+    pub fn stats(&self) -> &EkfStats {
+        &self.stats
+    }
+
+    /// IMU samples waiting for the next wheel reading.
+    pub fn waiting_imu(&self) -> usize {
+        self.pending_imu.len()
+    }
+
+    /// Takes one message: wheels and IMU are used, scans and truth ignored.
+    pub fn push(&mut self, message: &Message) {
+        match message {
+            Message::Wheels(wheels) => self.push_wheels(wheels),
+            Message::Imu(imu) => self.push_imu(imu),
+            Message::Scan(_) | Message::TruthPose(_) | Message::TruthHits(_) => {}
+        }
+    }
+
+    /// The poses estimated since the last call, oldest first.
+    pub fn poses(&mut self) -> impl Iterator<Item = StampedPose> + '_ {
+        self.output.drain(..)
+    }
+
+    /// Ends the stream: IMU samples after the last wheel reading cannot be placed and
+    /// are counted as stale.
+    pub fn finish(&mut self) {
+        self.stats.imu.stale += self.pending_imu.len() as u64;
+        self.pending_imu.clear();
+    }
+
+    /// Takes one wheel reading: predicts through it, applying the waiting IMU samples
+    /// at their stamps on the way.
+    pub fn push_wheels(&mut self, wheels: &WheelState) {
+        if !(wheels.left_angle_rad.is_finite() && wheels.right_angle_rad.is_finite()) {
+            self.stats.wheels.non_finite += 1;
+            return;
+        }
+        let Some(last) = self.last_wheels else {
+            self.start(wheels);
+            return;
+        };
+        if wheels.stamp_ns <= last.stamp_ns {
+            self.stats.wheels.backwards += 1;
+            return;
+        }
+        self.stats.wheels.accepted += 1;
+        self.last_wheels = Some(*wheels);
+        let span_ns = (wheels.stamp_ns - last.stamp_ns) as f64;
+        let increment = WheelIncrement {
+            left_m: self.wheel_radius_m * (wheels.left_angle_rad - last.left_angle_rad),
+            right_m: self.wheel_radius_m * (wheels.right_angle_rad - last.right_angle_rad),
+            dt_s: span_ns * 1e-9,
+        };
+        let mut consumed = 0.0;
+        while let Some(reading) = self
+            .pending_imu
+            .front()
+            .filter(|r| r.stamp_ns <= wheels.stamp_ns)
+            .copied()
+        {
+            self.pending_imu.pop_front();
+            let reached = (reading.stamp_ns - last.stamp_ns) as f64 / span_ns;
+            if reached > consumed {
+                self.predict(&increment.scaled(reached - consumed), reading.stamp_ns);
+                consumed = reached;
+            }
+            self.update_imu(&reading);
+            self.emit();
+        }
+        if consumed == 0.0 {
+            self.predict(&increment, wheels.stamp_ns);
+            self.emit();
+        } else if consumed < 1.0 {
+            self.predict(&increment.scaled(1.0 - consumed), wheels.stamp_ns);
+            self.emit();
+        }
+    }
+
+    /// Takes one IMU sample; it waits for the wheel reading after it (or is applied at
+    /// once when it falls on the filter's current stamp).
+    pub fn push_imu(&mut self, imu: &ImuSample) {
+        if self.config.mode == FusionMode::Odometry {
+            self.stats.imu.ignored += 1;
+            return;
+        }
+        if self
+            .last_imu_stamp_ns
+            .is_some_and(|last| imu.stamp_ns <= last)
+        {
+            self.stats.imu.backwards += 1;
+            return;
+        }
+        let Some(state_stamp_ns) = self.state.map(|s| s.stamp_ns) else {
+            // Before the trajectory starts.
+            self.stats.imu.stale += 1;
+            return;
+        };
+        if imu.stamp_ns < state_stamp_ns {
+            self.stats.imu.stale += 1;
+            return;
+        }
+        self.last_imu_stamp_ns = Some(imu.stamp_ns);
+        self.stats.imu.accepted += 1;
+        let q = imu.orientation.quaternion();
+        let orientation_finite = q.coords.iter().all(|c| c.is_finite());
+        let (roll, pitch, yaw) = imu.roll_pitch_yaw_rad();
+        let gyro_z = imu.angular_velocity_rps.z;
+        let reading = ImuReading {
+            stamp_ns: imu.stamp_ns,
+            yaw_rad: (orientation_finite && yaw.is_finite()).then_some(yaw),
+            gyro_z_rps: gyro_z.is_finite().then_some(gyro_z),
+            roll_pitch_rad: (orientation_finite && roll.is_finite() && pitch.is_finite())
+                .then_some((roll, pitch)),
+        };
+        if imu.stamp_ns == state_stamp_ns {
+            self.update_imu(&reading);
+            self.emit();
+            return;
+        }
+        let oldest_kept_ns = imu.stamp_ns.saturating_sub(self.config.max_imu_wait_ns);
+        while self
+            .pending_imu
+            .front()
+            .is_some_and(|r| r.stamp_ns < oldest_kept_ns)
+        {
+            self.pending_imu.pop_front();
+            self.stats.imu.stale += 1;
+        }
+        self.pending_imu.push_back(reading);
+    }
+
+    fn start(&mut self, wheels: &WheelState) {
+        self.stats.wheels.accepted += 1;
+        self.last_wheels = Some(*wheels);
+        let start = self.config.start_pose;
+        let mut p = Matrix6::zeros();
+        p[(OMEGA, OMEGA)] = 1.0;
+        if self.config.estimate_gyro_bias {
+            p[(BIAS, BIAS)] = self.config.gyro_bias_sigma_rps.powi(2);
+        }
+        // The yaw offset's variance is set by the first yaw reading.
+        self.roll_pitch_rad = (start.roll_rad, start.pitch_rad);
+        self.state = Some(EkfState {
+            stamp_ns: wheels.stamp_ns,
+            x: Vector6::new(start.x_m, start.y_m, start.yaw_rad, 0.0, 0.0, 0.0),
+            p,
+        });
+        self.emit();
+    }
+
+    fn predict(&mut self, increment: &WheelIncrement, stamp_ns: i64) {
+        let Some(state) = self.state.as_mut() else {
+            return;
+        };
+        let (f, g) = prediction_jacobians(&state.x, increment, self.half_track_m);
+        let variance =
+            |distance_m: f64| self.config.distance_sigma_fraction.powi(2) * distance_m.abs();
+        let sigma_u = Matrix2::new(
+            variance(increment.left_m),
+            0.0,
+            0.0,
+            variance(increment.right_m),
+        );
+        let mut q = g * sigma_u * g.transpose();
+        if self.config.estimate_gyro_bias {
+            q[(BIAS, BIAS)] += self.config.gyro_bias_walk_rps_per_sqrt_s.powi(2) * increment.dt_s;
+        }
+        if self.config.estimate_yaw_offset && self.yaw_offset_initialised {
+            q[(OFFSET, OFFSET)] +=
+                self.config.yaw_offset_walk_rad_per_sqrt_s.powi(2) * increment.dt_s;
+        }
+        state.x = predict_mean(&state.x, increment, self.half_track_m);
+        state.p = f * state.p * f.transpose() + q;
+        state.stamp_ns = stamp_ns;
+    }
+
+    fn update_imu(&mut self, reading: &ImuReading) {
+        if let Some(roll_pitch) = reading.roll_pitch_rad {
+            self.roll_pitch_rad = roll_pitch;
+        }
+        match reading.yaw_rad {
+            None => self.stats.yaw.non_finite += 1,
+            Some(_) if !self.config.use_yaw => self.stats.yaw.ignored += 1,
+            Some(yaw) => self.update_yaw(yaw),
+        }
+        match reading.gyro_z_rps {
+            None => self.stats.gyro.non_finite += 1,
+            Some(_) if !self.config.use_gyro => self.stats.gyro.ignored += 1,
+            Some(rate) => self.update_gyro(rate),
+        }
+    }
+
+    fn update_yaw(&mut self, imu_yaw_rad: f64) {
+        let Some(state) = self.state.as_mut() else {
+            return;
+        };
+        let variance = self.config.yaw_sigma_rad.powi(2);
+        if !self.yaw_offset_initialised {
+            // The first reading fixes the IMU's zero: o = ψ₀ − θ − n.
+            let offset = wrap_angle(imu_yaw_rad - state.x[THETA]);
+            self.yaw_offset_initialised = true;
+            state.x[OFFSET] = offset;
+            if self.config.estimate_yaw_offset {
+                for j in 0..6 {
+                    let c = -state.p[(THETA, j)];
+                    state.p[(OFFSET, j)] = c;
+                    state.p[(j, OFFSET)] = c;
+                }
+                state.p[(OFFSET, OFFSET)] = state.p[(THETA, THETA)] + variance;
+            }
+            self.stats.yaw.accepted += 1;
+            return;
+        }
+        let innovation = wrap_angle(imu_yaw_rad - (state.x[THETA] + state.x[OFFSET]));
+        let mut h = RowVector6::zeros();
+        h[THETA] = 1.0;
+        h[OFFSET] = 1.0;
+        if scalar_update(state, &h, innovation, variance, self.config.yaw_gate_chi2) {
+            state.x[OFFSET] = wrap_angle(state.x[OFFSET]);
+            self.stats.yaw.accepted += 1;
+        } else {
+            self.stats.yaw.gated += 1;
+        }
+    }
+
+    fn update_gyro(&mut self, rate_rps: f64) {
+        let Some(state) = self.state.as_mut() else {
+            return;
+        };
+        let innovation = rate_rps - (state.x[OMEGA] + state.x[BIAS]);
+        let mut h = RowVector6::zeros();
+        h[OMEGA] = 1.0;
+        h[BIAS] = 1.0;
+        let variance = self.config.gyro_sigma_rps.powi(2);
+        if scalar_update(state, &h, innovation, variance, self.config.gyro_gate_chi2) {
+            self.stats.gyro.accepted += 1;
+        } else {
+            self.stats.gyro.gated += 1;
+        }
+    }
+
+    fn emit(&mut self) {
+        let Some(state) = self.state else {
+            return;
+        };
+        let (roll_rad, pitch_rad) = if self.config.imu_roll_pitch {
+            self.roll_pitch_rad
+        } else {
+            (0.0, 0.0)
+        };
+        self.stats.poses += 1;
+        self.output.push_back(StampedPose {
+            stamp_ns: state.stamp_ns,
+            pose: PlanarPose {
+                x_m: state.x[X],
+                y_m: state.x[Y],
+                yaw_rad: state.x[THETA],
+                roll_rad,
+                pitch_rad,
+            },
+            covariance: state.p.fixed_view::<3, 3>(0, 0).into_owned(),
+        });
+    }
+}
+
+/// One scalar measurement update on the predicted state; returns `false` (and leaves
+/// the state alone) when the innovation fails the Mahalanobis gate `ν²/S ≤ gate`.
+fn scalar_update(
+    state: &mut EkfState,
+    h: &RowVector6<f64>,
+    innovation: f64,
+    variance: f64,
+    gate_chi2: f64,
+) -> bool {
+    let ph = state.p * h.transpose();
+    let s = (h * ph)[(0, 0)] + variance;
+    if !s.is_finite() || s <= 0.0 || innovation * innovation / s > gate_chi2 {
+        return false;
+    }
+    let k = ph / s;
+    state.x += k * innovation;
+    state.x[THETA] = wrap_angle(state.x[THETA]);
+    let i_kh = Matrix6::identity() - k * h;
+    state.p = i_kh * state.p * i_kh.transpose() + k * variance * k.transpose();
+    true
+}

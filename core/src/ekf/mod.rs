@@ -1,0 +1,12 @@
+//! Fusion of wheel odometry and the IMU (paper Eqs. 5–10, with DESIGN.md's errata): an
+//! extended Kalman filter, or wheel odometry alone behind the same interface.
+
+mod config;
+mod filter;
+mod motion_model;
+mod stats;
+
+pub use config::{EkfConfig, FusionMode};
+pub use filter::{Ekf, EkfState};
+pub use motion_model::{WheelIncrement, predict_mean, prediction_jacobians};
+pub use stats::{EkfStats, SensorCounts};

@@ -1,0 +1,345 @@
+//! The EKF against closed forms, its guards (gating, non-finite values, time order)
+//! with their counters, and the measurement behind its state choice.
+
+use nalgebra::{Matrix4, Matrix4x2, RowVector4, UnitQuaternion, Vector3, Vector4};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use scantwin_core::ekf::{Ekf, EkfConfig, FusionMode};
+use scantwin_core::frames::PlanarPose;
+use scantwin_core::odometry::WheelOdometry;
+use scantwin_core::robot::RobotDescription;
+use scantwin_core::sensor::{ImuSample, Message, WheelState};
+use scantwin_core::trajectory::StampedPose;
+
+const MS: i64 = 1_000_000;
+
+fn robot() -> RobotDescription {
+    RobotDescription::default()
+}
+
+fn wheels(stamp_ns: i64, left_rad: f64, right_rad: f64) -> WheelState {
+    WheelState {
+        stamp_ns,
+        left_angle_rad: left_rad,
+        right_angle_rad: right_rad,
+        left_rate_rps: 0.0,
+        right_rate_rps: 0.0,
+    }
+}
+
+fn imu(stamp_ns: i64, yaw_rad: f64, gyro_z_rps: f64) -> ImuSample {
+    ImuSample {
+        stamp_ns,
+        orientation: UnitQuaternion::from_euler_angles(0.0, 0.0, yaw_rad),
+        orientation_covariance: [0.0; 9],
+        angular_velocity_rps: Vector3::new(0.0, 0.0, gyro_z_rps),
+        angular_velocity_covariance: [0.0; 9],
+        linear_acceleration_mps2: Vector3::new(0.0, 0.0, 9.81),
+        linear_acceleration_covariance: [0.0; 9],
+    }
+}
+
+fn drain(ekf: &mut Ekf) -> Vec<StampedPose> {
+    ekf.poses().collect()
+}
+
+/// One wheel step then one yaw reading at the same stamp, by hand: the first reading
+/// set the offset o with variance R (the heading was exact), the step gives θ⁻ the
+/// variance P⁻ of the encoder figure, and `z = θ + o` updates
+/// `θ = θ⁻ + P⁻/(P⁻ + 2R)·(z − θ⁻ − o)`, `P = P⁻ − P⁻²/(P⁻ + 2R)`.
+#[test]
+fn scalar_yaw_update_equals_the_closed_form() {
+    let robot = robot();
+    let config = EkfConfig {
+        use_gyro: false,
+        ..EkfConfig::from_robot(&robot)
+    };
+    let mut ekf = Ekf::new(&robot, config);
+    let r = robot.drive.wheel_radius_m;
+    let d = robot.drive.half_track_m;
+    ekf.push_wheels(&wheels(0, 0.0, 0.0));
+    let psi0 = 1.3; // The IMU's arbitrary zero.
+    ekf.push_imu(&imu(0, psi0, 0.0));
+    // Turn in place: each wheel rolls 1 cm, Δθ = 0.02/(2d) = 0.1 rad.
+    ekf.push_wheels(&wheels(20 * MS, -0.01 / r, 0.01 / r));
+    let f = config.distance_sigma_fraction;
+    let p_prior = 2.0 * f * f * 0.01 / (4.0 * d * d);
+    let state = *ekf.state().unwrap();
+    assert!((state.x[2] - 0.1).abs() < 1e-12);
+    assert!((state.p[(2, 2)] - p_prior).abs() < 1e-18);
+    // The IMU says 0.12 rad since its first reading.
+    ekf.push_imu(&imu(20 * MS, psi0 + 0.12, 0.0));
+    let rr = config.yaw_sigma_rad.powi(2);
+    let s = p_prior + 2.0 * rr;
+    let expected = 0.1 + p_prior / s * 0.02;
+    let state = *ekf.state().unwrap();
+    assert!(
+        (state.x[2] - expected).abs() < 1e-12,
+        "{} vs {expected}",
+        state.x[2]
+    );
+    assert!((state.p[(2, 2)] - (p_prior - p_prior * p_prior / s)).abs() < 1e-18);
+    assert!((state.x[5] - (psi0 + rr / s * 0.02)).abs() < 1e-12);
+    assert_eq!(ekf.stats().yaw.accepted, 2);
+}
+
+/// Turning in place makes the heading sub-problem (θ, ω, b, o) exactly linear:
+/// `θ' = θ + Δθ`, `ω' = Δθ/Δt`, `b' = b`, `o' = o`, yaw `z = θ + o`, gyro `z = ω + b`. A plain linear
+/// Kalman filter written here from those equations, on the same schedule (IMU samples
+/// between wheel readings split the increments), must give the EKF's numbers.
+#[test]
+fn with_linear_models_it_equals_the_closed_form_kalman_filter() {
+    let robot = robot();
+    // The gates are the filter's one non-linear element: open them.
+    let config = EkfConfig {
+        yaw_gate_chi2: f64::INFINITY,
+        gyro_gate_chi2: f64::INFINITY,
+        ..EkfConfig::from_robot(&robot)
+    };
+    let mut ekf = Ekf::new(&robot, config);
+    let (r, d) = (robot.drive.wheel_radius_m, robot.drive.half_track_m);
+    let f2 = config.distance_sigma_fraction.powi(2);
+    let q_bias = config.gyro_bias_walk_rps_per_sqrt_s.powi(2);
+    let (r_yaw, r_gyro) = (config.yaw_sigma_rad.powi(2), config.gyro_sigma_rps.powi(2));
+
+    // Reference: x = (θ, ω, b, o). At t = 0 the heading is exact and the first yaw
+    // reading ψ₀ gives o = ψ₀ with variance R.
+    let psi0 = -0.4;
+    let mut x = Vector4::new(0.0, 0.0, 0.0, psi0);
+    let mut p = Matrix4::from_diagonal(&Vector4::new(
+        0.0,
+        1.0,
+        config.gyro_bias_sigma_rps.powi(2),
+        r_yaw,
+    ));
+    let update =
+        |x: &mut Vector4<f64>, p: &mut Matrix4<f64>, h: RowVector4<f64>, z: f64, rv: f64| {
+            let s = (h * *p * h.transpose())[(0, 0)] + rv;
+            let k = *p * h.transpose() / s;
+            *x += k * (z - (h * *x)[(0, 0)]);
+            *p = (Matrix4::identity() - k * h) * *p;
+        };
+    let predict = |x: &mut Vector4<f64>, p: &mut Matrix4<f64>, dl: f64, dr: f64, dt: f64| {
+        let dtheta = (dr - dl) / (2.0 * d);
+        let fm = Matrix4::from_diagonal(&Vector4::new(1.0, 0.0, 1.0, 1.0));
+        let g = Matrix4x2::new(-1.0, 1.0, -1.0 / dt, 1.0 / dt, 0.0, 0.0, 0.0, 0.0) / (2.0 * d);
+        let su = nalgebra::Matrix2::new(f2 * dl.abs(), 0.0, 0.0, f2 * dr.abs());
+        let mut q = g * su * g.transpose();
+        q[(2, 2)] += q_bias * dt;
+        *x = Vector4::new(x[0] + dtheta, dtheta / dt, x[2], x[3]);
+        *p = fm * *p * fm.transpose() + q;
+    };
+
+    ekf.push_wheels(&wheels(0, 0.0, 0.0));
+    ekf.push_imu(&imu(0, psi0, 0.011));
+    // The gyro at t = 0 updates.
+    update(
+        &mut x,
+        &mut p,
+        RowVector4::new(0.0, 1.0, 1.0, 0.0),
+        0.011,
+        r_gyro,
+    );
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let (mut left, mut right) = (0.0, 0.0);
+    let mut t_prev = 0;
+    for k in 1..=60 {
+        let t = k * 20 * MS;
+        // Turn in place at a varying rate: Δl = −Δr.
+        let roll = 0.004 * (1.0 + 0.5 * (k as f64 * 0.3).sin());
+        // IMU 7 ms after the previous wheel reading, then the wheel reading.
+        let t_imu = t_prev + 7 * MS;
+        let rate = roll / d / 0.02;
+        let z_yaw = x[0] + rate * 0.007 + 0.01 * (rng.random::<f64>() - 0.5);
+        let z_gyro = rate + 0.02 * (rng.random::<f64>() - 0.5);
+        ekf.push_imu(&imu(t_imu, psi0 + z_yaw, z_gyro));
+        left -= roll / r;
+        right += roll / r;
+        ekf.push_wheels(&wheels(t, left, right));
+
+        let dt = 0.02;
+        let (dl, dr) = (r * (-roll / r), r * (roll / r));
+        let c = 7.0 / 20.0;
+        predict(&mut x, &mut p, dl * c, dr * c, dt * c);
+        update(
+            &mut x,
+            &mut p,
+            RowVector4::new(1.0, 0.0, 0.0, 1.0),
+            psi0 + z_yaw,
+            r_yaw,
+        );
+        update(
+            &mut x,
+            &mut p,
+            RowVector4::new(0.0, 1.0, 1.0, 0.0),
+            z_gyro,
+            r_gyro,
+        );
+        predict(
+            &mut x,
+            &mut p,
+            dl * (1.0 - c),
+            dr * (1.0 - c),
+            dt * (1.0 - c),
+        );
+        t_prev = t;
+
+        let state = ekf.state().unwrap();
+        let heading = [2, 3, 4, 5];
+        for (i, &si) in heading.iter().enumerate() {
+            let tol = 1e-9 * x[i].abs().max(1.0);
+            assert!(
+                (state.x[si] - x[i]).abs() < tol,
+                "step {k} x[{i}] {} {}",
+                state.x[si],
+                x[i]
+            );
+            for (j, &sj) in heading.iter().enumerate() {
+                let tol = 1e-9 * p[(i, j)].abs().max(1e-12);
+                assert!(
+                    (state.p[(si, sj)] - p[(i, j)]).abs() < tol,
+                    "step {k} P[{i},{j}]"
+                );
+            }
+        }
+        // Turning in place: the position neither moves nor correlates with the heading.
+        assert_eq!((state.x[0], state.x[1]), (0.0, 0.0));
+        assert!(state.p[(0, 2)].abs() < 1e-15 && state.p[(1, 2)].abs() < 1e-15);
+    }
+    let stats = ekf.stats();
+    assert_eq!((stats.yaw.accepted, stats.gyro.accepted), (61, 61));
+    assert_eq!(stats.yaw.gated + stats.gyro.gated, 0);
+}
+
+/// A straight drive where one IMU yaw reading jumps by 90°.
+#[test]
+fn a_90_degree_imu_yaw_glitch_is_gated_out() {
+    let robot = robot();
+    let mut ekf = Ekf::new(&robot, EkfConfig::from_robot(&robot));
+    let r = robot.drive.wheel_radius_m;
+    let mut poses = Vec::new();
+    for k in 0..100 {
+        let t = k * 20 * MS;
+        let angle = k as f64 * 0.004 / r;
+        ekf.push_wheels(&wheels(t, angle, angle));
+        let yaw = if k == 50 {
+            std::f64::consts::FRAC_PI_2
+        } else {
+            0.0
+        };
+        ekf.push_imu(&imu(t + 10 * MS, 2.0 + yaw, 0.0));
+        poses.extend(drain(&mut ekf));
+    }
+    let stats = ekf.stats();
+    assert_eq!(stats.yaw.gated, 1);
+    assert_eq!(stats.yaw.accepted, 98);
+    assert_eq!(stats.gyro.gated, 0);
+    assert!(poses.iter().all(|p| p.pose.yaw_rad.abs() < 1e-9));
+    let last = poses.last().unwrap().pose;
+    assert!((last.x_m - 99.0 * 0.004).abs() < 1e-9);
+}
+
+#[test]
+fn nan_components_are_dropped_and_counted() {
+    let robot = robot();
+    let mut ekf = Ekf::new(&robot, EkfConfig::from_robot(&robot));
+    ekf.push_wheels(&wheels(0, 0.0, 0.0));
+    ekf.push_imu(&imu(5 * MS, 0.0, 0.0));
+    // NaN orientation: the yaw is dropped, the finite gyro is used.
+    let mut bad_orientation = imu(10 * MS, 0.0, 0.01);
+    bad_orientation.orientation =
+        UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(f64::NAN, 0.0, 0.0, 0.0));
+    ekf.push_imu(&bad_orientation);
+    // Infinite gyro: the gyro is dropped, the yaw is used.
+    ekf.push_imu(&imu(15 * MS, 0.0, f64::INFINITY));
+    ekf.push_wheels(&wheels(20 * MS, 0.1, 0.1));
+    // A NaN wheel angle: the whole reading is dropped, the next one is used.
+    ekf.push_wheels(&wheels(40 * MS, f64::NAN, 0.2));
+    ekf.push_wheels(&wheels(60 * MS, 0.3, 0.3));
+    let stats = ekf.stats();
+    assert_eq!(stats.yaw.non_finite, 1);
+    assert_eq!(stats.gyro.non_finite, 1);
+    assert_eq!(stats.wheels.non_finite, 1);
+    assert_eq!((stats.yaw.accepted, stats.gyro.accepted), (2, 2));
+    assert_eq!(stats.wheels.accepted, 3);
+    let state = ekf.state().unwrap();
+    assert!(state.x.iter().all(|v| v.is_finite()));
+    assert!(state.p.iter().all(|v| v.is_finite()));
+    assert!(
+        (state.x[0] - 0.3 * robot.drive.wheel_radius_m).abs() < 1e-6,
+        "{}",
+        state.x[0]
+    );
+}
+
+#[test]
+fn time_going_backwards_is_rejected() {
+    let robot = robot();
+    let mut ekf = Ekf::new(&robot, EkfConfig::from_robot(&robot));
+    ekf.push_imu(&imu(0, 0.0, 0.0)); // before the trajectory starts
+    ekf.push_wheels(&wheels(10 * MS, 0.0, 0.0));
+    ekf.push_wheels(&wheels(30 * MS, 0.1, 0.1));
+    ekf.push_wheels(&wheels(20 * MS, 0.2, 0.2)); // older than the last wheel reading
+    ekf.push_wheels(&wheels(30 * MS, 0.2, 0.2)); // same stamp again
+    ekf.push_imu(&imu(25 * MS, 0.0, 0.0)); // older than the filter's time
+    ekf.push_imu(&imu(35 * MS, 0.0, 0.0));
+    ekf.push_imu(&imu(33 * MS, 0.0, 0.0)); // older than the last IMU sample
+    ekf.push_wheels(&wheels(50 * MS, 0.2, 0.2));
+    let stats = ekf.stats();
+    assert_eq!(stats.wheels.backwards, 2);
+    assert_eq!(stats.wheels.accepted, 3);
+    assert_eq!(stats.imu.backwards, 1);
+    assert_eq!(stats.imu.stale, 2);
+    assert_eq!(stats.imu.accepted, 1);
+    let stamps: Vec<i64> = drain(&mut ekf).iter().map(|p| p.stamp_ns).collect();
+    assert_eq!(stamps, vec![10 * MS, 30 * MS, 35 * MS, 50 * MS]);
+    let x = ekf.state().unwrap().x[0];
+    assert!((x - 0.2 * robot.drive.wheel_radius_m).abs() < 1e-12);
+}
+
+#[test]
+fn odometry_mode_equals_wheel_odometry_bit_for_bit() {
+    let robot = robot();
+    let config = EkfConfig {
+        start_pose: PlanarPose::new(1.0, -2.0, 0.7),
+        ..EkfConfig::from_robot(&robot)
+    }
+    .with_mode(FusionMode::Odometry);
+    let mut ekf = Ekf::new(&robot, config);
+    let mut odometry = WheelOdometry::new(robot.drive, config.start_pose);
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let (mut left, mut right) = (0.0, 0.0);
+    for k in 0..500 {
+        let w = wheels(k * 20 * MS, left, right);
+        ekf.push(&Message::Wheels(w));
+        ekf.push(&Message::Imu(imu(k * 20 * MS + 5 * MS, 1.0, 0.2)));
+        let expected = odometry.update(&w);
+        let got: Vec<StampedPose> = drain(&mut ekf);
+        assert_eq!(got.len(), 1);
+        assert_eq!(got[0].pose, expected, "step {k}");
+        left += rng.random::<f64>() * 0.2;
+        right += rng.random::<f64>() * 0.2;
+    }
+    let stats = ekf.stats();
+    assert_eq!(stats.imu.ignored, 500);
+    assert_eq!(stats.yaw.accepted + stats.gyro.accepted, 0);
+    // The covariance grows with distance.
+    let p = ekf.state().unwrap().p;
+    assert!(p[(0, 0)] + p[(1, 1)] > 0.0 && p[(2, 2)] > 0.0);
+}
+
+#[test]
+fn imu_samples_wait_for_the_wheels_and_are_bounded() {
+    let robot = robot();
+    let mut ekf = Ekf::new(&robot, EkfConfig::from_robot(&robot));
+    ekf.push_wheels(&wheels(0, 0.0, 0.0));
+    for k in 1..=100 {
+        ekf.push_imu(&imu(k * 10 * MS, 0.0, 0.0));
+    }
+    // The wheels fell silent: only the last 200 ms of samples are kept.
+    assert_eq!(ekf.waiting_imu(), 21);
+    assert_eq!(ekf.stats().imu.stale, 79);
+    ekf.finish();
+    assert_eq!(ekf.waiting_imu(), 0);
+    assert_eq!(ekf.stats().imu.stale, 100);
+}
