@@ -13,15 +13,22 @@ pub enum SceneError {
         /// The I/O error.
         source: std::io::Error,
     },
-    /// The TOML does not match the schema.
-    #[error("{origin}: {message}")]
+    /// The text is not TOML, or the TOML does not match the schema.
+    #[error("{origin}: {}{message}{}", position(*.line, *.column), key_suffix(.key.as_deref()))]
     Parse {
         /// File or built-in name.
         origin: String,
-        /// What TOML/serde said, including the key.
+        /// 1-based line of the offending text, when known.
+        line: Option<usize>,
+        /// 1-based column (in characters) of the offending text, when known.
+        column: Option<usize>,
+        /// Dotted key path, e.g. `robot.plan[2].kind`, when known (not for syntax errors).
+        key: Option<String>,
+        /// What TOML/serde said, on one line.
         message: String,
     },
-    /// A value is out of its valid range or refers to something that does not exist.
+    /// A value is out of its valid range, refers to something that does not exist, or
+    /// (for `mesh[i].path`) names a mesh file that cannot be read or parsed.
     #[error("{origin}: `{key}`: {message}")]
     Invalid {
         /// File or built-in name.
@@ -39,4 +46,39 @@ pub enum SceneError {
         /// The built-in names.
         known: String,
     },
+}
+
+fn position(line: Option<usize>, column: Option<usize>) -> String {
+    match (line, column) {
+        (Some(line), Some(column)) => format!("line {line}, column {column}: "),
+        (Some(line), None) => format!("line {line}: "),
+        _ => String::new(),
+    }
+}
+
+fn key_suffix(key: Option<&str>) -> String {
+    key.map(|k| format!(" (key `{k}`)")).unwrap_or_default()
+}
+
+impl SceneError {
+    /// The key the error is about, when it is known.
+    pub fn key(&self) -> Option<&str> {
+        match self {
+            SceneError::Parse { key, .. } => key.as_deref(),
+            SceneError::Invalid { key, .. } => Some(key),
+            SceneError::Read { .. } | SceneError::Unknown { .. } => None,
+        }
+    }
+
+    pub(crate) fn invalid(
+        origin: &str,
+        key: impl Into<String>,
+        message: impl Into<String>,
+    ) -> Self {
+        SceneError::Invalid {
+            origin: origin.to_owned(),
+            key: key.into(),
+            message: message.into(),
+        }
+    }
 }

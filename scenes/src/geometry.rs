@@ -5,7 +5,8 @@ use nalgebra::Isometry3;
 /// A solid of the scene, ready to become a collider.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Solid {
-    /// The name of the scene element it came from (`room`, a box's name, …).
+    /// The name of the scene element it came from (`room`, a box's name, `<stairs>[i]`
+    /// for step `i` of a flight, …).
     pub name: String,
     /// Its shape and pose.
     pub shape: Shape,
@@ -30,11 +31,13 @@ pub enum Shape {
         /// Half the box's size along its own axes, m.
         half_extents_m: [f64; 3],
     },
-    /// A triangle mesh in world coordinates.
+    /// A triangle mesh in world coordinates: a ramp's wedge (convex, six vertices) or
+    /// a mesh file's triangles.
     TriMesh {
         /// Vertices, m.
         vertices_m: Vec<[f64; 3]>,
-        /// Triangles as vertex indices, counter-clockwise seen from outside.
+        /// Triangles as vertex indices, counter-clockwise seen from outside (mesh files:
+        /// as the file winds them).
         triangles: Vec<[u32; 3]>,
     },
 }

@@ -21,14 +21,14 @@ pub struct StartPose {
 pub enum PlanSegment {
     /// Drive straight ahead (negative distance: backwards).
     Straight {
-        /// Distance, m.
+        /// Distance, m (≠ 0).
         distance_m: f64,
         /// Speed, m/s (> 0).
         speed_mps: f64,
     },
     /// Turn in place.
     Turn {
-        /// Angle, degrees (positive: left).
+        /// Angle, degrees (≠ 0; positive: left).
         angle_deg: f64,
         /// Turn rate, degrees/s (> 0).
         rate_dps: f64,
@@ -37,28 +37,30 @@ pub enum PlanSegment {
     Arc {
         /// Radius, m (> 0).
         radius_m: f64,
-        /// Angle swept, degrees (positive: left).
+        /// Angle swept, degrees (≠ 0; positive: left).
         angle_deg: f64,
         /// Speed along the arc, m/s (> 0).
         speed_mps: f64,
     },
-    /// Drive full circles (`turns` of them, default 1), to the left for a positive
-    /// radius... the direction is `direction`: `"left"` (default) or `"right"`.
+    /// Drive `turns` full circles (default 1) at constant speed, starting tangent to
+    /// the current heading, toward `direction`: `"left"` (default, counter-clockwise
+    /// seen from above) or `"right"`.
     Circle {
         /// Radius, m (> 0).
         radius_m: f64,
         /// Speed, m/s (> 0).
         speed_mps: f64,
-        /// Number of full circles (default 1).
+        /// Number of full circles (> 0; default 1; fractions allowed).
         #[serde(default = "one")]
         turns: f64,
         /// Turn direction.
         #[serde(default)]
         direction: TurnDirection,
     },
-    /// Drive through waypoints: turn in place toward each, then straight to it.
+    /// Drive through waypoints: turn in place toward each (the short way), then
+    /// straight to it.
     Waypoints {
-        /// The points, m.
+        /// The points, m (x, y; at least one).
         points_m: Vec<[f64; 2]>,
         /// Speed on the straights, m/s (> 0).
         speed_mps: f64,
@@ -68,7 +70,7 @@ pub enum PlanSegment {
     },
     /// Stand still.
     Wait {
-        /// Duration, s.
+        /// Duration, s (> 0).
         duration_s: f64,
     },
 }
@@ -90,4 +92,18 @@ fn one() -> f64 {
 
 fn default_rate_dps() -> f64 {
     30.0
+}
+
+impl PlanSegment {
+    /// The segment's `kind` as written in TOML (`straight`, `turn`, …).
+    pub fn kind(&self) -> &'static str {
+        match self {
+            PlanSegment::Straight { .. } => "straight",
+            PlanSegment::Turn { .. } => "turn",
+            PlanSegment::Arc { .. } => "arc",
+            PlanSegment::Circle { .. } => "circle",
+            PlanSegment::Waypoints { .. } => "waypoints",
+            PlanSegment::Wait { .. } => "wait",
+        }
+    }
 }

@@ -40,10 +40,59 @@ pub struct BoxObstacle {
     pub yaw_deg: f64,
     /// Material name.
     pub material: String,
+    /// Faces that become named truth planes `<name>_<face>` (default none), e.g.
+    /// `["y_min"]` for the front of a target board.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub truth_faces: Vec<BoxFace>,
 }
 
-/// A ramp: a slab rising from `start_m` (on the floor) along `yaw_deg` by `rise_m` over
-/// `length_m`, `width_m` wide.
+/// A face of a [`BoxObstacle`], in the box's own (yawed) frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoxFace {
+    /// The face at the box's −x.
+    XMin,
+    /// The face at the box's +x.
+    XMax,
+    /// The face at the box's −y.
+    YMin,
+    /// The face at the box's +y.
+    YMax,
+    /// The bottom face (−z).
+    Bottom,
+    /// The top face (+z).
+    Top,
+}
+
+impl BoxFace {
+    /// The face's name as written in TOML (`x_min`, …, `top`).
+    pub fn name(self) -> &'static str {
+        match self {
+            BoxFace::XMin => "x_min",
+            BoxFace::XMax => "x_max",
+            BoxFace::YMin => "y_min",
+            BoxFace::YMax => "y_max",
+            BoxFace::Bottom => "bottom",
+            BoxFace::Top => "top",
+        }
+    }
+
+    /// The outward unit normal in the box's own frame.
+    pub fn normal_in_box(self) -> [f64; 3] {
+        match self {
+            BoxFace::XMin => [-1.0, 0.0, 0.0],
+            BoxFace::XMax => [1.0, 0.0, 0.0],
+            BoxFace::YMin => [0.0, -1.0, 0.0],
+            BoxFace::YMax => [0.0, 1.0, 0.0],
+            BoxFace::Bottom => [0.0, 0.0, -1.0],
+            BoxFace::Top => [0.0, 0.0, 1.0],
+        }
+    }
+}
+
+/// A ramp: a wedge on the floor rising from `start_m` along `yaw_deg` by `rise_m` over
+/// `length_m`, `width_m` wide, with a vertical back face at its high end. Its sloped
+/// top is the truth plane `<name>_surface`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Ramp {
@@ -64,7 +113,8 @@ pub struct Ramp {
     pub material: String,
 }
 
-/// A straight flight of stairs rising along `yaw_deg` from `start_m`.
+/// A straight flight of stairs rising along `yaw_deg` from `start_m`: step `i` (from 0)
+/// is a solid block from the floor to `(i + 1) · riser_m`, `tread_m` deep.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Stairs {
@@ -87,13 +137,15 @@ pub struct Stairs {
     pub material: String,
 }
 
-/// A mesh from an OBJ or STL file (path relative to the scene file).
+/// A mesh from an OBJ or STL file (path relative to the scene file's directory),
+/// scaled, then turned by `yaw_deg` about z, then moved to `position_m`. It is loaded
+/// when the scene loads.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MeshObstacle {
     /// Name, unique in the scene.
     pub name: String,
-    /// Path of the `.obj` or `.stl` file.
+    /// Path of the `.obj` or `.stl` file (ASCII or binary STL).
     pub path: String,
     /// Where the mesh's origin goes, m.
     #[serde(default)]
@@ -131,6 +183,10 @@ pub struct RobotPlan {
 }
 
 /// A scene, as loaded and validated.
+///
+/// Get one from [`Scene::from_toml_str`], [`Scene::load`], [`Scene::resolve`] or
+/// [`crate::builtin`]: they validate it and load its meshes. Deserializing it by other
+/// means skips both (its meshes then have no triangles).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scene {
@@ -139,7 +195,7 @@ pub struct Scene {
     /// One-line description (shown by `scantwin scenes`).
     #[serde(default)]
     pub description: String,
-    /// Floor friction outside friction zones (default 0.8).
+    /// Floor friction outside friction zones (≥ 0; default 0.8).
     #[serde(default = "default_floor_friction")]
     pub floor_friction: f64,
     /// Materials by name.
@@ -164,6 +220,10 @@ pub struct Scene {
     pub friction_zones: Vec<FrictionZone>,
     /// The robot.
     pub robot: RobotPlan,
+    /// The meshes' triangles in world coordinates, one per `meshes` entry, filled at
+    /// load.
+    #[serde(skip)]
+    pub(crate) mesh_geometry: Vec<crate::mesh::MeshGeometry>,
 }
 
 fn one() -> f64 {
@@ -172,90 +232,4 @@ fn one() -> f64 {
 
 fn default_floor_friction() -> f64 {
     0.8
-}
-
-impl Scene {
-    /// Parses and validates a scene. `origin` names the source in errors; `base_dir`
-    /// resolves relative mesh paths (none for built-ins).
-    pub fn from_toml_str(
-        text: &str,
-        origin: &str,
-        base_dir: Option<&std::path::Path>,
-    ) -> Result<Scene, crate::SceneError> {
-        let _ = base_dir;
-        toml::from_str(text).map_err(|e| crate::SceneError::Parse {
-            origin: origin.to_owned(),
-            message: e.to_string(),
-        })
-    }
-
-    /// Reads and validates a scene file.
-    pub fn load(path: &std::path::Path) -> Result<Scene, crate::SceneError> {
-        let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| crate::SceneError::Read {
-            origin: origin.clone(),
-            source,
-        })?;
-        Scene::from_toml_str(&text, &origin, path.parent())
-    }
-
-    /// A built-in scene by name, else a scene file by path.
-    pub fn resolve(name_or_path: &str) -> Result<Scene, crate::SceneError> {
-        if let Some(scene) = crate::builtin(name_or_path) {
-            return scene;
-        }
-        let path = std::path::Path::new(name_or_path);
-        if path.exists() {
-            return Scene::load(path);
-        }
-        Err(crate::SceneError::Unknown {
-            name: name_or_path.to_owned(),
-            known: crate::builtin_names().join(", "),
-        })
-    }
-
-    /// Reflectivity of a material (validated to exist at load).
-    pub fn reflectivity(&self, material: &str) -> f64 {
-        self.materials.get(material).map_or(0.8, |m| m.reflectivity)
-    }
-
-    /// Floor friction at (x, y): the last friction zone containing the point, else the
-    /// floor's.
-    pub fn friction_at(&self, x_m: f64, y_m: f64) -> f64 {
-        self.friction_zones
-            .iter()
-            .rev()
-            .find(|z| {
-                x_m >= z.min_m[0] && x_m <= z.max_m[0] && y_m >= z.min_m[1] && y_m <= z.max_m[1]
-            })
-            .map_or(self.floor_friction, |z| z.friction)
-    }
-
-    /// The geometry as solids: the room first, then boxes, ramps, stairs, meshes.
-    pub fn solids(&self) -> Vec<crate::Solid> {
-        use crate::{Shape, Solid};
-        use nalgebra::{Isometry3, Vector3};
-        let mut solids = vec![Solid {
-            name: "room".to_owned(),
-            shape: Shape::Room {
-                min_m: self.room.min_m,
-                max_m: self.room.max_m,
-            },
-            reflectivity: self.reflectivity(&self.room.material),
-        }];
-        for b in &self.boxes {
-            solids.push(Solid {
-                name: b.name.clone(),
-                shape: Shape::Cuboid {
-                    world_from_box: Isometry3::new(
-                        Vector3::from(b.center_m),
-                        Vector3::z() * b.yaw_deg.to_radians(),
-                    ),
-                    half_extents_m: [b.size_m[0] / 2.0, b.size_m[1] / 2.0, b.size_m[2] / 2.0],
-                },
-                reflectivity: self.reflectivity(&b.material),
-            });
-        }
-        solids
-    }
 }

@@ -1,13 +1,44 @@
 //! Ground truth derived from the scene's geometry: named planes and room dimensions.
 
+use nalgebra::{Point3, Vector3};
 use scantwin_core::truth::{TruthDimension, TruthPlane};
 
 use crate::Scene;
 
 impl Scene {
-    /// The room's six planes (normals into the room): `floor`, `ceiling`, `wall_x_min`,
-    /// `wall_x_max`, `wall_y_min`, `wall_y_max`.
+    /// The scene's named planes: first the room's six (normals into the room):
+    /// `floor`, `ceiling`, `wall_x_min`, `wall_x_max`, `wall_y_min`, `wall_y_max`;
+    /// then each box's `truth_faces` as `<box>_<face>` (outward normals), then each
+    /// ramp's sloped top as `<ramp>_surface` (normal up and back).
     pub fn truth_planes(&self) -> Vec<TruthPlane> {
+        let mut planes = self.room_planes();
+        for b in &self.boxes {
+            let world_from_box = b.world_from_box();
+            let half = b.half_extents_m();
+            for face in &b.truth_faces {
+                let n_box = Vector3::from(face.normal_in_box());
+                let normal = world_from_box.rotation * n_box;
+                let on_face =
+                    world_from_box * Point3::from(n_box.component_mul(&Vector3::from(half)));
+                planes.push(TruthPlane {
+                    name: format!("{}_{}", b.name, face.name()),
+                    normal: normal.into(),
+                    offset_m: normal.dot(&on_face.coords),
+                });
+            }
+        }
+        for r in &self.ramps {
+            let (normal, point) = r.surface(self.room.min_m[2]);
+            planes.push(TruthPlane {
+                name: format!("{}_surface", r.name),
+                normal,
+                offset_m: Vector3::from(normal).dot(&Vector3::from(point)),
+            });
+        }
+        planes
+    }
+
+    fn room_planes(&self) -> Vec<TruthPlane> {
         let (lo, hi) = (self.room.min_m, self.room.max_m);
         let plane = |name: &str, normal: [f64; 3], offset_m: f64| TruthPlane {
             name: name.to_owned(),
