@@ -51,6 +51,7 @@ pub(crate) fn parse_error(error: &toml::de::Error, text: &str, origin: &str) -> 
         if is_plan(&path)
             && let Some((index, segment_at, segment_error)) = failing_segment(text, &document)
         {
+            path.truncate(2);
             path.push(Step::Index(index));
             message = one_line(segment_error.message());
             at = Some(segment_at);
@@ -121,8 +122,14 @@ fn search_value(value: &DeValue, span: &Range<usize>, route: &mut Vec<Step>, bes
     }
 }
 
+/// `robot.plan` or `robot.plan[i]`: where serde puts a plan segment's errors (a
+/// `[[robot.plan]]` array's span is its first header, that is, its first element's).
 fn is_plan(path: &[Step]) -> bool {
-    matches!(path, [Step::Key(a), Step::Key(b)] if a == "robot" && b == "plan")
+    matches!(path, [Step::Key(a), Step::Key(b), ..] if a == "robot" && b == "plan")
+        && path.len() <= 3
+        && path
+            .get(2)
+            .is_none_or(|step| matches!(step, Step::Index(_)))
 }
 
 fn plan_elements<'a, 'i>(document: &'a DeTable<'i>) -> Option<&'a toml::de::DeArray<'i>> {

@@ -193,6 +193,27 @@ fn cases() -> Vec<(&'static str, String, &'static str)> {
             "robot.plan[1].points_m",
         ),
         (
+            "a plan segment without a kind",
+            mutate("kind = \"turn\", ", ""),
+            "robot.plan[1].kind",
+        ),
+        (
+            "a plan that is not a list",
+            format!(
+                "{}plan = 5\n",
+                &EXAMPLE[..EXAMPLE.find("plan = [").expect("the example has a plan")]
+            ),
+            "robot.plan",
+        ),
+        (
+            "wrong type in a [[robot.plan]] table",
+            format!(
+                "{}\n[[robot.plan]]\nkind = \"wait\"\nduration_s = true\n",
+                &EXAMPLE[..EXAMPLE.find("plan = [").expect("the example has a plan")]
+            ),
+            "robot.plan[0].duration_s",
+        ),
+        (
             "zero turn angle",
             mutate("angle_deg = 180.0", "angle_deg = 0.0"),
             "robot.plan[1].angle_deg",
