@@ -460,3 +460,26 @@ fn the_robot_may_start_under_a_box_that_is_high_enough() {
     );
     Scene::from_toml_str(&high_box, "x.toml", None).unwrap();
 }
+
+#[test]
+fn integers_are_accepted_where_numbers_are_expected() {
+    let text = EXAMPLE
+        .replace("distance_m = 5.0", "distance_m = 5")
+        .replace("max_m = [7.0, 2.5, 2.6]", "max_m = [7, 2.5, 2.6]");
+    let scene = Scene::from_toml_str(&text, "ints.toml", None).unwrap();
+    assert_eq!(scene.room.max_m[0], 7.0);
+    assert!(matches!(
+        scene.robot.plan[0],
+        PlanSegment::Straight { distance_m, .. } if distance_m == 5.0
+    ));
+}
+
+#[test]
+fn the_last_friction_zone_containing_a_point_wins() {
+    let text = format!(
+        "{EXAMPLE}\n[[friction_zone]]\nmin_m = [5.0, -0.5]\nmax_m = [5.5, 0.5]\nfriction = 0.05\n"
+    );
+    let scene = Scene::from_toml_str(&text, "zones.toml", None).unwrap();
+    assert_eq!(scene.friction_at(5.2, 0.0), 0.05);
+    assert_eq!(scene.friction_at(4.5, 0.0), 0.2);
+}
