@@ -1,0 +1,75 @@
+//! What a calibration reports: the estimate, its uncertainty, the iterations, the fit.
+
+use serde::{Deserialize, Serialize};
+
+use super::CostKind;
+use crate::frames::MountAngles;
+
+/// One outer iteration (association + LM solve): the paper's Fig. 8.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IterationRecord {
+    /// Outer iteration, from 0 (the starting angles).
+    pub iteration: usize,
+    /// The angles at the start of this iteration, rad.
+    pub angles_rad: [f64; 3],
+    /// RMS of the residuals of this association at these angles, m.
+    pub rmse_m: f64,
+    /// Robust scale of the residuals (1.4826 · MAD), m.
+    pub robust_sigma_m: f64,
+    /// Correspondences in this association.
+    pub correspondences: usize,
+    /// Distance gate of the association, m.
+    pub max_distance_m: f64,
+}
+
+/// How well the drive determines each angle, from the normal matrix `JᵀWJ`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Observability {
+    /// Eigenvalues of the normal matrix, ascending.
+    pub eigenvalues: [f64; 3],
+    /// Their eigenvectors (columns as rows here), in the same order.
+    pub eigenvectors: [[f64; 3]; 3],
+    /// Largest over smallest eigenvalue.
+    pub condition_number: f64,
+}
+
+/// The result of a calibration (`CAL.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CalibrationReport {
+    /// Estimated yaw α, rad.
+    pub alpha_rad: f64,
+    /// Estimated pitch β, rad.
+    pub beta_rad: f64,
+    /// Estimated roll γ, rad.
+    pub gamma_rad: f64,
+    /// σ of (α, β, γ): the larger of the formal and the jackknife estimate, rad.
+    pub sigma_rad: [f64; 3],
+    /// σ from the covariance of the fit, `s² (JᵀWJ)⁻¹`, rad.
+    pub formal_sigma_rad: [f64; 3],
+    /// σ from a delete-one-block jackknife over time (catches correlated errors such
+    /// as trajectory drift that the formal σ ignores), rad.
+    pub jackknife_sigma_rad: [f64; 3],
+    /// Outer iterations run.
+    pub iterations: usize,
+    /// Every outer iteration, the starting point first.
+    pub history: Vec<IterationRecord>,
+    /// RMS distance between the two views at the starting angles, m.
+    pub rmse_before_m: f64,
+    /// RMS distance between the two views at the estimate, m.
+    pub rmse_after_m: f64,
+    /// Whether the angles stopped changing and the last solve converged.
+    pub converged: bool,
+    /// Correspondences in the final association.
+    pub correspondences: usize,
+    /// The cost minimised.
+    pub cost: CostKind,
+    /// The normal matrix's verdict.
+    pub observability: Observability,
+}
+
+impl CalibrationReport {
+    /// The estimated angles.
+    pub fn angles(&self) -> MountAngles {
+        MountAngles { alpha_rad: self.alpha_rad, beta_rad: self.beta_rad, gamma_rad: self.gamma_rad }
+    }
+}

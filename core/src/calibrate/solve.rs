@@ -1,0 +1,336 @@
+//! The calibration loop: associate, solve with LM under a robust loss, repeat; then the
+//! uncertainty and the observability verdict.
+
+use levenberg_marquardt::LevenbergMarquardt;
+use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use serde::{Deserialize, Serialize};
+
+use super::correspond::{ViewCloud, associate, nearest_pairs};
+use super::problem::{MountProblem, Terms};
+use super::{CalibrationError, CalibrationReport, IterationRecord, Observability, PosedBeam, View};
+use crate::frames::MountAngles;
+
+/// The cost calibration minimises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CostKind {
+    /// Point-to-plane between the views (default).
+    PointToPlane,
+    /// The paper's Eq. 17: distances of matched point pairs (matched automatically).
+    PointPair,
+}
+
+/// Settings of [`calibrate_mount`]; the defaults suit the X4 on a room-sized circle.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrationConfig {
+    /// The cost.
+    pub cost: CostKind,
+    /// Starting angles.
+    pub initial: MountAngles,
+    /// Most outer iterations (re-associations).
+    pub max_iterations: usize,
+    /// Stop when no angle moves more than this in an iteration, rad.
+    pub angle_tolerance_rad: f64,
+    /// Patches per view (seeded at an even subsample of its points).
+    pub patches_per_view: usize,
+    /// Points in a source patch.
+    pub patch_points: usize,
+    /// Radius of a target patch, m.
+    pub patch_radius_m: f64,
+    /// A patch is planar when its smallest scatter eigenvalue is below this fraction of
+    /// the middle one.
+    pub planarity: f64,
+    /// Distance gate of the first association, m.
+    pub initial_max_distance_m: f64,
+    /// Smallest distance gate, m.
+    pub min_max_distance_m: f64,
+    /// Huber threshold in robust σ.
+    pub huber_threshold: f64,
+    /// Time blocks of the jackknife.
+    pub jackknife_blocks: usize,
+    /// An angle whose σ would exceed this is refused as unobservable, rad.
+    pub sigma_limit_rad: f64,
+    /// Fewest correspondences to answer.
+    pub min_correspondences: usize,
+    /// Before solving, a normal matrix whose condition number exceeds this is refused.
+    pub max_condition: f64,
+}
+
+impl Default for CalibrationConfig {
+    fn default() -> Self {
+        Self {
+            cost: CostKind::PointToPlane,
+            initial: MountAngles::default(),
+            max_iterations: 20,
+            angle_tolerance_rad: 1e-7,
+            patches_per_view: 8_000,
+            patch_points: 30,
+            patch_radius_m: 0.15,
+            planarity: 0.1,
+            initial_max_distance_m: 0.3,
+            min_max_distance_m: 0.05,
+            huber_threshold: 1.345,
+            jackknife_blocks: 12,
+            sigma_limit_rad: 2e-3,
+            min_correspondences: 200,
+            max_condition: 1e6,
+        }
+    }
+}
+
+const ANGLE_NAMES: [&str; 3] = ["alpha (yaw)", "beta (pitch)", "gamma (roll)"];
+
+/// Estimates the mount angles from the beams of a drive that sees its surfaces from both
+/// sides of the scan plane (a circle), each beam posed by the estimated trajectory.
+pub fn calibrate_mount(
+    beams: &[PosedBeam],
+    lever_arm_m: [f64; 3],
+    config: &CalibrationConfig,
+) -> Result<CalibrationReport, CalibrationError> {
+    let lever = Vector3::from(lever_arm_m);
+    let (left, right): (Vec<PosedBeam>, Vec<PosedBeam>) =
+        beams.iter().partition(|b| b.view() == View::Left);
+    let needed = config.min_correspondences;
+    if left.len() < needed || right.len() < needed {
+        return Err(CalibrationError::TooFewBeams { left: left.len(), right: right.len(), needed });
+    }
+
+    let mut angles = config.initial;
+    let mut max_distance_m = config.initial_max_distance_m;
+    let mut history = Vec::new();
+    let mut converged = false;
+    let mut iteration = 0;
+    let (terms, weights) = loop {
+        let (terms, weights, record) =
+            associate_and_weigh(&left, &right, angles, &lever, max_distance_m, config)?;
+        let record = IterationRecord { iteration, ..record };
+        let robust_sigma_m = record.robust_sigma_m;
+        if iteration == 0 {
+            // Judge observability before solving: along an undetermined direction the
+            // solver could slide to a degenerate answer whose residuals vanish.
+            // The residuals here still hold the mount error, so judge by conditioning: a
+            // direction the normal matrix barely sees cannot be determined.
+            let (normal, s2) = normal_matrix(&terms, &weights, &lever, angles);
+            let start = verdict(&normal, s2, f64::INFINITY)?;
+            if start.condition_number > config.max_condition {
+                let weakest = start.eigenvectors[0];
+                let angle = (0..3)
+                    .max_by(|&i, &j| weakest[i].abs().total_cmp(&weakest[j].abs()))
+                    .unwrap_or(0);
+                return Err(CalibrationError::Unobservable {
+                    angle: ANGLE_NAMES[angle],
+                    sigma_rad: (s2 / start.eigenvalues[0].max(f64::MIN_POSITIVE)).sqrt(),
+                    limit_rad: config.sigma_limit_rad,
+                    condition: start.condition_number,
+                });
+            }
+        }
+        history.push(record);
+        if converged || iteration >= config.max_iterations {
+            break (terms, weights);
+        }
+        let (solved, ok) = solve(&terms, &weights, &lever, angles);
+        let change = solved
+            .to_array()
+            .iter()
+            .zip(angles.to_array())
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        angles = solved;
+        converged = ok && change < config.angle_tolerance_rad;
+        max_distance_m = (6.0 * robust_sigma_m)
+            .clamp(config.min_max_distance_m, config.initial_max_distance_m);
+        iteration += 1;
+    };
+
+    // Uncertainty: the formal covariance of the weighted fit, and a jackknife over time.
+    let (normal, s2) = normal_matrix(&terms, &weights, &lever, angles);
+    let observability = verdict(&normal, s2, config.sigma_limit_rad)?;
+    let covariance = normal.try_inverse().map(|inv| inv * s2).unwrap_or_else(Matrix3::zeros);
+    let formal_sigma_rad = [0, 1, 2].map(|k| covariance[(k, k)].max(0.0).sqrt());
+    let jackknife_sigma_rad = jackknife(&terms, &weights, &lever, angles, config.jackknife_blocks);
+    let sigma_rad = [0, 1, 2].map(|k| formal_sigma_rad[k].max(jackknife_sigma_rad[k]));
+
+    let rmse_before_m = history.first().map_or(f64::NAN, |r| r.rmse_m);
+    let rmse_after_m = history.last().map_or(f64::NAN, |r| r.rmse_m);
+    Ok(CalibrationReport {
+        alpha_rad: angles.alpha_rad,
+        beta_rad: angles.beta_rad,
+        gamma_rad: angles.gamma_rad,
+        sigma_rad,
+        formal_sigma_rad,
+        jackknife_sigma_rad,
+        iterations: iteration,
+        correspondences: terms.len(),
+        history,
+        rmse_before_m,
+        rmse_after_m,
+        converged,
+        cost: config.cost,
+        observability,
+    })
+}
+
+/// The normal matrix `JᵀWJ` at `angles` and the weighted residual variance `s²`.
+fn normal_matrix(
+    terms: &Terms,
+    weights: &[f64],
+    lever: &Vector3<f64>,
+    angles: MountAngles,
+) -> (Matrix3<f64>, f64) {
+    let residuals = terms.residuals(&angles, lever);
+    let rows = terms.jacobian_rows(&angles);
+    let mut normal = Matrix3::<f64>::zeros();
+    let mut weighted_sq = 0.0;
+    for ((row, r), w) in rows.iter().zip(&residuals).zip(weights) {
+        let j = Vector3::from(*row);
+        normal += *w * j * j.transpose();
+        weighted_sq += w * r * r;
+    }
+    let dof = (residuals.len() as f64 - 3.0).max(1.0);
+    (normal, weighted_sq / dof)
+}
+
+/// Refuses when some direction of the angles would have σ above `limit_rad` given the
+/// residual variance `s2`, naming the angle that direction is mostly made of.
+fn verdict(normal: &Matrix3<f64>, s2: f64, limit_rad: f64) -> Result<Observability, CalibrationError> {
+    let eigen = SymmetricEigen::new(*normal);
+    let mut order = [0_usize, 1, 2];
+    order.sort_by(|&i, &j| eigen.eigenvalues[i].total_cmp(&eigen.eigenvalues[j]));
+    let eigenvalues = order.map(|i| eigen.eigenvalues[i]);
+    let eigenvectors = order.map(|i| {
+        let v = eigen.eigenvectors.column(i);
+        [v[0], v[1], v[2]]
+    });
+    let condition = eigenvalues[2] / eigenvalues[0].max(f64::MIN_POSITIVE);
+    for (value, vector) in eigenvalues.iter().zip(&eigenvectors) {
+        let sigma_rad = (s2 / value.max(f64::MIN_POSITIVE)).sqrt();
+        if sigma_rad > limit_rad || !sigma_rad.is_finite() {
+            let weakest =
+                (0..3).max_by(|&i, &j| vector[i].abs().total_cmp(&vector[j].abs())).unwrap_or(0);
+            return Err(CalibrationError::Unobservable {
+                angle: ANGLE_NAMES[weakest],
+                sigma_rad,
+                limit_rad,
+                condition,
+            });
+        }
+    }
+    Ok(Observability { eigenvalues, eigenvectors, condition_number: condition })
+}
+
+/// Every `n`-th beam so that at most `count` remain, spread evenly over the drive.
+fn subsample(beams: &[PosedBeam], count: usize) -> Vec<PosedBeam> {
+    let stride = beams.len().div_ceil(count.max(1)).max(1);
+    beams.iter().step_by(stride).copied().collect()
+}
+
+/// One association at `angles` with Huber weights from the robust residual scale.
+fn associate_and_weigh(
+    left: &[PosedBeam],
+    right: &[PosedBeam],
+    angles: MountAngles,
+    lever: &Vector3<f64>,
+    max_distance_m: f64,
+    config: &CalibrationConfig,
+) -> Result<(Terms, Vec<f64>, IterationRecord), CalibrationError> {
+    let rotation: Matrix3<f64> = *angles.rotation().matrix();
+    let cloud_left = ViewCloud::new(left, &rotation, lever);
+    let cloud_right = ViewCloud::new(right, &rotation, lever);
+    let terms = match config.cost {
+        CostKind::PointToPlane => {
+            let (n, k, radius, planarity) = (
+                config.patches_per_view,
+                config.patch_points,
+                config.patch_radius_m,
+                config.planarity,
+            );
+            let mut t =
+                associate(&cloud_left, &cloud_right, n, k, radius, planarity, max_distance_m);
+            t.extend(associate(&cloud_right, &cloud_left, n, k, radius, planarity, max_distance_m));
+            Terms::Plane(t)
+        }
+        CostKind::PointPair => {
+            let queries_left = subsample(left, config.patches_per_view);
+            let queries_right = subsample(right, config.patches_per_view);
+            let mut t = nearest_pairs(&queries_left, &cloud_right, &rotation, lever, max_distance_m);
+            t.extend(nearest_pairs(&queries_right, &cloud_left, &rotation, lever, max_distance_m));
+            Terms::Pair(t)
+        }
+    };
+    if terms.len() < config.min_correspondences {
+        return Err(CalibrationError::TooFewCorrespondences {
+            found: terms.len(),
+            needed: config.min_correspondences,
+        });
+    }
+    let residuals = terms.residuals(&angles, lever);
+    let rmse_m = (residuals.iter().map(|r| r * r).sum::<f64>() / residuals.len() as f64).sqrt();
+    let robust_sigma_m = 1.4826 * median(residuals.iter().map(|r| r.abs()).collect());
+    let threshold = config.huber_threshold * robust_sigma_m.max(1e-9);
+    let weights = residuals
+        .iter()
+        .map(|r| if r.abs() <= threshold { 1.0 } else { threshold / r.abs() })
+        .collect();
+    let record = IterationRecord {
+        iteration: 0,
+        angles_rad: angles.to_array(),
+        rmse_m,
+        robust_sigma_m,
+        correspondences: terms.len(),
+        max_distance_m,
+    };
+    Ok((terms, weights, record))
+}
+
+/// LM on fixed terms and weights from `start`; whether it converged.
+fn solve(terms: &Terms, weights: &[f64], lever: &Vector3<f64>, start: MountAngles) -> (MountAngles, bool) {
+    let problem = MountProblem { terms, weights, lever: *lever, angles: start };
+    let (problem, report) = LevenbergMarquardt::new().minimize(problem);
+    (problem.angles, report.termination.was_successful())
+}
+
+/// Delete-one-block jackknife over time blocks of the query beams:
+/// `σ² = (B − 1)/B Σ (θ_i − θ̄)²`.
+fn jackknife(
+    terms: &Terms,
+    weights: &[f64],
+    lever: &Vector3<f64>,
+    angles: MountAngles,
+    blocks: usize,
+) -> [f64; 3] {
+    let stamps = terms.stamps_ns();
+    let (Some(&t0), Some(&t1)) = (stamps.iter().min(), stamps.iter().max()) else {
+        return [f64::NAN; 3];
+    };
+    if blocks < 2 || t1 <= t0 {
+        return [f64::NAN; 3];
+    }
+    let span = (t1 - t0) as f64;
+    let block_of = |i: usize| (((stamps[i] - t0) as f64 / span * blocks as f64) as usize).min(blocks - 1);
+    let arity = terms.arity();
+    let estimates: Vec<[f64; 3]> = (0..blocks)
+        .map(|b| {
+            let kept = terms.filter(|i| block_of(i) != b);
+            let kept_weights: Vec<f64> = (0..terms.len())
+                .filter(|&i| block_of(i) != b)
+                .flat_map(|i| weights[i * arity..(i + 1) * arity].iter().copied())
+                .collect();
+            solve(&kept, &kept_weights, lever, angles).0.to_array()
+        })
+        .collect();
+    let n = blocks as f64;
+    [0, 1, 2].map(|k| {
+        let mean = estimates.iter().map(|e| e[k]).sum::<f64>() / n;
+        ((n - 1.0) / n * estimates.iter().map(|e| (e[k] - mean).powi(2)).sum::<f64>()).sqrt()
+    })
+}
+
+fn median(mut values: Vec<f64>) -> f64 {
+    if values.is_empty() {
+        return f64::NAN;
+    }
+    let mid = values.len() / 2;
+    values.select_nth_unstable_by(mid, f64::total_cmp);
+    values[mid]
+}
