@@ -105,10 +105,13 @@ impl ScanConfig {
         wire_len: usize,
         index_in_packet: u8,
         packet_len: u8,
-    ) -> f64 {
+    ) -> i64 {
         let wire_ns = wire_len as f64 * 10.0 / f64::from(self.baud.max(1)) * 1e9;
         let after = f64::from(packet_len.saturating_sub(1).saturating_sub(index_in_packet));
-        received_ns as f64 - self.latency_ns as f64 - wire_ns - after * 1e9 / self.sample_rate_hz
+        let before_ns = wire_ns + after * 1e9 / self.sample_rate_hz;
+        received_ns
+            .saturating_sub(self.latency_ns)
+            .saturating_sub(before_ns.round() as i64)
     }
 
     /// The revolution as a `LidarScan` (see the module docs). Bins with no sample, and
@@ -117,10 +120,16 @@ impl ScanConfig {
     pub fn to_lidar_scan(&self, rev: &Revolution) -> LidarScan {
         let n_bins = self.bins_per_rev.max(1) as f64;
         let bin_deg = 360.0 / n_bins;
+        // One turn and a margin for the correction (under 8°): anything further out is
+        // not one revolution (a lost ring start, or a corrupted stream).
+        let k_range = -(n_bins / 4.0)..(n_bins * 1.25);
         // (bin, |offset from centre|, has return, sample index)
         let mut best: Vec<(i64, f64, bool, usize)> = Vec::with_capacity(rev.samples.len());
         for (i, s) in rev.samples.iter().enumerate() {
             let k = (s.unwrapped_deg / bin_deg).round();
+            if !k_range.contains(&k) {
+                continue;
+            }
             let off = (s.unwrapped_deg - k * bin_deg).abs();
             best.push((k as i64, off, s.range_m > 0.0, i));
         }
@@ -129,6 +138,7 @@ impl ScanConfig {
         best.dedup_by_key(|e| e.0);
         let (Some(first), Some(last)) = (best.first(), best.last()) else {
             return LidarScan {
+                stamp_ns: rev.first_received_ns,
                 angle_increment_rad: (self.sense.sign() * TAU / n_bins) as f32,
                 range_min_m: self.range_min_m,
                 range_max_m: self.range_max_m,
@@ -138,7 +148,9 @@ impl ScanConfig {
         let (k_first, k_last) = (first.0, last.0);
         let len = (k_last - k_first + 1) as usize;
 
-        // Least-squares time line over the kept samples, t = a + b·(k − k_first).
+        // Least-squares time line over the kept samples, t = a + b·(k − k_first), in ns
+        // from the first packet's stamp (absolute stamps would lose f64 precision).
+        let t0 = rev.first_received_ns;
         let wire = |s: &super::RevolutionSample| rev.layout.packet_len(usize::from(s.packet_len));
         let pts: Vec<(f64, f64)> = best
             .iter()
@@ -146,7 +158,7 @@ impl ScanConfig {
                 let s = &rev.samples[i];
                 let t =
                     self.sample_time_ns(s.received_ns, wire(s), s.index_in_packet, s.packet_len);
-                ((k - k_first) as f64, t)
+                ((k - k_first) as f64, t.saturating_sub(t0) as f64)
             })
             .collect();
         let (a, b) = fit_line(&pts, 1e9 / self.sample_rate_hz);
@@ -171,7 +183,7 @@ impl ScanConfig {
         let increment = self.sense.sign() * TAU / n_bins;
         let angle_min = self.zero_offset_rad + k_first as f64 * increment;
         LidarScan {
-            stamp_ns: a.round() as i64,
+            stamp_ns: t0.saturating_add(a.round() as i64),
             angle_min_rad: angle_min as f32,
             angle_max_rad: (angle_min + (len - 1) as f64 * increment) as f32,
             angle_increment_rad: increment as f32,
@@ -281,6 +293,28 @@ mod tests {
         // Each beam's angle is within half a bin of a corrected sample angle.
         let valid = scan.valid_beams().count();
         assert_eq!(valid, 720);
+    }
+
+    #[test]
+    fn stamps_on_the_unix_epoch_keep_their_precision() {
+        let mut rev = revolution(|_| 2000.0, AngleCorrection::None);
+        let near = ScanConfig::default().to_lidar_scan(&rev);
+        let epoch = 1_765_000_000_000_000_000i64;
+        rev.first_received_ns += epoch;
+        rev.last_received_ns += epoch;
+        rev.samples.iter_mut().for_each(|s| s.received_ns += epoch);
+        let far = ScanConfig::default().to_lidar_scan(&rev);
+        assert_eq!(far.stamp_ns - epoch, near.stamp_ns);
+        assert_eq!(far.time_increment_s, near.time_increment_s);
+    }
+
+    #[test]
+    fn samples_beyond_one_turn_are_dropped() {
+        let mut rev = revolution(|_| 2000.0, AngleCorrection::None);
+        rev.samples[700].unwrapped_deg += 3600.0;
+        let scan = ScanConfig::default().to_lidar_scan(&rev);
+        assert_eq!(scan.len(), 720);
+        assert!(scan.ranges_m[700].is_nan());
     }
 
     #[test]

@@ -129,7 +129,8 @@ impl RevolutionAssembler {
             self.counters.packets_before_sync += 1;
             return None;
         };
-        let too_long = received_ns - rev.first_received_ns > self.config.max_duration_ns;
+        let too_long =
+            received_ns.saturating_sub(rev.first_received_ns) > self.config.max_duration_ns;
         if too_long || rev.samples.len() + packet.len() > self.config.max_samples {
             self.current = None;
             self.counters.revolutions_dropped += 1;
