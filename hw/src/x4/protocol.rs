@@ -326,6 +326,28 @@ mod tests {
     }
 
     #[test]
+    fn junk_is_reported_per_kib_as_the_sdk_caps_it() {
+        let mut bytes = vec![0x00u8; 3000];
+        let p = packet(1, 1);
+        p.encode(&mut bytes);
+        let mut d = Decoder::new(SampleLayout::Plain);
+        d.push(&bytes);
+        let items: Vec<_> = d.by_ref().collect();
+        assert_eq!(
+            items,
+            vec![
+                Err(Error::Junk { skipped: 1024 }),
+                Err(Error::Junk { skipped: 1024 }),
+                Err(Error::Junk { skipped: 952 }),
+                Ok(Frame::Scan(p)),
+            ]
+        );
+        let c = d.counters();
+        assert_eq!((c.junk_items, c.bytes_skipped, c.frames_ok), (3, 3000, 1));
+        assert_eq!(d.pending_len(), 0);
+    }
+
+    #[test]
     fn commands_decode_through_junk() {
         let mut d = CommandDecoder::new();
         d.push(&[0x11, 0xA5, 0xA5, 0x60, 0xA5]);
