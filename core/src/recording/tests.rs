@@ -149,6 +149,13 @@ fn in_stamp_order(messages: &[Message]) -> Vec<Message> {
 }
 
 #[test]
+fn writer_and_reader_can_move_to_another_thread() {
+    fn assert_send<T: Send>() {}
+    assert_send::<RecordingWriter>();
+    assert_send::<RecordingReader>();
+}
+
+#[test]
 fn every_message_type_and_both_metadata_records_round_trip() {
     let nan_scan = LidarScan {
         ranges_m: vec![
