@@ -23,6 +23,21 @@ use super::layout::{MAX_POINTS, count_field, header_parts};
 /// - **time**: the beam's time in seconds on the recording's clock, `stamp_ns × 1e-9`
 ///   (absolute, like the MCAP log times, not relative to the first stamp); `f64` keeps
 ///   sub-microsecond resolution even for Unix-epoch stamps.
+///
+/// ```
+/// use scantwin_core::cloud_io::{PlyWriter, read_ply};
+///
+/// let dir = tempfile::tempdir()?;
+/// let path = dir.path().join("cloud.ply");
+/// let mut writer = PlyWriter::create(&path)?;
+/// writer.push(1.0, 2.0, 0.5, 1_700_000_000.000_2, 0)?;
+/// assert!(!path.exists(), "only cloud.ply.partial exists until finish");
+/// assert_eq!(writer.finish()?, 1);
+/// let cloud = read_ply(&path)?;
+/// assert_eq!(cloud.points[0].position_m, [1.0, 2.0, 0.5]);
+/// assert_eq!(cloud.points[0].time_s, 1_700_000_000.000_2);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[derive(Debug)]
 pub struct PlyWriter {
     file: Option<BufWriter<File>>,

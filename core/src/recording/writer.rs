@@ -66,6 +66,27 @@ impl RecordingSummary {
 /// [`RecordingWriter::finish`] writes the summary and footer. A writer dropped without
 /// `finish` (an error path, a panic) closes its open chunk but writes no footer: the file
 /// reads back like one whose writer was killed, reported as truncated, never as complete.
+///
+/// ```
+/// use std::io::Cursor;
+/// use scantwin_core::recording::{RecordingReader, RecordingWriter};
+/// use scantwin_core::robot::RobotDescription;
+/// use scantwin_core::sensor::{Message, Topic, WheelState};
+///
+/// let robot = RobotDescription::default();
+/// let mut writer = RecordingWriter::new(Cursor::new(Vec::new()), "demo.mcap", &robot, None)?;
+/// let wheels = WheelState { stamp_ns: 20_000_000, left_rate_rps: 5.7, ..Default::default() };
+/// writer.write(&Message::Wheels(wheels))?;
+/// let (summary, sink) = writer.finish_into_inner()?;
+/// assert_eq!(summary.count(Topic::JointStates), 1);
+///
+/// let mut reader = RecordingReader::new(Cursor::new(sink.into_inner()), "demo.mcap")?;
+/// assert_eq!(reader.robot_description(), Some(robot));
+/// let messages = reader.by_ref().collect::<Result<Vec<_>, _>>()?;
+/// assert_eq!(messages, [Message::Wheels(wheels)]);
+/// assert!(!reader.truncated());
+/// # Ok::<(), scantwin_core::recording::RecordingError>(())
+/// ```
 pub struct RecordingWriter<W: Write + Seek = BufWriter<File>> {
     /// `None` once finished or dropped.
     mcap: Option<mcap::Writer<W>>,
