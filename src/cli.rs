@@ -236,11 +236,17 @@ pub enum BenchTarget {
 fn parse_angles(text: &str) -> Result<[f64; 3], String> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
     let [a, b, c] = parts.as_slice() else {
-        return Err(format!("expected three comma-separated angles in radians, got `{text}`"));
+        return Err(format!(
+            "expected three comma-separated angles in radians, got `{text}`"
+        ));
     };
     let parse = |s: &str| -> Result<f64, String> {
         let v: f64 = s.parse().map_err(|_| format!("`{s}` is not a number"))?;
-        if v.is_finite() { Ok(v) } else { Err(format!("`{s}` is not finite")) }
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(format!("`{s}` is not finite"))
+        }
     };
     Ok([parse(a)?, parse(b)?, parse(c)?])
 }
@@ -261,17 +267,28 @@ mod tests {
             "--mount-error=-0.0058,0.0126,0.0355",
         ])
         .unwrap();
-        let Command::Simulate(args) = cli.command else { panic!("not simulate") };
+        let Command::Simulate(args) = cli.command else {
+            panic!("not simulate")
+        };
         assert_eq!(args.mount_error, Some([-0.0058, 0.0126, 0.0355]));
     }
 
     #[test]
     fn negative_mount_error_as_separate_value_parses() {
         let cli = Cli::try_parse_from([
-            "scantwin", "simulate", "--scene", "lab", "--out", "x", "--mount-error", "-0.1,0,0",
+            "scantwin",
+            "simulate",
+            "--scene",
+            "lab",
+            "--out",
+            "x",
+            "--mount-error",
+            "-0.1,0,0",
         ])
         .unwrap();
-        let Command::Simulate(args) = cli.command else { panic!("not simulate") };
+        let Command::Simulate(args) = cli.command else {
+            panic!("not simulate")
+        };
         assert_eq!(args.mount_error, Some([-0.1, 0.0, 0.0]));
     }
 

@@ -9,6 +9,7 @@ use clap::Parser;
 
 mod cli;
 mod cmd;
+mod output;
 mod progress;
 
 fn main() -> ExitCode {

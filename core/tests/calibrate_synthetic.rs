@@ -19,7 +19,11 @@ fn cast_room(origin: &Point3<f64>, dir: &Vector3<f64>) -> f64 {
     (0..3)
         .filter(|&k| dir[k].abs() > 1e-12)
         .map(|k| {
-            let bound = if dir[k] > 0.0 { ROOM_MAX[k] } else { ROOM_MIN[k] };
+            let bound = if dir[k] > 0.0 {
+                ROOM_MAX[k]
+            } else {
+                ROOM_MIN[k]
+            };
             (bound - origin[k]) / dir[k]
         })
         .fold(f64::INFINITY, f64::min)
@@ -53,7 +57,8 @@ fn drive(
                 + (i % BEAMS_PER_REV) as f64 * std::f64::consts::TAU / BEAMS_PER_REV as f64;
             let world_from_base = pose_at(t);
             let origin = world_from_base * Point3::from(lever);
-            let dir = world_from_base.rotation * (rotation * beam_point_in_lidar(1.0, theta).coords);
+            let dir =
+                world_from_base.rotation * (rotation * beam_point_in_lidar(1.0, theta).coords);
             let range = cast_room(&origin, &dir);
             let noisy = range * (1.0 + range_sigma_fraction * gaussian(&mut rng));
             (0.12..=10.0).contains(&noisy).then(|| PosedBeam {
@@ -77,7 +82,11 @@ fn circle_duration() -> f64 {
     std::f64::consts::TAU * 0.83 / 0.2
 }
 
-const PAPER: MountAngles = MountAngles { alpha_rad: -0.0058, beta_rad: 0.0126, gamma_rad: 0.0355 };
+const PAPER: MountAngles = MountAngles {
+    alpha_rad: -0.0058,
+    beta_rad: 0.0126,
+    gamma_rad: 0.0355,
+};
 
 #[test]
 fn noise_free_circle_recovers_the_paper_angles_within_0_05_mrad() {
@@ -88,19 +97,26 @@ fn noise_free_circle_recovers_the_paper_angles_within_0_05_mrad() {
         report.beta_rad - PAPER.beta_rad,
         report.gamma_rad - PAPER.gamma_rad,
     ];
-    assert!(errors.iter().all(|e| e.abs() < 0.05e-3), "errors {errors:?}, report {report:#?}");
+    assert!(
+        errors.iter().all(|e| e.abs() < 0.05e-3),
+        "errors {errors:?}, report {report:#?}"
+    );
     assert!(report.converged);
     assert!(report.rmse_after_m < report.rmse_before_m);
 }
 
 #[test]
 fn straight_drive_is_refused_as_unobservable() {
-    let straight = |t: f64| Isometry3::new(Vector3::new(-2.0 + 0.2 * t, 0.2, 0.0), Vector3::zeros());
+    let straight =
+        |t: f64| Isometry3::new(Vector3::new(-2.0 + 0.2 * t, 0.2, 0.0), Vector3::zeros());
     let beams = drive(25.0, straight, PAPER, 0.01, 4);
     let err = calibrate_mount(&beams, LEVER, &CalibrationConfig::default()).unwrap_err();
     match err {
         CalibrationError::Unobservable { angle, .. } => {
-            assert!(angle.starts_with("alpha") || angle.starts_with("beta"), "{angle}");
+            assert!(
+                angle.starts_with("alpha") || angle.starts_with("beta"),
+                "{angle}"
+            );
         }
         other => panic!("expected Unobservable, got {other}"),
     }

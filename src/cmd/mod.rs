@@ -5,6 +5,7 @@ use std::fmt;
 use crate::cli::Command;
 
 mod scenes;
+mod simulate;
 
 /// A subcommand whose issue is not done yet: reported with exit code 2, nothing written.
 #[derive(Debug)]
@@ -23,7 +24,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
     match command {
         Command::Scenes => scenes::run(),
         Command::Demo(_) => Err(NotImplemented("demo").into()),
-        Command::Simulate(_) => Err(NotImplemented("simulate").into()),
+        Command::Simulate(args) => simulate::run(args),
         Command::Calibrate(_) => Err(NotImplemented("calibrate").into()),
         Command::Map(_) => Err(NotImplemented("map").into()),
         Command::Measure(_) => Err(NotImplemented("measure").into()),

@@ -29,11 +29,21 @@ pub(crate) struct ViewCloud<'a> {
 
 impl<'a> ViewCloud<'a> {
     /// Reconstructs `beams` under `rotation` and indexes them.
-    pub(crate) fn new(beams: &'a [PosedBeam], rotation: &Matrix3<f64>, lever: &Vector3<f64>) -> Self {
-        let points: Vec<[f64; 3]> =
-            beams.iter().map(|b| b.point_in_world(rotation, lever).coords.into()).collect();
+    pub(crate) fn new(
+        beams: &'a [PosedBeam],
+        rotation: &Matrix3<f64>,
+        lever: &Vector3<f64>,
+    ) -> Self {
+        let points: Vec<[f64; 3]> = beams
+            .iter()
+            .map(|b| b.point_in_world(rotation, lever).coords.into())
+            .collect();
         let tree = Tree::new_from_slice(&points);
-        Self { beams, points, tree }
+        Self {
+            beams,
+            points,
+            tree,
+        }
     }
 
     /// The number of points.
@@ -48,7 +58,10 @@ impl<'a> ViewCloud<'a> {
         if n < 4 {
             return None;
         }
-        let centroid = indices.clone().map(|i| Vector3::from(self.points[i])).sum::<Vector3<f64>>()
+        let centroid = indices
+            .clone()
+            .map(|i| Vector3::from(self.points[i]))
+            .sum::<Vector3<f64>>()
             / n as f64;
         let scatter = indices
             .clone()
@@ -71,19 +84,33 @@ impl<'a> ViewCloud<'a> {
             let dj = (Vector3::from(self.points[j]) - centroid).norm_squared();
             di.total_cmp(&dj)
         })?;
-        Some(Patch { centroid, normal, anchor })
+        Some(Patch {
+            centroid,
+            normal,
+            anchor,
+        })
     }
 
     /// The patch of the `k` points nearest to point `seed`.
     fn patch_around_point(&self, seed: usize, k: usize, planarity: f64) -> Option<Patch> {
-        let found = self.tree.nearest_n::<SquaredEuclidean>(&self.points[seed], NonZero::new(k)?);
+        let found = self
+            .tree
+            .nearest_n::<SquaredEuclidean>(&self.points[seed], NonZero::new(k)?);
         self.fit(found.iter().map(|n| n.item as usize), planarity)
     }
 
     /// The patch of every point within `radius_m` of `center`, if it has `min_points`.
-    fn patch_within(&self, center: &Vector3<f64>, radius_m: f64, min_points: usize, planarity: f64) -> Option<Patch> {
+    fn patch_within(
+        &self,
+        center: &Vector3<f64>,
+        radius_m: f64,
+        min_points: usize,
+        planarity: f64,
+    ) -> Option<Patch> {
         let query: [f64; 3] = (*center).into();
-        let found = self.tree.within::<SquaredEuclidean>(&query, radius_m * radius_m);
+        let found = self
+            .tree
+            .within::<SquaredEuclidean>(&query, radius_m * radius_m);
         if found.len() < min_points {
             return None;
         }
@@ -122,8 +149,15 @@ pub(crate) fn associate(
             let a0 = Vector3::from(source.points[from.anchor]);
             let b0 = Vector3::from(target.points[onto.anchor]);
             // r = n·(c_a − c_b) with each centroid rigidly attached to its anchor.
-            let offset_m = onto.normal.dot(&((onto.centroid - b0) - (from.centroid - a0)));
-            Some(PointToPlane { a, b, normal: onto.normal, offset_m })
+            let offset_m = onto
+                .normal
+                .dot(&((onto.centroid - b0) - (from.centroid - a0)));
+            Some(PointToPlane {
+                a,
+                b,
+                normal: onto.normal,
+                offset_m,
+            })
         })
         .collect()
 }

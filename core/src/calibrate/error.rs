@@ -6,7 +6,9 @@ use thiserror::Error;
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum CalibrationError {
     /// One half of the scan has (almost) no valid beams.
-    #[error("too few beams: {left} in the left half of the scan, {right} in the right (need {needed} each)")]
+    #[error(
+        "too few beams: {left} in the left half of the scan, {right} in the right (need {needed} each)"
+    )]
     TooFewBeams {
         /// Valid beams pointing left.
         left: usize,

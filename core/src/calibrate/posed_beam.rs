@@ -28,7 +28,11 @@ pub struct PosedBeam {
 impl PosedBeam {
     /// The half of the scan the beam belongs to.
     pub fn view(&self) -> View {
-        if self.point_in_lidar.y >= 0.0 { View::Left } else { View::Right }
+        if self.point_in_lidar.y >= 0.0 {
+            View::Left
+        } else {
+            View::Right
+        }
     }
 
     /// `p_W = A (R(α, β, γ) p_L + T1)`.
@@ -71,8 +75,16 @@ mod tests {
         let lever = Vector3::new(0.15, 0.0, 0.3);
         for angles in [
             MountAngles::default(),
-            MountAngles { alpha_rad: -0.0058, beta_rad: 0.0126, gamma_rad: 0.0355 },
-            MountAngles { alpha_rad: 0.5, beta_rad: -0.4, gamma_rad: 1.2 },
+            MountAngles {
+                alpha_rad: -0.0058,
+                beta_rad: 0.0126,
+                gamma_rad: 0.0355,
+            },
+            MountAngles {
+                alpha_rad: 0.5,
+                beta_rad: -0.4,
+                gamma_rad: 1.2,
+            },
         ] {
             let j = beam.jacobian(&angles);
             let h = 1e-6;
@@ -85,7 +97,10 @@ mod tests {
                 let numeric = (beam.point_in_world(&rot(plus), &lever)
                     - beam.point_in_world(&rot(minus), &lever))
                     / (2.0 * h);
-                assert!((j.column(k) - numeric).norm() < 1e-8, "column {k}: {j} vs {numeric}");
+                assert!(
+                    (j.column(k) - numeric).norm() < 1e-8,
+                    "column {k}: {j} vs {numeric}"
+                );
             }
         }
     }

@@ -43,10 +43,18 @@ impl Terms {
     pub(crate) fn filter(&self, keep: impl Fn(usize) -> bool) -> Terms {
         match self {
             Terms::Plane(t) => Terms::Plane(
-                t.iter().enumerate().filter(|(i, _)| keep(*i)).map(|(_, t)| *t).collect(),
+                t.iter()
+                    .enumerate()
+                    .filter(|(i, _)| keep(*i))
+                    .map(|(_, t)| *t)
+                    .collect(),
             ),
             Terms::Pair(t) => Terms::Pair(
-                t.iter().enumerate().filter(|(i, _)| keep(*i)).map(|(_, t)| *t).collect(),
+                t.iter()
+                    .enumerate()
+                    .filter(|(i, _)| keep(*i))
+                    .map(|(_, t)| *t)
+                    .collect(),
             ),
         }
     }
@@ -56,9 +64,10 @@ impl Terms {
         let rotation: Matrix3<f64> = *angles.rotation().matrix();
         match self {
             Terms::Plane(t) => t.iter().map(|t| t.residual(&rotation, lever)).collect(),
-            Terms::Pair(t) => {
-                t.iter().flat_map(|t| <[f64; 3]>::from(t.residual(&rotation, lever))).collect()
-            }
+            Terms::Pair(t) => t
+                .iter()
+                .flat_map(|t| <[f64; 3]>::from(t.residual(&rotation, lever)))
+                .collect(),
         }
     }
 

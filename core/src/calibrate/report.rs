@@ -70,6 +70,10 @@ pub struct CalibrationReport {
 impl CalibrationReport {
     /// The estimated angles.
     pub fn angles(&self) -> MountAngles {
-        MountAngles { alpha_rad: self.alpha_rad, beta_rad: self.beta_rad, gamma_rad: self.gamma_rad }
+        MountAngles {
+            alpha_rad: self.alpha_rad,
+            beta_rad: self.beta_rad,
+            gamma_rad: self.gamma_rad,
+        }
     }
 }

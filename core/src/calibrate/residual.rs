@@ -100,10 +100,18 @@ mod tests {
     #[test]
     fn point_to_plane_jacobian_matches_central_differences() {
         let (a, b) = beams();
-        let cost =
-            PointToPlane { a, b, normal: Vector3::new(0.3, -0.5, 0.8).normalize(), offset_m: 0.01 };
+        let cost = PointToPlane {
+            a,
+            b,
+            normal: Vector3::new(0.3, -0.5, 0.8).normalize(),
+            offset_m: 0.01,
+        };
         let lever = Vector3::new(0.15, 0.0, 0.3);
-        let angles = MountAngles { alpha_rad: 0.01, beta_rad: -0.02, gamma_rad: 0.03 };
+        let angles = MountAngles {
+            alpha_rad: 0.01,
+            beta_rad: -0.02,
+            gamma_rad: 0.03,
+        };
         let j = cost.jacobian(&angles);
         for k in 0..3 {
             let [d] = numeric(|r| [cost.residual(r, &lever)], angles, k);
@@ -116,7 +124,11 @@ mod tests {
         let (a, b) = beams();
         let cost = PointPair { a, b };
         let lever = Vector3::new(0.15, 0.0, 0.3);
-        let angles = MountAngles { alpha_rad: -0.0058, beta_rad: 0.0126, gamma_rad: 0.0355 };
+        let angles = MountAngles {
+            alpha_rad: -0.0058,
+            beta_rad: 0.0126,
+            gamma_rad: 0.0355,
+        };
         let j = cost.jacobian(&angles);
         for k in 0..3 {
             let d = numeric(|r| cost.residual(r, &lever).into(), angles, k);

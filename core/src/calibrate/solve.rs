@@ -92,7 +92,11 @@ pub fn calibrate_mount(
         beams.iter().partition(|b| b.view() == View::Left);
     let needed = config.min_correspondences;
     if left.len() < needed || right.len() < needed {
-        return Err(CalibrationError::TooFewBeams { left: left.len(), right: right.len(), needed });
+        return Err(CalibrationError::TooFewBeams {
+            left: left.len(),
+            right: right.len(),
+            needed,
+        });
     }
 
     let mut angles = config.initial;
@@ -103,7 +107,10 @@ pub fn calibrate_mount(
     let (terms, weights) = loop {
         let (terms, weights, record) =
             associate_and_weigh(&left, &right, angles, &lever, max_distance_m, config)?;
-        let record = IterationRecord { iteration, ..record };
+        let record = IterationRecord {
+            iteration,
+            ..record
+        };
         let robust_sigma_m = record.robust_sigma_m;
         if iteration == 0 {
             // Judge observability before solving: along an undetermined direction the
@@ -138,15 +145,18 @@ pub fn calibrate_mount(
             .fold(0.0, f64::max);
         angles = solved;
         converged = ok && change < config.angle_tolerance_rad;
-        max_distance_m = (6.0 * robust_sigma_m)
-            .clamp(config.min_max_distance_m, config.initial_max_distance_m);
+        max_distance_m =
+            (6.0 * robust_sigma_m).clamp(config.min_max_distance_m, config.initial_max_distance_m);
         iteration += 1;
     };
 
     // Uncertainty: the formal covariance of the weighted fit, and a jackknife over time.
     let (normal, s2) = normal_matrix(&terms, &weights, &lever, angles);
     let observability = verdict(&normal, s2, config.sigma_limit_rad)?;
-    let covariance = normal.try_inverse().map(|inv| inv * s2).unwrap_or_else(Matrix3::zeros);
+    let covariance = normal
+        .try_inverse()
+        .map(|inv| inv * s2)
+        .unwrap_or_else(Matrix3::zeros);
     let formal_sigma_rad = [0, 1, 2].map(|k| covariance[(k, k)].max(0.0).sqrt());
     let jackknife_sigma_rad = jackknife(&terms, &weights, &lever, angles, config.jackknife_blocks);
     let sigma_rad = [0, 1, 2].map(|k| formal_sigma_rad[k].max(jackknife_sigma_rad[k]));
@@ -193,7 +203,11 @@ fn normal_matrix(
 
 /// Refuses when some direction of the angles would have σ above `limit_rad` given the
 /// residual variance `s2`, naming the angle that direction is mostly made of.
-fn verdict(normal: &Matrix3<f64>, s2: f64, limit_rad: f64) -> Result<Observability, CalibrationError> {
+fn verdict(
+    normal: &Matrix3<f64>,
+    s2: f64,
+    limit_rad: f64,
+) -> Result<Observability, CalibrationError> {
     let eigen = SymmetricEigen::new(*normal);
     let mut order = [0_usize, 1, 2];
     order.sort_by(|&i, &j| eigen.eigenvalues[i].total_cmp(&eigen.eigenvalues[j]));
@@ -206,8 +220,9 @@ fn verdict(normal: &Matrix3<f64>, s2: f64, limit_rad: f64) -> Result<Observabili
     for (value, vector) in eigenvalues.iter().zip(&eigenvectors) {
         let sigma_rad = (s2 / value.max(f64::MIN_POSITIVE)).sqrt();
         if sigma_rad > limit_rad || !sigma_rad.is_finite() {
-            let weakest =
-                (0..3).max_by(|&i, &j| vector[i].abs().total_cmp(&vector[j].abs())).unwrap_or(0);
+            let weakest = (0..3)
+                .max_by(|&i, &j| vector[i].abs().total_cmp(&vector[j].abs()))
+                .unwrap_or(0);
             return Err(CalibrationError::Unobservable {
                 angle: ANGLE_NAMES[weakest],
                 sigma_rad,
@@ -216,7 +231,11 @@ fn verdict(normal: &Matrix3<f64>, s2: f64, limit_rad: f64) -> Result<Observabili
             });
         }
     }
-    Ok(Observability { eigenvalues, eigenvectors, condition_number: condition })
+    Ok(Observability {
+        eigenvalues,
+        eigenvectors,
+        condition_number: condition,
+    })
 }
 
 /// Every `n`-th beam so that at most `count` remain, spread evenly over the drive.
@@ -245,16 +264,43 @@ fn associate_and_weigh(
                 config.patch_radius_m,
                 config.planarity,
             );
-            let mut t =
-                associate(&cloud_left, &cloud_right, n, k, radius, planarity, max_distance_m);
-            t.extend(associate(&cloud_right, &cloud_left, n, k, radius, planarity, max_distance_m));
+            let mut t = associate(
+                &cloud_left,
+                &cloud_right,
+                n,
+                k,
+                radius,
+                planarity,
+                max_distance_m,
+            );
+            t.extend(associate(
+                &cloud_right,
+                &cloud_left,
+                n,
+                k,
+                radius,
+                planarity,
+                max_distance_m,
+            ));
             Terms::Plane(t)
         }
         CostKind::PointPair => {
             let queries_left = subsample(left, config.patches_per_view);
             let queries_right = subsample(right, config.patches_per_view);
-            let mut t = nearest_pairs(&queries_left, &cloud_right, &rotation, lever, max_distance_m);
-            t.extend(nearest_pairs(&queries_right, &cloud_left, &rotation, lever, max_distance_m));
+            let mut t = nearest_pairs(
+                &queries_left,
+                &cloud_right,
+                &rotation,
+                lever,
+                max_distance_m,
+            );
+            t.extend(nearest_pairs(
+                &queries_right,
+                &cloud_left,
+                &rotation,
+                lever,
+                max_distance_m,
+            ));
             Terms::Pair(t)
         }
     };
@@ -270,7 +316,13 @@ fn associate_and_weigh(
     let threshold = config.huber_threshold * robust_sigma_m.max(1e-9);
     let weights = residuals
         .iter()
-        .map(|r| if r.abs() <= threshold { 1.0 } else { threshold / r.abs() })
+        .map(|r| {
+            if r.abs() <= threshold {
+                1.0
+            } else {
+                threshold / r.abs()
+            }
+        })
         .collect();
     let record = IterationRecord {
         iteration: 0,
@@ -284,8 +336,18 @@ fn associate_and_weigh(
 }
 
 /// LM on fixed terms and weights from `start`; whether it converged.
-fn solve(terms: &Terms, weights: &[f64], lever: &Vector3<f64>, start: MountAngles) -> (MountAngles, bool) {
-    let problem = MountProblem { terms, weights, lever: *lever, angles: start };
+fn solve(
+    terms: &Terms,
+    weights: &[f64],
+    lever: &Vector3<f64>,
+    start: MountAngles,
+) -> (MountAngles, bool) {
+    let problem = MountProblem {
+        terms,
+        weights,
+        lever: *lever,
+        angles: start,
+    };
     let (problem, report) = LevenbergMarquardt::new().minimize(problem);
     (problem.angles, report.termination.was_successful())
 }
@@ -307,7 +369,8 @@ fn jackknife(
         return [f64::NAN; 3];
     }
     let span = (t1 - t0) as f64;
-    let block_of = |i: usize| (((stamps[i] - t0) as f64 / span * blocks as f64) as usize).min(blocks - 1);
+    let block_of =
+        |i: usize| (((stamps[i] - t0) as f64 / span * blocks as f64) as usize).min(blocks - 1);
     let arity = terms.arity();
     let estimates: Vec<[f64; 3]> = (0..blocks)
         .map(|b| {

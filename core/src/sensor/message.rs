@@ -62,6 +62,9 @@ impl Topic {
 }
 
 /// One message of a recording.
+// The IMU variant is the largest (three covariances); messages move by value through
+// the collator and the estimator, so boxing it would only add an allocation per sample.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum Message {
     /// A lidar revolution.

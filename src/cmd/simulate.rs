@@ -1,0 +1,103 @@
+//! `scantwin simulate`: a scene through the simulator into `DIR/recording.mcap` and
+//! `DIR/truth.json`.
+
+use std::fs;
+use std::path::Path;
+
+use anyhow::{Context, bail};
+use scantwin_core::frames::MountAngles;
+use scantwin_core::recording::RecordingWriter;
+use scantwin_scenes::Scene;
+use scantwin_sim::SimConfig;
+
+use crate::cli::SimulateArgs;
+use crate::output::Staged;
+use crate::progress;
+
+pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
+    let scene = Scene::resolve(&args.scene)?;
+    let config = config(&args)?;
+    let summary = simulate_into(&scene, &config, &args.out)?;
+    println!(
+        "simulated `{}` for {:.1} s: {} beams, true path {:.2} m, plan {}",
+        summary.truth.scene,
+        summary.truth.duration_s,
+        summary.beams,
+        summary.true_path_length_m,
+        if summary.plan_completed {
+            "completed"
+        } else {
+            "not completed"
+        }
+    );
+    println!(
+        "wrote {} and {}",
+        args.out.join("recording.mcap").display(),
+        args.out.join("truth.json").display()
+    );
+    Ok(())
+}
+
+/// The simulator configuration the arguments ask for.
+pub fn config(args: &SimulateArgs) -> anyhow::Result<SimConfig> {
+    if !(0.0..1.0).contains(&args.slip) {
+        bail!("--slip {}: expected a fraction in [0, 1)", args.slip);
+    }
+    if let Some(duration) = args.duration
+        && !(duration.is_finite() && duration > 0.0)
+    {
+        bail!("--duration {duration}: expected a positive number of seconds");
+    }
+    let config = SimConfig {
+        seed: args.seed,
+        mount_error: MountAngles::from_array(args.mount_error.unwrap_or_default()),
+        slip_fraction: args.slip,
+        duration_s: args.duration,
+        ..SimConfig::default()
+    };
+    let config = if args.no_noise {
+        config.without_noise()
+    } else {
+        config
+    };
+    config.validate()?;
+    Ok(config)
+}
+
+/// Simulates `scene` into `out/recording.mcap` and `out/truth.json`. Both are written
+/// under temporary names and renamed only when the run has finished, so a failed or
+/// interrupted run leaves nothing that looks complete.
+pub fn simulate_into(
+    scene: &Scene,
+    config: &SimConfig,
+    out: &Path,
+) -> anyhow::Result<scantwin_sim::SimSummary> {
+    fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create directory", out.display()))?;
+    let recording = Staged::new(out.join("recording.mcap"));
+    let truth_path = Staged::new(out.join("truth.json"));
+
+    let mut sim = scantwin_sim::Simulation::new(scene, config)?;
+    let mut writer =
+        RecordingWriter::create(recording.staging(), &config.robot, Some(&sim.truth()))?;
+    let total_s = config
+        .duration_s
+        .unwrap_or(scene.robot.trajectory().duration_s() + config.tail_s);
+    let bar = progress::bar((total_s * 10.0).ceil() as u64, "simulating");
+    let mut messages = Vec::new();
+    while sim.step(&mut messages)? {
+        for message in messages.drain(..) {
+            writer.write(&message)?;
+        }
+        bar.set_position((sim.time_s() * 10.0) as u64);
+    }
+    bar.finish_and_clear();
+    let summary = sim.summary();
+    writer.finish()?;
+    let json = serde_json::to_string_pretty(&summary.truth)?;
+    fs::write(truth_path.staging(), json + "\n")
+        .with_context(|| format!("{}: cannot write", truth_path.staging().display()))?;
+    recording.commit()?;
+    truth_path.commit()?;
+    Ok(summary)
+}
