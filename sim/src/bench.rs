@@ -1,0 +1,161 @@
+//! Throughput of the simulator on this machine (`scantwin bench sim`).
+//!
+//! Two figures: lidar rays per wall second through the lidar's parry scene, for push-
+//! broom rays (a vertical fan swept along a line, as the robot makes them) in a scene's
+//! own geometry and in a room holding a ≥ 200k-triangle sphere mesh; and the real-time
+//! factor of a whole simulation (sim seconds per wall second, one thread). This is the
+//! only module that reads a clock.
+
+use std::f64::consts::{PI, TAU};
+use std::time::{Duration, Instant};
+
+use nalgebra::Vector3;
+use scantwin_scenes::{Scene, Shape, Solid};
+
+use crate::raycast::LidarScene;
+use crate::{SimConfig, SimError, Simulation};
+
+/// What [`bench`] measured.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BenchReport {
+    /// The scene measured.
+    pub scene: String,
+    /// Push-broom rays per wall second in the scene's geometry.
+    pub scene_rays_per_s: f64,
+    /// Triangles of the mesh scene.
+    pub mesh_triangles: usize,
+    /// Push-broom rays per wall second in a room with a sphere mesh.
+    pub mesh_rays_per_s: f64,
+    /// Simulated seconds per wall second of a full simulation of the scene.
+    pub real_time_factor: f64,
+    /// Simulated seconds of that run.
+    pub simulated_s: f64,
+}
+
+/// Measures ray throughput with `rays` push-broom rays per scene and the real-time
+/// factor over `sim_seconds` of `scene` (default config, noise on).
+pub fn bench(scene: &Scene, rays: usize, sim_seconds: f64) -> Result<BenchReport, SimError> {
+    let solids = scene.solids();
+    let lidar = LidarScene::new(&solids)?;
+    let start = &scene.robot.start;
+    let origin = Vector3::new(start.x_m, start.y_m, scene.room.min_m[2] + 0.3);
+    let scene_rays_per_s = rays_per_second(&lidar, origin, rays);
+
+    let (room, sphere) = sphere_room(200_000);
+    let mesh_triangles = match &sphere.shape {
+        Shape::TriMesh { triangles, .. } => triangles.len(),
+        _ => 0,
+    };
+    let mesh_scene = LidarScene::new(&[room, sphere])?;
+    let mesh_rays_per_s = rays_per_second(&mesh_scene, Vector3::new(-2.0, -1.8, 0.3), rays);
+
+    let config = SimConfig {
+        duration_s: Some(sim_seconds),
+        ..SimConfig::default()
+    };
+    let mut sim = Simulation::new(scene, &config)?;
+    let mut out = Vec::new();
+    let wall = clock();
+    while sim.step(&mut out)? {
+        out.clear();
+    }
+    let elapsed = wall.elapsed();
+    Ok(BenchReport {
+        scene: scene.name.clone(),
+        scene_rays_per_s,
+        mesh_triangles,
+        mesh_rays_per_s,
+        real_time_factor: sim.time_s() / seconds(elapsed),
+        simulated_s: sim.time_s(),
+    })
+}
+
+/// Casts `rays` push-broom rays: fans of 714 beams about +x, origins moving along +x
+/// by 0.2 m/s × 1/7 s per fan from `origin`. Returns rays per wall second.
+pub(crate) fn rays_per_second(scene: &LidarScene, origin: Vector3<f64>, rays: usize) -> f64 {
+    let beams = 714;
+    let wall = clock();
+    let mut hits = 0_usize;
+    for k in 0..rays {
+        let fan = k / beams;
+        let angle = -PI + TAU * (k % beams) as f64 / beams as f64;
+        let o = origin + Vector3::new(0.2 / 7.0 * fan as f64 % 4.0, 0.0, 0.0);
+        let dir = Vector3::new(0.0, angle.cos(), angle.sin());
+        hits += usize::from(scene.cast(&o, &dir, 10.0).is_some());
+    }
+    let elapsed = wall.elapsed();
+    std::hint::black_box(hits);
+    rays as f64 / seconds(elapsed)
+}
+
+/// A 10 × 6 × 3 m room and a sphere mesh of at least `triangles` triangles (radius 1 m,
+/// at (0, 0, 1.2)), for the mesh benchmark: the fans sweep past it at y = −1.8 m.
+pub(crate) fn sphere_room(triangles: usize) -> (Solid, Solid) {
+    // A UV sphere with n rings and 2n segments has 4n(n − 1) triangles.
+    let mut n = 4;
+    while 4 * n * (n - 1) < triangles {
+        n += 1;
+    }
+    let (rings, segments) = (n, 2 * n);
+    let center = Vector3::new(0.0, 0.0, 1.2);
+    let mut vertices_m = vec![[center.x, center.y, center.z + 1.0]];
+    for i in 1..rings {
+        let polar = PI * i as f64 / rings as f64;
+        for j in 0..segments {
+            let azimuth = TAU * j as f64 / segments as f64;
+            let p = center
+                + Vector3::new(
+                    polar.sin() * azimuth.cos(),
+                    polar.sin() * azimuth.sin(),
+                    polar.cos(),
+                );
+            vertices_m.push([p.x, p.y, p.z]);
+        }
+    }
+    vertices_m.push([center.x, center.y, center.z - 1.0]);
+    let south = (vertices_m.len() - 1) as u32;
+    let ring = |i: usize, j: usize| (1 + (i - 1) * segments + j % segments) as u32;
+    let mut tris = Vec::new();
+    for j in 0..segments {
+        tris.push([0, ring(1, j), ring(1, j + 1)]);
+        tris.push([south, ring(rings - 1, j + 1), ring(rings - 1, j)]);
+    }
+    for i in 1..rings - 1 {
+        for j in 0..segments {
+            let (a, b, c, d) = (
+                ring(i, j),
+                ring(i, j + 1),
+                ring(i + 1, j),
+                ring(i + 1, j + 1),
+            );
+            tris.push([a, c, b]);
+            tris.push([b, c, d]);
+        }
+    }
+    let room = Solid {
+        name: "room".to_owned(),
+        shape: Shape::Room {
+            min_m: [-5.0, -3.0, 0.0],
+            max_m: [5.0, 3.0, 3.0],
+        },
+        reflectivity: 0.8,
+    };
+    let sphere = Solid {
+        name: "sphere".to_owned(),
+        shape: Shape::TriMesh {
+            vertices_m,
+            triangles: tris,
+        },
+        reflectivity: 0.8,
+    };
+    (room, sphere)
+}
+
+#[allow(clippy::disallowed_methods)] // A benchmark measures wall time; nothing else does.
+fn clock() -> Instant {
+    Instant::now()
+}
+
+fn seconds(d: Duration) -> f64 {
+    d.as_secs_f64().max(1e-9)
+}

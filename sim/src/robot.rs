@@ -1,0 +1,229 @@
+//! The physical robot: a dynamic chassis, two motor-driven wheels, a caster.
+//!
+//! ```text
+//!            top view (x forward)                 side view
+//!
+//!             ┌──────────────┐                   lidar ● (0.15, 0, 0.30)
+//!      left ◯ │      ●───────┼─▶ x                       │
+//!             │   axle (0,0) │                  ┌────────┴───┐ chassis 5 kg
+//!     right ◯ │              │               ○  └──◯─────────┘
+//!             └──────────────┘            caster   wheel r = 0.035
+//! ```
+//!
+//! Measured choices (DESIGN.md, re-measured here): revolute joints with velocity motors
+//! and **ball** wheel colliders (cylinders jitter and scrub), ≥ 240 Hz steps, ≥ 4
+//! solver iterations, `contacts_enabled(false)` on the wheel joints (wheels touching the
+//! chassis make it bounce), `CoefficientCombineRule::Min` on the wheels (the floor's
+//! friction zones decide). The caster is a frictionless ball on the chassis.
+//!
+//! The chassis body's origin is the axle midpoint; the base frame B (centre of motion,
+//! on the floor) is `r` below it: `world_from_base = world_from_chassis · T(0, 0, −r)`.
+
+use ::nalgebra::{Isometry3, Translation3, Vector3};
+use rapier3d::prelude::*;
+use scantwin_core::odometry::DiffDrive;
+
+use crate::convert::{
+    pose_from_physics, pose_to_physics, rotation_from_physics, vector_from_physics,
+};
+
+/// Mass of the chassis, kg.
+const CHASSIS_MASS_KG: f32 = 5.0;
+/// Mass of each wheel, kg.
+const WHEEL_MASS_KG: f32 = 0.15;
+/// Half size of the chassis box, m.
+const CHASSIS_HALF_M: [f32; 3] = [0.15, 0.07, 0.03];
+/// Centre of the chassis box relative to the axle midpoint, m: behind the axle so the
+/// caster carries a share of the weight.
+const CHASSIS_CENTER_M: [f32; 3] = [-0.05, 0.0, 0.04];
+/// Caster position relative to the axle midpoint (x), and its radius, m.
+const CASTER_X_M: f32 = -0.17;
+const CASTER_RADIUS_M: f32 = 0.015;
+/// Wheel motor: velocity gain (acceleration-based motor, 1/s) and torque limit (N·m).
+const MOTOR_GAIN: f32 = 1000.0;
+const MOTOR_MAX_TORQUE_NM: f32 = 3.0;
+
+/// Left and right, in this order everywhere.
+pub(crate) const LEFT: usize = 0;
+/// The right wheel's index.
+pub(crate) const RIGHT: usize = 1;
+
+/// Handles of the robot's bodies in the world.
+#[derive(Debug, Clone)]
+pub(crate) struct Robot {
+    chassis: RigidBodyHandle,
+    wheels: [RigidBodyHandle; 2],
+    wheel_colliders: [ColliderHandle; 2],
+    joints: [ImpulseJointHandle; 2],
+    wheel_friction: [f32; 2],
+    chassis_from_base: Isometry3<f64>,
+}
+
+/// What the physics says about the robot after a step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct RobotState {
+    /// `world_from_base`.
+    pub(crate) world_from_base: Isometry3<f64>,
+    /// Linear velocity of the chassis' centre of mass (world), m/s.
+    pub(crate) linvel_mps: Vector3<f64>,
+    /// Angular velocity of the chassis (world), rad/s.
+    pub(crate) angvel_rps: Vector3<f64>,
+    /// Each wheel's rotation relative to the chassis about the axle (wrapped to ±π).
+    pub(crate) wheel_angles_rad: [f64; 2],
+}
+
+impl Robot {
+    /// Builds the robot with its base at `world_from_base` (on the floor).
+    pub(crate) fn build(
+        physics: &mut PhysicsWorld,
+        drive: &DiffDrive,
+        world_from_base: &Isometry3<f64>,
+    ) -> Self {
+        let r = drive.wheel_radius_m;
+        let chassis_from_base =
+            Isometry3::from_parts(Translation3::new(0.0, 0.0, -r), Default::default());
+        let world_from_chassis = world_from_base * chassis_from_base.inverse();
+        let r32 = r as f32;
+        let d32 = drive.half_track_m as f32;
+
+        let chassis = physics.bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .pose(pose_to_physics(&world_from_chassis))
+                .can_sleep(false),
+        );
+        let [hx, hy, hz] = CHASSIS_HALF_M;
+        let [cx, cy, cz] = CHASSIS_CENTER_M;
+        physics.colliders.insert_with_parent(
+            ColliderBuilder::cuboid(hx, hy, hz)
+                .translation(Vector::new(cx, cy, cz))
+                .mass(CHASSIS_MASS_KG)
+                .friction(0.5),
+            chassis,
+            &mut physics.bodies,
+        );
+        // Caster: touches the floor when the chassis is level (centre at caster height).
+        physics.colliders.insert_with_parent(
+            ColliderBuilder::ball(CASTER_RADIUS_M)
+                .translation(Vector::new(CASTER_X_M, 0.0, CASTER_RADIUS_M - r32))
+                .mass(0.05)
+                .friction(0.0)
+                .friction_combine_rule(CoefficientCombineRule::Min),
+            chassis,
+            &mut physics.bodies,
+        );
+
+        let mut wheels = [RigidBodyHandle::invalid(); 2];
+        let mut wheel_colliders = [ColliderHandle::invalid(); 2];
+        let mut joints = [ImpulseJointHandle::invalid(); 2];
+        for (i, side) in [(LEFT, 1.0_f32), (RIGHT, -1.0_f32)] {
+            let anchor = Vector::new(0.0, side * d32, 0.0);
+            let world_from_wheel = world_from_chassis
+                * Translation3::new(0.0, f64::from(side) * drive.half_track_m, 0.0);
+            wheels[i] = physics.bodies.insert(
+                RigidBodyBuilder::dynamic()
+                    .pose(pose_to_physics(&world_from_wheel))
+                    .can_sleep(false),
+            );
+            wheel_colliders[i] = physics.colliders.insert_with_parent(
+                ColliderBuilder::ball(r32)
+                    .mass(WHEEL_MASS_KG)
+                    .friction(0.8)
+                    .friction_combine_rule(CoefficientCombineRule::Min),
+                wheels[i],
+                &mut physics.bodies,
+            );
+            let joint = RevoluteJointBuilder::new(Vector::Y)
+                .local_anchor1(anchor)
+                .local_anchor2(Vector::ZERO)
+                .contacts_enabled(false)
+                .motor_velocity(0.0, MOTOR_GAIN)
+                .motor_max_force(MOTOR_MAX_TORQUE_NM);
+            joints[i] = physics
+                .impulse_joints
+                .insert(chassis, wheels[i], joint, true);
+        }
+        Self {
+            chassis,
+            wheels,
+            wheel_colliders,
+            joints,
+            wheel_friction: [0.8; 2],
+            chassis_from_base,
+        }
+    }
+
+    /// The robot's state now.
+    pub(crate) fn state(&self, physics: &PhysicsWorld) -> Option<RobotState> {
+        let chassis = physics.bodies.get(self.chassis)?;
+        let world_from_chassis = pose_from_physics(chassis.position());
+        let mut wheel_angles_rad = [0.0; 2];
+        for i in [LEFT, RIGHT] {
+            let wheel = physics.bodies.get(self.wheels[i])?;
+            // The wheel's rotation relative to the chassis is about the chassis' y axis.
+            let rel = rotation_from_physics(chassis.rotation().inverse() * *wheel.rotation());
+            let q = rel.quaternion();
+            wheel_angles_rad[i] = 2.0 * q.j.atan2(q.w);
+        }
+        Some(RobotState {
+            world_from_base: world_from_chassis * self.chassis_from_base,
+            linvel_mps: vector_from_physics(chassis.linvel()),
+            angvel_rps: vector_from_physics(chassis.angvel()),
+            wheel_angles_rad,
+        })
+    }
+
+    /// Height of each wheel's centre, world z, m (after settling: the rolling radius
+    /// above a level floor).
+    pub(crate) fn wheel_heights_m(&self, physics: &PhysicsWorld) -> [f64; 2] {
+        [LEFT, RIGHT].map(|i| {
+            physics
+                .bodies
+                .get(self.wheels[i])
+                .map_or(f64::NAN, |w| f64::from(w.translation().z))
+        })
+    }
+
+    /// Puts the base frame `height_m` below the axle (the measured rolling radius, so
+    /// the base origin sits on the floor).
+    pub(crate) fn set_axle_height(&mut self, height_m: f64) {
+        self.chassis_from_base =
+            Isometry3::from_parts(Translation3::new(0.0, 0.0, -height_m), Default::default());
+    }
+
+    /// Sets the wheels' motor targets (rad/s about the axle, positive forward).
+    pub(crate) fn set_wheel_rates(&self, physics: &mut PhysicsWorld, rates_rps: [f64; 2]) {
+        for i in [LEFT, RIGHT] {
+            if let Some(joint) = physics.impulse_joints.get_mut(self.joints[i], true) {
+                joint
+                    .data
+                    .set_motor_velocity(JointAxis::AngX, rates_rps[i] as f32, MOTOR_GAIN);
+            }
+        }
+    }
+
+    /// Where each wheel touches the floor (below its centre), world (x, y), m.
+    pub(crate) fn wheel_contacts_xy(&self, physics: &PhysicsWorld) -> [[f64; 2]; 2] {
+        let mut xy = [[0.0; 2]; 2];
+        for i in [LEFT, RIGHT] {
+            if let Some(wheel) = physics.bodies.get(self.wheels[i]) {
+                let t = wheel.translation();
+                xy[i] = [f64::from(t.x), f64::from(t.y)];
+            }
+        }
+        xy
+    }
+
+    /// Sets each wheel's friction (the lower of wheel and floor wins); touches the
+    /// collider only when the value changes.
+    pub(crate) fn set_wheel_friction(&mut self, physics: &mut PhysicsWorld, friction: [f64; 2]) {
+        for i in [LEFT, RIGHT] {
+            let f = friction[i] as f32;
+            if f != self.wheel_friction[i]
+                && let Some(collider) = physics.colliders.get_mut(self.wheel_colliders[i])
+            {
+                collider.set_friction(f);
+                self.wheel_friction[i] = f;
+            }
+        }
+    }
+}
