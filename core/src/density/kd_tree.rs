@@ -10,7 +10,7 @@ pub(crate) fn squared_distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     dx * dx + dy * dy + dz * dz
 }
 
-const LEAF_SIZE: usize = 12;
+const LEAF_SIZE: usize = 20;
 
 #[derive(Debug, Clone, Copy)]
 enum Node {
@@ -27,12 +27,13 @@ enum Node {
 }
 
 /// A kd-tree over points in 3D, split at the median of the widest axis, with buckets of
-/// a dozen points at the leaves. Points must be finite.
+/// up to 20 points at the leaves. Points must be finite.
 ///
 /// Pruning is exact in floating point: a subtree is skipped only when the squared
-/// distance to its splitting plane is at least the best found, and every point behind
-/// the plane is at least that far in the same arithmetic, so the minimum found is the
-/// minimum a brute-force scan computes.
+/// distance to its cell (per-axis offsets to the splitting planes, squared and summed
+/// in the order of the point distance) is at least the best found; every point in the
+/// cell is at least that far in the same arithmetic (rounding is monotonic), so the
+/// minimum found is the minimum a brute-force scan computes.
 ///
 /// ```
 /// use scantwin_core::density::KdTree;
@@ -114,19 +115,27 @@ impl KdTree {
             return None;
         }
         let mut best = (usize::MAX, f64::INFINITY);
-        self.search(0, &self.points[slot], slot, &mut best);
+        self.search(0, &self.points[slot], slot, [0.0; 3], &mut best);
         (best.0 != usize::MAX).then_some(best)
     }
 
-    fn search(&self, node: usize, query: &[f64; 3], skip: usize, best: &mut (usize, f64)) {
+    /// Searches the subtree `node`, whose cell lies at least `offset` (per axis) from
+    /// the query. The bound `offset·offset` is summed in the order of
+    /// [`squared_distance`], so it never exceeds the squared distance of a point in the
+    /// cell as computed there: pruning is exact.
+    fn search(
+        &self,
+        node: usize,
+        query: &[f64; 3],
+        skip: usize,
+        offset: [f64; 3],
+        best: &mut (usize, f64),
+    ) {
         match self.nodes[node] {
             Node::Leaf { start, end } => {
                 for slot in start as usize..end as usize {
-                    if slot == skip {
-                        continue;
-                    }
                     let d2 = squared_distance(query, &self.points[slot]);
-                    if d2 < best.1 {
+                    if d2 < best.1 && slot != skip {
                         *best = (slot, d2);
                     }
                 }
@@ -137,15 +146,21 @@ impl KdTree {
                 left,
                 right,
             } => {
-                let diff = query[axis as usize] - value;
+                let axis = axis as usize;
+                let diff = query[axis] - value;
                 let (near, far) = if diff < 0.0 {
                     (left, right)
                 } else {
                     (right, left)
                 };
-                self.search(near as usize, query, skip, best);
-                if diff * diff < best.1 {
-                    self.search(far as usize, query, skip, best);
+                self.search(near as usize, query, skip, offset, best);
+                let mut far_offset = offset;
+                far_offset[axis] = diff;
+                let bound = far_offset[0] * far_offset[0]
+                    + far_offset[1] * far_offset[1]
+                    + far_offset[2] * far_offset[2];
+                if bound < best.1 {
+                    self.search(far as usize, query, skip, far_offset, best);
                 }
             }
         }
