@@ -1,4 +1,5 @@
-//! The extended Kalman filter over `(X, Y, θ, ω, b, o)`; see [`super::motion_model`].
+//! The extended Kalman filter over `(X, Y, θ, ω, b, o)`; the prediction model is in
+//! `motion_model.rs`.
 
 use std::collections::VecDeque;
 
@@ -39,7 +40,10 @@ struct ImuReading {
 ///   [`EkfConfig::start_pose`]. An IMU sample waits for the wheel reading after it; the
 ///   wheel increment is then split at the sample's stamp (constant wheel speeds within
 ///   the interval), so each update is applied at its own instant.
-/// * **Prediction** (paper Eqs. 5–6 with the exact arc): [`super::motion_model`].
+/// * **Prediction** (paper Eqs. 5–6 with the exact arc): [`super::predict_mean`], with
+///   `P' = F P Fᵀ + G Σᵤ Gᵀ + Q` ([`super::prediction_jacobians`]); each wheel's
+///   distance Δ has variance `f²·|Δ|·1 m` ([`EkfConfig`]), and `Q` holds the random walks
+///   of b and o.
 /// * **Updates** on the *predicted* state (DESIGN.md erratum of Eq. 9):
 ///   `x = x⁻ + K (z − h(x⁻))`, `K = P⁻Hᵀ(HP⁻Hᵀ + R)⁻¹`, `P = (I − KH)P⁻(I − KH)ᵀ + KRKᵀ`
 ///   (Joseph form of Eq. 10). IMU yaw: `h(x) = θ + o`, the innovation wrapped to

@@ -66,7 +66,16 @@ impl WheelIncrement {
     }
 }
 
-/// The predicted state `f(x, u)` (module docs). The pose part is bit-identical to
+/// The predicted state `f(x, u)` for `x = (X, Y, θ, ω, b, o)` and wheel distances
+/// `u = (Δl, Δr)` over `Δt`:
+///
+/// ```text
+/// Δs = (Δl + Δr)/2,  Δθ = (Δr − Δl)/(2d)
+/// X' = X + Δs·sinc(Δθ/2)·cos(θ + Δθ/2),  Y' = Y + Δs·sinc(Δθ/2)·sin(θ + Δθ/2)
+/// θ' = θ + Δθ,  ω' = Δθ/Δt,  b' = b,  o' = o
+/// ```
+///
+/// The pose part is bit-identical to
 /// [`integrate_arc`] with `(Δs, Δθ, 1)`, so the filter without updates reproduces
 /// [`crate::odometry::WheelOdometry`] exactly.
 pub fn predict_mean(
