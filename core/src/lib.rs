@@ -21,6 +21,7 @@
 //! messages; clouds ([`cloud_io`]) are binary PLY. Nothing here touches physics,
 //! serial ports, a viewer or a clock: time is passed in as `stamp_ns`.
 
+pub mod assemble;
 pub mod calibrate;
 pub mod cloud_io;
 pub mod collate;

@@ -1,0 +1,252 @@
+//! The streaming pipeline of `scantwin map`: messages in, world points out.
+
+use std::collections::VecDeque;
+
+use serde::Serialize;
+
+use super::{Assembler, AssemblerStats, CloudError, CloudErrorAccumulator, CloudPoint, PoseMode};
+use crate::collate::{Collator, CollatorStats};
+use crate::ekf::{Ekf, EkfConfig, EkfStats};
+use crate::frames::LidarMount;
+use crate::robot::RobotDescription;
+use crate::sensor::Message;
+use crate::trajectory::{StampedPose, Trajectory, TrajectoryError, trajectory_error};
+use crate::truth::{BeamHits, TruthPose};
+
+/// Settings of [`Mapper`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MapperConfig {
+    /// The collator's reorder window, ns.
+    pub reorder_window_ns: i64,
+    /// The estimator (EKF or odometry only).
+    pub ekf: EkfConfig,
+    /// Per-beam (deskewed) or per-scan poses.
+    pub pose_mode: PoseMode,
+    /// The mount: the robot's nominal one or a calibrated one.
+    pub mount: LidarMount,
+    /// Keep the estimated and true poses to score the trajectory at the end (memory
+    /// grows with the drive: ~150 poses a second).
+    pub keep_trajectory: bool,
+    /// Score every point against `/truth/hits` when the recording has them.
+    pub score_cloud: bool,
+}
+
+impl MapperConfig {
+    /// The EKF with `robot`'s figures, its nominal mount, per-beam poses, a 200 ms
+    /// reorder window, scoring on.
+    pub fn from_robot(robot: &RobotDescription) -> Self {
+        Self {
+            reorder_window_ns: 200_000_000,
+            ekf: EkfConfig::from_robot(robot),
+            pose_mode: PoseMode::PerBeam,
+            mount: robot.lidar_mount,
+            keep_trajectory: true,
+            score_cloud: true,
+        }
+    }
+}
+
+/// What a mapping run did and, with truth, how good it was.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MapReport {
+    /// The collator's counts (late drops per topic).
+    pub collator: CollatorStats,
+    /// The estimator's counts (gated, non-finite, backwards per sensor).
+    pub ekf: EkfStats,
+    /// The assembler's counts.
+    pub assembler: AssemblerStats,
+    /// Poses the trajectory store rejected as out of order.
+    pub trajectory_rejected: u64,
+    /// The estimated trajectory against `/truth/pose`, when kept and present.
+    pub trajectory_error: Option<TrajectoryError>,
+    /// The cloud against `/truth/hits`, when scored and present.
+    pub cloud_error: Option<CloudError>,
+}
+
+/// Recording → collator → estimator → trajectory → assembler → points.
+///
+/// Push the messages of a recording in the order they are stored; each point goes to
+/// the sink as soon as the trajectory covers its beam, so a recording streams to a PLY
+/// without the cloud in memory. Memory stays bounded by the reorder window and the
+/// scans waiting for poses (plus the kept trajectory, see
+/// [`MapperConfig::keep_trajectory`]).
+#[derive(Debug)]
+pub struct Mapper {
+    config: MapperConfig,
+    collator: Collator,
+    ekf: Ekf,
+    trajectory: Trajectory,
+    assembler: Assembler,
+    scan_stamps: VecDeque<(u64, i64)>,
+    hits: VecDeque<BeamHits>,
+    current_hits: Option<(u64, Option<BeamHits>)>,
+    cloud_error: CloudErrorAccumulator,
+    estimated: Vec<StampedPose>,
+    truth: Vec<TruthPose>,
+}
+
+impl Mapper {
+    /// A mapper for `robot` with `config`.
+    pub fn new(robot: &RobotDescription, config: MapperConfig) -> Self {
+        Self {
+            config,
+            collator: Collator::new(config.reorder_window_ns),
+            ekf: Ekf::new(robot, config.ekf),
+            trajectory: Trajectory::new(),
+            assembler: Assembler::new(config.mount, config.pose_mode),
+            scan_stamps: VecDeque::new(),
+            hits: VecDeque::new(),
+            current_hits: None,
+            cloud_error: CloudErrorAccumulator::new(),
+            estimated: Vec::new(),
+            truth: Vec::new(),
+        }
+    }
+
+    /// The trajectory window held now.
+    pub fn trajectory(&self) -> &Trajectory {
+        &self.trajectory
+    }
+
+    /// Every estimated pose so far (empty unless [`MapperConfig::keep_trajectory`]).
+    pub fn estimated_poses(&self) -> &[StampedPose] {
+        &self.estimated
+    }
+
+    /// Takes one message of the recording; points it completes go to `sink`.
+    pub fn push(&mut self, message: Message, sink: &mut impl FnMut(CloudPoint)) {
+        let released: Vec<Message> = self.collator.push(message).collect();
+        for message in released {
+            self.process(message);
+        }
+        self.assemble(sink, false);
+    }
+
+    /// Ends the recording: flushes every stage and returns the report.
+    pub fn finish(&mut self, sink: &mut impl FnMut(CloudPoint)) -> MapReport {
+        let released: Vec<Message> = self.collator.flush().collect();
+        for message in released {
+            self.process(message);
+        }
+        self.ekf.finish();
+        self.take_poses();
+        self.assemble(sink, true);
+        let trajectory_error = if self.config.keep_trajectory {
+            trajectory_error(&self.estimated, &self.truth)
+        } else {
+            None
+        };
+        MapReport {
+            collator: *self.collator.stats(),
+            ekf: *self.ekf.stats(),
+            assembler: *self.assembler.stats(),
+            trajectory_rejected: self.trajectory.rejected(),
+            trajectory_error,
+            cloud_error: self.cloud_error.summary(),
+        }
+    }
+
+    fn process(&mut self, message: Message) {
+        match message {
+            Message::Scan(scan) => {
+                let stamp_ns = scan.stamp_ns;
+                let index = self.assembler.push_scan(scan);
+                if self.config.score_cloud {
+                    self.scan_stamps.push_back((index, stamp_ns));
+                }
+            }
+            Message::Wheels(_) | Message::Imu(_) => {
+                self.ekf.push(&message);
+                self.take_poses();
+            }
+            Message::TruthPose(truth) => {
+                if self.config.keep_trajectory {
+                    self.truth.push(truth);
+                }
+            }
+            Message::TruthHits(hits) => {
+                if self.config.score_cloud {
+                    self.hits.push_back(hits);
+                }
+            }
+        }
+    }
+
+    fn take_poses(&mut self) {
+        for pose in self.ekf.poses() {
+            if self.trajectory.push(pose) && self.config.keep_trajectory {
+                match self.estimated.last_mut() {
+                    Some(last) if last.stamp_ns == pose.stamp_ns => *last = pose,
+                    _ => self.estimated.push(pose),
+                }
+            }
+        }
+    }
+
+    fn assemble(&mut self, sink: &mut impl FnMut(CloudPoint), at_end: bool) {
+        let Self {
+            config,
+            trajectory,
+            assembler,
+            scan_stamps,
+            hits,
+            current_hits,
+            cloud_error,
+            ..
+        } = self;
+        let mut scored_sink = |point: CloudPoint| {
+            if config.score_cloud {
+                let hits_of_scan = scan_hits(point.scan_index, scan_stamps, hits, current_hits);
+                match hits_of_scan {
+                    Some(h) => cloud_error.add_with_hits(&point, h),
+                    None => cloud_error.add_without_truth(),
+                }
+            }
+            sink(point);
+        };
+        if at_end {
+            assembler.finish(trajectory, &mut scored_sink);
+        } else {
+            assembler.poll(trajectory, &mut scored_sink);
+        }
+        if let Some(keep_from_ns) = assembler.oldest_needed_ns().or(trajectory.end_stamp_ns()) {
+            trajectory.forget_before(keep_from_ns);
+        }
+    }
+}
+
+/// The truth hits of scan `scan_index`: scans are assembled in order, so the queues
+/// advance monotonically.
+fn scan_hits<'a>(
+    scan_index: u64,
+    scan_stamps: &mut VecDeque<(u64, i64)>,
+    hits: &mut VecDeque<BeamHits>,
+    current: &'a mut Option<(u64, Option<BeamHits>)>,
+) -> Option<&'a BeamHits> {
+    if current
+        .as_ref()
+        .is_none_or(|(index, _)| *index != scan_index)
+    {
+        while scan_stamps
+            .front()
+            .is_some_and(|(index, _)| *index < scan_index)
+        {
+            scan_stamps.pop_front();
+        }
+        let stamp_ns = scan_stamps
+            .front()
+            .filter(|(index, _)| *index == scan_index)
+            .map(|(_, stamp)| *stamp);
+        let found = stamp_ns.and_then(|stamp_ns| {
+            while hits.front().is_some_and(|h| h.stamp_ns < stamp_ns) {
+                hits.pop_front();
+            }
+            hits.front()
+                .is_some_and(|h| h.stamp_ns == stamp_ns)
+                .then(|| hits.pop_front())
+                .flatten()
+        });
+        *current = Some((scan_index, found));
+    }
+    current.as_ref().and_then(|(_, h)| h.as_ref())
+}
