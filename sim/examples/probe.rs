@@ -20,6 +20,10 @@ fn main() {
     if !noise {
         config = config.without_noise();
     }
+    if std::env::var("BENCH").is_ok() {
+        println!("{:#?}", scantwin_sim::bench(&scene, 500_000, 20.0).unwrap());
+        return;
+    }
     let t0 = std::time::Instant::now();
     let mut sim = Simulation::new(&scene, &config).unwrap();
     let mut out = Vec::new();
@@ -30,6 +34,16 @@ fn main() {
             n += 1;
             if let scantwin_core::sensor::Message::TruthPose(p) = m {
                 max_dev = max_dev.max(p.world_from_base.translation.z.abs());
+                if std::env::var("TRACE").is_ok() && p.stamp_ns % 1_000_000_000 < 4_000_000 {
+                    let t = p.world_from_base.translation;
+                    println!(
+                        "t {:.2} x {:.4} y {:.5} yaw {:.5}",
+                        p.stamp_ns as f64 * 1e-9,
+                        t.x,
+                        t.y,
+                        p.world_from_base.rotation.euler_angles().2
+                    );
+                }
             }
         }
     }

@@ -72,11 +72,6 @@ impl Controller {
         self.odometry.pose()
     }
 
-    /// The current command `(v, ω)`.
-    pub(crate) fn command(&self) -> (f64, f64) {
-        self.command
-    }
-
     /// Takes the robot's own encoder reading and returns the new command `(v, ω)`.
     pub(crate) fn update(&mut self, wheels: &WheelState) -> (f64, f64) {
         let before = self.odometry.pose().yaw_rad;

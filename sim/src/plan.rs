@@ -46,16 +46,6 @@ pub(crate) enum Leg {
 }
 
 impl Leg {
-    /// Where the leg starts.
-    pub(crate) fn start(&self) -> PlanPose {
-        match *self {
-            Leg::Line { start, .. }
-            | Leg::Rotate { start, .. }
-            | Leg::Arc { start, .. }
-            | Leg::Hold { start, .. } => start,
-        }
-    }
-
     /// Where the leg is planned to end.
     pub(crate) fn end(&self) -> PlanPose {
         match *self {
@@ -292,8 +282,6 @@ mod tests {
         assert!((end.x_m - 1.0).abs() < 1e-12, "{end:?}");
         assert!((end.y_m - 1.0).abs() < 1e-12, "{end:?}");
         assert!((end.yaw_rad - PI).abs() < 1e-12);
-        assert_eq!(legs[1].start().yaw_rad, 0.0);
-        assert!((legs[2].start().yaw_rad - FRAC_PI_2).abs() < 1e-15);
     }
 
     #[test]

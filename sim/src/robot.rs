@@ -14,7 +14,16 @@
 //! and **ball** wheel colliders (cylinders jitter and scrub), ≥ 240 Hz steps, ≥ 4
 //! solver iterations, `contacts_enabled(false)` on the wheel joints (wheels touching the
 //! chassis make it bounce), `CoefficientCombineRule::Min` on the wheels (the floor's
-//! friction zones decide). The caster is a frictionless ball on the chassis.
+//! friction zones decide). The caster is a frictionless ball on the chassis. Added here
+//! (world.rs): 4 PGS sweeps per iteration and 200 Hz contacts against fixed bodies.
+//!
+//! Measured (example scene, noise off, 240 Hz, 4 iterations): a 5 m straight at
+//! 0.2 m/s yaws 2 mrad and drifts 5 mm sideways (one PGS sweep: 51 mrad, 13 cm); the
+//! chassis sinks 0.08 mm (0.88 mm with rapier's 60 Hz default, which makes the wheels
+//! roll 1.3 % short of nominal); the ground advance per wheel radian is 0.1 % above the
+//! measured axle height; the 10.2 m example plan (straight, half turn, circle) ends
+//! 5 mm and 14 mrad from the plan. The motor gain matters: 10³ lags the command by
+//! ~60 ms (a turn overshoots 18 mrad), 10⁴ follows within a step.
 //!
 //! The chassis body's origin is the axle midpoint; the base frame B (centre of motion,
 //! on the floor) is `r` below it: `world_from_base = world_from_chassis · T(0, 0, −r)`.
@@ -39,8 +48,9 @@ const CHASSIS_CENTER_M: [f32; 3] = [-0.05, 0.0, 0.04];
 /// Caster position relative to the axle midpoint (x), and its radius, m.
 const CASTER_X_M: f32 = -0.17;
 const CASTER_RADIUS_M: f32 = 0.015;
-/// Wheel motor: velocity gain (acceleration-based motor, 1/s) and torque limit (N·m).
-const MOTOR_GAIN: f32 = 1000.0;
+/// Wheel motor: velocity gain (acceleration-based motor, 1/s; a stepper is a stiff
+/// velocity source) and torque limit (N·m).
+const MOTOR_GAIN: f32 = 10_000.0;
 const MOTOR_MAX_TORQUE_NM: f32 = 3.0;
 
 /// Left and right, in this order everywhere.

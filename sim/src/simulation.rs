@@ -74,6 +74,7 @@ pub struct Simulation {
     plan_done_ns: Option<i64>,
     end_ns: Option<i64>,
     max_ns: i64,
+    expected_s: f64,
     path_length_m: f64,
     last_encoder: Option<WheelState>,
     imu_buffer: Vec<ImuSample>,
@@ -193,6 +194,7 @@ impl Simulation {
             plan_done_ns: None,
             end_ns,
             max_ns,
+            expected_s: config.duration_s.unwrap_or(nominal_s + config.tail_s),
             path_length_m: 0.0,
             last_encoder: None,
             imu_buffer: Vec::new(),
@@ -282,14 +284,20 @@ impl Simulation {
         Ok(true)
     }
 
-    /// What this run injected and what its scene is (duration: simulated so far).
+    /// What this run injected and what its scene is. `duration_s` is the simulated time
+    /// once the run is over; before, the expected length (`config.duration_s`, else the
+    /// plan's nominal time at the controller's limits plus the tail).
     pub fn truth(&self) -> SimulationTruth {
         SimulationTruth {
             scene: self.scene_name.clone(),
             seed: self.config.seed,
             mount: self.config.mount_error,
             slip_fraction: self.config.slip_fraction,
-            duration_s: self.time_s(),
+            duration_s: if self.finished {
+                self.time_s()
+            } else {
+                self.expected_s
+            },
             planes: self.truth_planes.clone(),
             dimensions: self.truth_dimensions.clone(),
         }

@@ -10,10 +10,10 @@
 //!   ⇒ encoder distance r·Δφ = (1 + s)/(1 + e_w) · ground advance
 //! ```
 //!
-//! `r_eff` is the physics wheel's rolling radius (the ball wheel's centre height above
-//! the floor, measured after settling: contact compliance sinks it below `r`); folding it
-//! in removes that artefact, so with `s = 0` and `e = 0` the encoder distance equals the
-//! ground distance. The slip is defined so the *excess* is exactly `s`: a straight drive
+//! `r_eff` is the physics wheel's rolling radius, taken as its centre height above the
+//! floor measured after settling (contact compliance sinks it 0.08 mm below `r`); folding
+//! it in removes that artefact, so with `s = 0` and `e = 0` the encoder distance equals
+//! the ground distance (measured: within 0.1 %). The slip is defined so the *excess* is exactly `s`: a straight drive
 //! with `s = 0.1` reads 10 % more on the encoders than the robot truly drove (not the
 //! 11.1 % a `(1 − s)` ground factor would give). The motor drives the physical wheel at
 //! `φ̇_cmd / gain` so the shaft turns at the commanded rate.

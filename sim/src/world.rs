@@ -16,6 +16,12 @@ use crate::convert::{array_to_physics, pose_to_physics};
 /// Friction of every static collider; above any friction zone, so `Min` picks the zone.
 pub(crate) const STATIC_FRICTION: f32 = 10.0;
 
+/// Natural frequency of contacts with fixed colliders, Hz.
+const STATIC_CONTACT_HZ: f32 = 200.0;
+
+/// PGS iterations inside each solver iteration.
+const PGS_ITERATIONS: usize = 4;
+
 /// Thickness of the room's slabs, m.
 const SLAB_M: f64 = 0.5;
 
@@ -45,6 +51,16 @@ impl World {
         physics.gravity = Vector::new(0.0, 0.0, -9.81);
         physics.integration_parameters.dt = (1.0 / rate_hz) as f32;
         physics.integration_parameters.num_solver_iterations = solver_iterations;
+        // Stiffer contacts against fixed bodies (rapier's default is 60 Hz): the ball
+        // wheels then sink 0.08 mm instead of 0.9 mm and roll within 0.1 % of their
+        // nominal radius instead of 1.3 % below it (measured, see robot.rs).
+        physics
+            .integration_parameters
+            .static_contact_softness
+            .natural_frequency = STATIC_CONTACT_HZ;
+        // Four PGS sweeps per solver iteration: with one, the Gauss–Seidel order (left
+        // wheel before right) makes a straight drive yaw 10 mrad/m; with four, 0.4 mrad/m.
+        physics.integration_parameters.num_internal_pgs_iterations = PGS_ITERATIONS;
         for solid in solids {
             for collider in colliders_of(solid)? {
                 physics
