@@ -32,23 +32,76 @@ pub struct BenchReport {
     pub simulated_s: f64,
 }
 
-/// Measures ray throughput with `rays` push-broom rays per scene and the real-time
-/// factor over `sim_seconds` of `scene` (default config, noise on).
+/// A lidar scene with a push-broom ray generator, for throughput measurements.
+#[derive(Debug)]
+pub struct RayBench {
+    scene: LidarScene,
+    origin: Vector3<f64>,
+    triangles: usize,
+}
+
+impl RayBench {
+    /// The lidar's view of `scene`, rays starting 0.3 m above the robot's start.
+    pub fn of_scene(scene: &Scene) -> Result<Self, SimError> {
+        let start = &scene.robot.start;
+        Ok(Self {
+            scene: LidarScene::new(&scene.solids())?,
+            origin: Vector3::new(start.x_m, start.y_m, scene.room.min_m[2] + 0.3),
+            triangles: 0,
+        })
+    }
+
+    /// A 10 × 6 × 3 m room (one cuboid) holding a UV-sphere mesh of at least
+    /// `triangles` triangles (radius 1 m); the fans sweep past it at y = −1.8 m.
+    pub fn sphere_room(triangles: usize) -> Result<Self, SimError> {
+        let (room, sphere) = sphere_room(triangles);
+        let triangles = match &sphere.shape {
+            Shape::TriMesh { triangles, .. } => triangles.len(),
+            _ => 0,
+        };
+        Ok(Self {
+            scene: LidarScene::new(&[room, sphere])?,
+            origin: Vector3::new(-2.0, -1.8, 0.3),
+            triangles,
+        })
+    }
+
+    /// Triangles in the scene's meshes.
+    pub fn triangles(&self) -> usize {
+        self.triangles
+    }
+
+    /// Casts `rays` push-broom rays (fans of 714 beams in the lidar's vertical plane,
+    /// origins advancing 0.2 m/s × 1/7 s per fan along +x, wrapping every 4 m) and
+    /// returns how many hit.
+    pub fn cast_push_broom(&self, rays: usize) -> usize {
+        let beams = 714;
+        let mut hits = 0;
+        for k in 0..rays {
+            let fan = k / beams;
+            let angle = -PI + TAU * (k % beams) as f64 / beams as f64;
+            let o = self.origin + Vector3::new((0.2 / 7.0 * fan as f64) % 4.0, 0.0, 0.0);
+            let dir = Vector3::new(0.0, angle.cos(), angle.sin());
+            hits += usize::from(self.scene.cast(&o, &dir, 10.0).is_some());
+        }
+        hits
+    }
+
+    /// Rays per wall second over `rays` rays.
+    pub fn rays_per_s(&self, rays: usize) -> f64 {
+        let wall = clock();
+        std::hint::black_box(self.cast_push_broom(rays));
+        rays as f64 / seconds(wall.elapsed())
+    }
+}
+
+/// Measures ray throughput with `rays` push-broom rays in `scene` and in the 200k-
+/// triangle sphere room, and the real-time factor of `sim_seconds` of `scene` (default
+/// config, noise on), on the calling thread.
 pub fn bench(scene: &Scene, rays: usize, sim_seconds: f64) -> Result<BenchReport, SimError> {
-    let solids = scene.solids();
-    let lidar = LidarScene::new(&solids)?;
-    let start = &scene.robot.start;
-    let origin = Vector3::new(start.x_m, start.y_m, scene.room.min_m[2] + 0.3);
-    let scene_rays_per_s = rays_per_second(&lidar, origin, rays);
-
-    let (room, sphere) = sphere_room(200_000);
-    let mesh_triangles = match &sphere.shape {
-        Shape::TriMesh { triangles, .. } => triangles.len(),
-        _ => 0,
-    };
-    let mesh_scene = LidarScene::new(&[room, sphere])?;
-    let mesh_rays_per_s = rays_per_second(&mesh_scene, Vector3::new(-2.0, -1.8, 0.3), rays);
-
+    let scene_rays_per_s = RayBench::of_scene(scene)?.rays_per_s(rays);
+    let mesh = RayBench::sphere_room(200_000)?;
+    let mesh_rays_per_s = mesh.rays_per_s(rays);
     let config = SimConfig {
         duration_s: Some(sim_seconds),
         ..SimConfig::default()
@@ -63,34 +116,16 @@ pub fn bench(scene: &Scene, rays: usize, sim_seconds: f64) -> Result<BenchReport
     Ok(BenchReport {
         scene: scene.name.clone(),
         scene_rays_per_s,
-        mesh_triangles,
+        mesh_triangles: mesh.triangles(),
         mesh_rays_per_s,
         real_time_factor: sim.time_s() / seconds(elapsed),
         simulated_s: sim.time_s(),
     })
 }
 
-/// Casts `rays` push-broom rays: fans of 714 beams about +x, origins moving along +x
-/// by 0.2 m/s × 1/7 s per fan from `origin`. Returns rays per wall second.
-pub(crate) fn rays_per_second(scene: &LidarScene, origin: Vector3<f64>, rays: usize) -> f64 {
-    let beams = 714;
-    let wall = clock();
-    let mut hits = 0_usize;
-    for k in 0..rays {
-        let fan = k / beams;
-        let angle = -PI + TAU * (k % beams) as f64 / beams as f64;
-        let o = origin + Vector3::new(0.2 / 7.0 * fan as f64 % 4.0, 0.0, 0.0);
-        let dir = Vector3::new(0.0, angle.cos(), angle.sin());
-        hits += usize::from(scene.cast(&o, &dir, 10.0).is_some());
-    }
-    let elapsed = wall.elapsed();
-    std::hint::black_box(hits);
-    rays as f64 / seconds(elapsed)
-}
-
 /// A 10 × 6 × 3 m room and a sphere mesh of at least `triangles` triangles (radius 1 m,
-/// at (0, 0, 1.2)), for the mesh benchmark: the fans sweep past it at y = −1.8 m.
-pub(crate) fn sphere_room(triangles: usize) -> (Solid, Solid) {
+/// at (0, 0, 1.2)).
+fn sphere_room(triangles: usize) -> (Solid, Solid) {
     // A UV sphere with n rings and 2n segments has 4n(n − 1) triangles.
     let mut n = 4;
     while 4 * n * (n - 1) < triangles {

@@ -44,7 +44,7 @@ mod slip;
 mod summary;
 mod world;
 
-pub use bench::{BenchReport, bench};
+pub use bench::{BenchReport, RayBench, bench};
 pub use config::{ControllerConfig, EncoderNoise, ImuNoise, LidarNoise, SimConfig, SlipEvents};
 pub use error::SimError;
 pub use simulation::Simulation;
