@@ -343,3 +343,26 @@ fn imu_samples_wait_for_the_wheels_and_are_bounded() {
     assert_eq!(ekf.waiting_imu(), 0);
     assert_eq!(ekf.stats().imu.stale, 100);
 }
+
+#[test]
+fn roll_and_pitch_come_from_the_imu_when_asked() {
+    let robot = robot();
+    for flag in [false, true] {
+        let config = EkfConfig {
+            imu_roll_pitch: flag,
+            ..EkfConfig::from_robot(&robot)
+        };
+        let mut ekf = Ekf::new(&robot, config);
+        ekf.push_wheels(&wheels(0, 0.0, 0.0));
+        let mut tilted = imu(10 * MS, 0.3, 0.0);
+        tilted.orientation = UnitQuaternion::from_euler_angles(0.02, -0.03, 0.3);
+        ekf.push_imu(&tilted);
+        ekf.push_wheels(&wheels(20 * MS, 0.1, 0.1));
+        let last = drain(&mut ekf).last().unwrap().pose;
+        if flag {
+            assert!((last.roll_rad - 0.02).abs() < 1e-12 && (last.pitch_rad + 0.03).abs() < 1e-12);
+        } else {
+            assert_eq!((last.roll_rad, last.pitch_rad), (0.0, 0.0));
+        }
+    }
+}
