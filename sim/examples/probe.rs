@@ -20,6 +20,20 @@ fn main() {
     if !noise {
         config = config.without_noise();
     }
+    if let Ok(which) = std::env::var("RAYS") {
+        let bench = if which == "mesh" {
+            scantwin_sim::RayBench::sphere_room(200_000).unwrap()
+        } else {
+            scantwin_sim::RayBench::of_scene(&scene).unwrap()
+        };
+        let t = std::time::Instant::now();
+        let hits = bench.cast_push_broom(5_000_000);
+        println!(
+            "{hits} hits, {:.0} rays/s wall",
+            5e6 / t.elapsed().as_secs_f64()
+        );
+        return;
+    }
     if std::env::var("BENCH").is_ok() {
         println!("{:#?}", scantwin_sim::bench(&scene, 500_000, 20.0).unwrap());
         return;

@@ -9,7 +9,9 @@
 //! - linear acceleration: the specific force `Rᵀ(a − g)` (+9.81 on z at rest) with `a`
 //!   the chassis' velocity change over the physics step, + a per-run bias + white noise.
 //!
-//! Covariances are the nominal figures squared (what the estimator should assume).
+//! The orientation is world-referenced (yaw as in the scene, as if the HI219's heading
+//! had been aligned at the start). Covariances are the nominal figures squared (what the
+//! estimator should assume), also when the noise is switched off.
 
 use nalgebra::{UnitQuaternion, Vector3};
 use rand::Rng;

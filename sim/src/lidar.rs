@@ -175,11 +175,12 @@ impl Lidar {
             ranges_m: ranges,
             ..self.scan.clone()
         };
+        let stamp_ns = scan.stamp_ns;
+        out.push(Message::Scan(scan));
         out.push(Message::TruthHits(BeamHits {
-            stamp_ns: scan.stamp_ns,
+            stamp_ns,
             hits_m: hits,
         }));
-        out.push(Message::Scan(scan));
         self.scan.stamp_ns = next_stamp;
     }
 }
