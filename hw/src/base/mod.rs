@@ -4,11 +4,13 @@
 //! [`WheelState`]: scantwin_core::sensor::WheelState
 
 mod convert;
+mod emulator;
 mod error;
 mod message;
 mod protocol;
 
 pub use convert::{AUTO_STOP_INTERVAL_MS, BaseConfig, DEFAULT_BAUD, PID_RATE_HZ, WheelOdometer};
+pub use emulator::BaseEmulator;
 pub use error::Error;
 pub use message::{Command, Reply};
 pub use protocol::{

@@ -5,12 +5,14 @@
 
 mod convert;
 mod crc;
+mod emulator;
 mod error;
 mod frame;
 mod protocol;
 
 pub use convert::{EulerConvention, ImuConfig, STANDARD_GRAVITY_MPS2};
 pub use crc::{crc16_xmodem, frame_crc};
+pub use emulator::{DEFAULT_BAUD, ImuEmulator, imusol_frame};
 pub use error::Error;
 pub use frame::{
     EulerDeg, EulerSource, Frame, IMUSOL_LEN, Imusol, Item, MAX_PAYLOAD, Reading, TAG_ACC,

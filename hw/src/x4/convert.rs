@@ -93,6 +93,31 @@ impl Default for ScanConfig {
 }
 
 impl ScanConfig {
+    /// The geometry of core's `LidarScan` as the simulator makes it: the X4 turning
+    /// counter-clockwise seen from L's +x (its top toward L's −x), its 0° along L's −y
+    /// (θ = −π), on a grid of `round(sample_rate / scan_rate)` bins (714 for the X4 at
+    /// 7 Hz), with `spec`'s range limits and sample rate. With this configuration a
+    /// revolution decodes onto the simulator's beams one for one, and the emulator's
+    /// encoding is exactly invertible (within the wire's quantisation).
+    ///
+    /// ```
+    /// use scantwin_hw::x4::{AngleSense, ScanConfig};
+    /// let c = ScanConfig::for_lidar_spec(&Default::default());
+    /// assert_eq!((c.sense, c.bins_per_rev), (AngleSense::CounterClockwise, 714));
+    /// ```
+    pub fn for_lidar_spec(spec: &scantwin_core::robot::LidarSpec) -> Self {
+        let bins = (spec.sample_rate_hz / spec.scan_rate_hz).round().max(1.0) as usize;
+        Self {
+            sense: AngleSense::CounterClockwise,
+            zero_offset_rad: -std::f64::consts::PI,
+            bins_per_rev: bins,
+            range_min_m: spec.range_min_m as f32,
+            range_max_m: spec.range_max_m as f32,
+            sample_rate_hz: spec.sample_rate_hz,
+            ..Self::default()
+        }
+    }
+
     /// Scan angle θ in L of a device angle φ, rad.
     pub fn scan_angle_rad(&self, device_angle_deg: f64) -> f64 {
         self.zero_offset_rad + self.sense.sign() * device_angle_deg.to_radians()

@@ -57,6 +57,12 @@ pub enum Error {
         /// The type byte.
         kind: u8,
     },
+    /// A scan that has no X4 encoding (see `x4::encode_scan`).
+    #[error("cannot encode the scan: {reason}")]
+    Unencodable {
+        /// What is wrong.
+        reason: &'static str,
+    },
     /// A packet to encode has an invalid field.
     #[error("cannot build a scan packet: {reason}")]
     InvalidPacket {
@@ -80,7 +86,10 @@ impl StreamError for Error {
             Error::BadSampleCount { .. } | Error::BadReplyLength { .. } => counters.bad_length += 1,
             Error::BadCheckBit { .. } => counters.bad_check_bit += 1,
             Error::UnknownReplyType { .. } => counters.bad_content += 1,
-            Error::Junk { .. } | Error::Overflow { .. } | Error::InvalidPacket { .. } => {}
+            Error::Junk { .. }
+            | Error::Overflow { .. }
+            | Error::InvalidPacket { .. }
+            | Error::Unencodable { .. } => {}
         }
     }
 }

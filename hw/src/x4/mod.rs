@@ -4,6 +4,7 @@
 //! [`LidarScan`]: scantwin_core::sensor::LidarScan
 
 mod convert;
+mod emulator;
 mod error;
 mod packet;
 mod protocol;
@@ -11,6 +12,9 @@ mod reply;
 mod revolution;
 
 pub use convert::{AngleSense, ScanConfig};
+pub use emulator::{
+    EmulatorConfig, EmulatorCounters, EncodeConfig, TimedPacket, X4Emulator, encode_scan,
+};
 pub use error::Error;
 pub use packet::{
     AngleCorrection, MAX_SAMPLES, PACKET_HEADER, PACKET_HEADER_LEN, RawSample, SampleLayout,
