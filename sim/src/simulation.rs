@@ -65,6 +65,8 @@ pub struct Simulation {
     rolling_radius_m: [f64; 2],
     /// The wheels' shaft rates the controller asks for, rad/s.
     shaft_command_rps: [f64; 2],
+    /// Shaft rates set from outside (`external.rs`), rad/s: they override the controller.
+    pub(crate) external_command_rps: Option<[f64; 2]>,
     /// Shaft turns per physical wheel turn during the current step.
     gains: [f64; 2],
     step_index: u64,
@@ -186,6 +188,7 @@ impl Simulation {
             scale_errors,
             rolling_radius_m,
             shaft_command_rps: [0.0; 2],
+            external_command_rps: None,
             gains: [1.0; 2],
             step_index: 0,
             last,
@@ -222,6 +225,9 @@ impl Simulation {
             out.push(Message::TruthPose(self.last.truth));
         }
         let from = self.last;
+        if let Some(command) = self.external_command_rps {
+            self.shaft_command_rps = command;
+        }
         let slip = self.slip.at(from.truth.stamp_ns);
         let r = self.config.robot.drive.wheel_radius_m;
         let mut body_rates = [0.0; 2];
@@ -278,7 +284,12 @@ impl Simulation {
             (None, Some(done)) => done + (self.config.tail_s * 1e9) as i64,
             (None, None) => self.max_ns,
         };
-        if stamp_ns >= end.min(self.max_ns) {
+        // Driven from outside (`external.rs`), only `duration_s` ends the run.
+        let end = match self.external_command_rps {
+            Some(_) => self.end_ns.unwrap_or(i64::MAX),
+            None => end.min(self.max_ns),
+        };
+        if stamp_ns >= end {
             self.finished = true;
         }
         Ok(true)
