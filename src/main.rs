@@ -11,6 +11,7 @@ mod cli;
 mod cmd;
 mod output;
 mod progress;
+mod viewer;
 
 fn main() -> ExitCode {
     let cli = cli::Cli::parse();

@@ -4,6 +4,7 @@ use std::fmt;
 
 use crate::cli::Command;
 
+mod map;
 mod scenes;
 mod simulate;
 
@@ -26,7 +27,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Demo(_) => Err(NotImplemented("demo").into()),
         Command::Simulate(args) => simulate::run(args),
         Command::Calibrate(_) => Err(NotImplemented("calibrate").into()),
-        Command::Map(_) => Err(NotImplemented("map").into()),
+        Command::Map(args) => map::run(args),
         Command::Measure(_) => Err(NotImplemented("measure").into()),
         Command::Record(_) => Err(NotImplemented("record").into()),
         Command::Emulate(_) => Err(NotImplemented("emulate").into()),
