@@ -25,5 +25,7 @@
 
 pub mod base;
 pub mod hipnuc;
+pub mod port;
+pub mod pty;
 pub mod stream;
 pub mod x4;

@@ -112,6 +112,12 @@ impl WheelOdometer {
         }
     }
 
+    /// Forgets the last reading but keeps the angles: the next reading continues from
+    /// here whatever the counters say (after a reconnect, the board may have restarted).
+    pub fn resync(&mut self) {
+        self.last = None;
+    }
+
     /// Adds a reading of the counters at `stamp_ns`.
     pub fn update(&mut self, stamp_ns: i64, left: i64, right: i64) -> WheelState {
         let step = |now: i64, before: i64| i64::from(now.wrapping_sub(before) as i32);

@@ -8,6 +8,8 @@ mod crc;
 mod emulator;
 mod error;
 mod frame;
+mod host;
+mod port;
 mod protocol;
 
 pub use convert::{EulerConvention, ImuConfig, STANDARD_GRAVITY_MPS2};
@@ -18,4 +20,6 @@ pub use frame::{
     EulerDeg, EulerSource, Frame, IMUSOL_LEN, Imusol, Item, MAX_PAYLOAD, Reading, TAG_ACC,
     TAG_EULER, TAG_GYRO, TAG_ID, TAG_IMUSOL, TAG_MAG, TAG_PRESSURE, TAG_QUAT, item_len,
 };
+pub use host::{ImuHost, ImuHostCounters};
+pub use port::spawn_driver;
 pub use protocol::{BUFFER_BYTES, Decoder, HEADER_LEN, Parser, SYNC};

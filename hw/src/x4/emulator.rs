@@ -293,8 +293,8 @@ impl X4Emulator {
     /// Bytes from the host, received at `now_ns`.
     pub fn handle_bytes(&mut self, now_ns: i64, bytes: &[u8]) {
         self.commands.push(bytes);
-        while let Some(item) = self.commands.next() {
-            let Ok(command) = item else { continue };
+        let commands: Vec<Command> = self.commands.by_ref().filter_map(Result::ok).collect();
+        for command in commands {
             self.counters.commands += 1;
             match command {
                 Command::Scan | Command::ForceScan => {

@@ -6,7 +6,9 @@
 mod convert;
 mod emulator;
 mod error;
+mod host;
 mod packet;
+mod port;
 mod protocol;
 mod reply;
 mod revolution;
@@ -16,10 +18,12 @@ pub use emulator::{
     EmulatorConfig, EmulatorCounters, EncodeConfig, TimedPacket, X4Emulator, encode_scan,
 };
 pub use error::Error;
+pub use host::{X4Host, X4HostCounters};
 pub use packet::{
     AngleCorrection, MAX_SAMPLES, PACKET_HEADER, PACKET_HEADER_LEN, RawSample, SampleLayout,
     ScanPacket, angle_from_raw, angle_to_raw, triangulation_correction_deg,
 };
+pub use port::spawn_driver;
 pub use protocol::{
     COMMAND_BUFFER_BYTES, CommandDecoder, CommandParser, Decoder, Frame, HOST_BUFFER_BYTES,
     HostParser,
