@@ -14,7 +14,10 @@ mod progress;
 mod viewer;
 
 fn main() -> ExitCode {
-    let cli = cli::Cli::parse();
+    let cli = match cli::Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(err) => return usage_error(&err),
+    };
     init_logging(cli.verbose);
     match cmd::run(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
@@ -28,6 +31,33 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// Help and version print as clap renders them; a usage error is one line (the
+/// contract of DESIGN.md), with clap's exit code 2.
+fn usage_error(err: &clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    match err.kind() {
+        ErrorKind::DisplayHelp | ErrorKind::DisplayVersion => {
+            let _ = err.print();
+            return ExitCode::SUCCESS;
+        }
+        ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            let _ = err.print();
+            return ExitCode::from(2);
+        }
+        _ => {}
+    }
+    let text = err.render().to_string();
+    let first = text
+        .lines()
+        .find(|l| !l.trim().is_empty())
+        .unwrap_or("invalid arguments");
+    eprintln!(
+        "scantwin: {} (see --help)",
+        first.trim_start_matches("error: ")
+    );
+    ExitCode::from(2)
 }
 
 /// `-v` raises the level from `info` to `debug`, `-vv` to `trace`; `RUST_LOG` overrides.

@@ -8,56 +8,12 @@
 // A test crate: its helpers panic on purpose, like the tests that call them.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
+
+use common::{float, run_reader};
 
 use scantwin_core::cloud_io::{PlyWriter, read_ply};
-use serde_json::{Value, json};
-
-fn repo_root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn python() -> PathBuf {
-    let python = std::env::var_os("SCANTWIN_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| repo_root().join(".venv/bin/python"));
-    assert!(
-        python.exists(),
-        "no Python interpreter at {}: run scripts/setup-python.sh (or set SCANTWIN_PYTHON) \
-         to install the pinned interop readers",
-        python.display()
-    );
-    python
-}
-
-/// Runs `scripts/interop/<script> <file>` and parses the JSON it prints.
-fn run_reader(script: &str, file: &Path) -> Value {
-    let python = python();
-    let out = Command::new(&python)
-        .arg(repo_root().join("scripts/interop").join(script))
-        .arg(file)
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run {}: {e}", python.display()));
-    assert!(
-        out.status.success(),
-        "{script} failed ({}); if a module is missing, run scripts/setup-python.sh:\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("the reader prints one JSON object")
-}
-
-/// A float printed by the reader ("NaN", "Infinity", "-Infinity" for non-finite ones).
-fn float(v: &Value) -> f64 {
-    match v {
-        Value::Number(n) => n.as_f64().expect("a float"),
-        Value::String(s) if s == "NaN" => f64::NAN,
-        Value::String(s) if s == "Infinity" => f64::INFINITY,
-        Value::String(s) if s == "-Infinity" => f64::NEG_INFINITY,
-        other => panic!("not a float: {other}"),
-    }
-}
+use serde_json::json;
 
 fn same(got: f64, want: f64) -> bool {
     (got.is_nan() && want.is_nan()) || got.to_bits() == want.to_bits()
