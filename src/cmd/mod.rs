@@ -4,6 +4,7 @@ use std::fmt;
 
 use crate::cli::Command;
 
+mod bench;
 mod map;
 mod scenes;
 mod simulate;
@@ -33,6 +34,6 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Emulate(_) => Err(NotImplemented("emulate").into()),
         Command::Live(_) => Err(NotImplemented("live").into()),
         Command::Sweep(_) => Err(NotImplemented("sweep").into()),
-        Command::Bench(_) => Err(NotImplemented("bench").into()),
+        Command::Bench(args) => bench::run(args),
     }
 }
