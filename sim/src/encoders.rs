@@ -5,6 +5,12 @@
 //! does); the rate is the count difference over the sample interval, as a base board
 //! reports it. The per-run scale errors (see `config::EncoderNoise`) are drawn here and
 //! act in the shaft model (`slip.rs`).
+//!
+//! The shaft angle is the physical wheel's rotation times `r_eff / r` (and the slip and
+//! scale factors): `r_eff` is each physics wheel's ground advance per radian, measured
+//! in the run's calibration roll (`rolling.rs`), so with noise off `r ×` the encoder
+//! angle is the distance the wheel truly rolled on the floor (within 5·10⁻⁵ on
+//! straights), while wheel spin and the slip model still show.
 
 use std::f64::consts::TAU;
 

@@ -40,6 +40,7 @@ mod plan;
 mod raycast;
 mod rng;
 mod robot;
+mod rolling;
 mod simulation;
 mod slip;
 mod summary;

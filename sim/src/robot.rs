@@ -21,7 +21,8 @@
 //! 0.2 m/s yaws 2 mrad and drifts 5 mm sideways (one PGS sweep: 51 mrad, 13 cm); the
 //! chassis sinks 0.08 mm (0.88 mm with rapier's 60 Hz default, which makes the wheels
 //! roll 1.3 % short of nominal); the ground advance per wheel radian is 0.1 % above the
-//! measured axle height; the 10.2 m example plan (straight, half turn, circle) ends
+//! measured axle height (hence the calibration roll of `rolling.rs`); the 10.2 m
+//! example plan (straight, half turn, circle) ends
 //! 5 mm and 14 mrad from the plan. The motor gain matters: 10³ lags the command by
 //! ~60 ms (a turn overshoots 18 mrad), 10⁴ follows within a step.
 //!
@@ -35,6 +36,7 @@ use scantwin_core::odometry::DiffDrive;
 use crate::convert::{
     pose_from_physics, pose_to_physics, rotation_from_physics, vector_from_physics,
 };
+use crate::world::World;
 
 /// Mass of the chassis, kg.
 const CHASSIS_MASS_KG: f32 = 5.0;
@@ -83,16 +85,18 @@ pub(crate) struct RobotState {
 }
 
 impl Robot {
-    /// Builds the robot with its base at `world_from_base` (on the floor).
+    /// Builds the robot with its base at `world_from_base` (scene frame, on the floor).
     pub(crate) fn build(
-        physics: &mut PhysicsWorld,
+        world: &mut World,
         drive: &DiffDrive,
         world_from_base: &Isometry3<f64>,
     ) -> Self {
         let r = drive.wheel_radius_m;
         let chassis_from_base =
             Isometry3::from_parts(Translation3::new(0.0, 0.0, -r), Default::default());
-        let world_from_chassis = world_from_base * chassis_from_base.inverse();
+        // Bodies live in the physics frame (the world's floating origin).
+        let world_from_chassis = world.to_physics(world_from_base) * chassis_from_base.inverse();
+        let physics = &mut world.physics;
         let r32 = r as f32;
         let d32 = drive.half_track_m as f32;
 
@@ -162,10 +166,11 @@ impl Robot {
         }
     }
 
-    /// The robot's state now.
-    pub(crate) fn state(&self, physics: &PhysicsWorld) -> Option<RobotState> {
+    /// The robot's state now (scene frame).
+    pub(crate) fn state(&self, world: &World) -> Option<RobotState> {
+        let physics = &world.physics;
         let chassis = physics.bodies.get(self.chassis)?;
-        let world_from_chassis = pose_from_physics(chassis.position());
+        let world_from_chassis = world.to_scene(&pose_from_physics(chassis.position()));
         let mut wheel_angles_rad = [0.0; 2];
         for i in [LEFT, RIGHT] {
             let wheel = physics.bodies.get(self.wheels[i])?;
@@ -184,9 +189,10 @@ impl Robot {
 
     /// Height of each wheel's centre, world z, m (after settling: the rolling radius
     /// above a level floor).
-    pub(crate) fn wheel_heights_m(&self, physics: &PhysicsWorld) -> [f64; 2] {
+    pub(crate) fn wheel_heights_m(&self, world: &World) -> [f64; 2] {
         [LEFT, RIGHT].map(|i| {
-            physics
+            world
+                .physics
                 .bodies
                 .get(self.wheels[i])
                 .map_or(f64::NAN, |w| f64::from(w.translation().z))
@@ -201,9 +207,9 @@ impl Robot {
     }
 
     /// Sets the wheels' motor targets (rad/s about the axle, positive forward).
-    pub(crate) fn set_wheel_rates(&self, physics: &mut PhysicsWorld, rates_rps: [f64; 2]) {
+    pub(crate) fn set_wheel_rates(&self, world: &mut World, rates_rps: [f64; 2]) {
         for i in [LEFT, RIGHT] {
-            if let Some(joint) = physics.impulse_joints.get_mut(self.joints[i], true) {
+            if let Some(joint) = world.physics.impulse_joints.get_mut(self.joints[i], true) {
                 joint
                     .data
                     .set_motor_velocity(JointAxis::AngX, rates_rps[i] as f32, MOTOR_GAIN);
@@ -211,13 +217,13 @@ impl Robot {
         }
     }
 
-    /// Where each wheel touches the floor (below its centre), world (x, y), m.
-    pub(crate) fn wheel_contacts_xy(&self, physics: &PhysicsWorld) -> [[f64; 2]; 2] {
+    /// Where each wheel touches the floor (below its centre), scene (x, y), m.
+    pub(crate) fn wheel_contacts_xy(&self, world: &World) -> [[f64; 2]; 2] {
         let mut xy = [[0.0; 2]; 2];
         for i in [LEFT, RIGHT] {
-            if let Some(wheel) = physics.bodies.get(self.wheels[i]) {
+            if let Some(wheel) = world.physics.bodies.get(self.wheels[i]) {
                 let t = wheel.translation();
-                xy[i] = [f64::from(t.x), f64::from(t.y)];
+                xy[i] = world.xy_to_scene(f64::from(t.x), f64::from(t.y));
             }
         }
         xy
@@ -225,11 +231,11 @@ impl Robot {
 
     /// Sets each wheel's friction (the lower of wheel and floor wins); touches the
     /// collider only when the value changes.
-    pub(crate) fn set_wheel_friction(&mut self, physics: &mut PhysicsWorld, friction: [f64; 2]) {
+    pub(crate) fn set_wheel_friction(&mut self, world: &mut World, friction: [f64; 2]) {
         for i in [LEFT, RIGHT] {
             let f = friction[i] as f32;
             if f != self.wheel_friction[i]
-                && let Some(collider) = physics.colliders.get_mut(self.wheel_colliders[i])
+                && let Some(collider) = world.physics.colliders.get_mut(self.wheel_colliders[i])
             {
                 collider.set_friction(f);
                 self.wheel_friction[i] = f;

@@ -27,8 +27,9 @@ use crate::plan::{self, Leg};
 use crate::raycast::LidarScene;
 use crate::rng::{Stream, stream};
 use crate::robot::{LEFT, RIGHT, Robot, RobotState};
+use crate::rolling;
 use crate::slip::{Slip, shaft_gain};
-use crate::world::World;
+use crate::world::{REBASE_DISTANCE_M, World};
 use crate::{SimError, SimSummary};
 
 /// Physics time let pass before t = 0 so the robot settles on its wheels, s.
@@ -96,26 +97,31 @@ impl Simulation {
     pub fn new(scene: &Scene, config: &SimConfig) -> Result<Self, SimError> {
         config.validate()?;
         let solids = scene.solids();
-        let mut world = World::new(&solids, config.physics_rate_hz, config.solver_iterations)?;
         let lidar_scene = LidarScene::new(&solids)?;
         let drive = config.robot.drive;
         let floor_z = scene.room.min_m[2];
         let start = plan::start_pose(&scene.robot.start);
+        let mut world = World::new(
+            &solids,
+            config.physics_rate_hz,
+            config.solver_iterations,
+            [start.x_m, start.y_m],
+        )?;
         let world_from_base = Isometry3::from_parts(
             Translation3::new(start.x_m, start.y_m, floor_z),
             UnitQuaternion::from_euler_angles(0.0, 0.0, start.yaw_rad),
         );
-        let mut robot = Robot::build(&mut world.physics, &drive, &world_from_base);
+        let mut robot = Robot::build(&mut world, &drive, &world_from_base);
         let friction = FrictionField {
             scene: scene.clone(),
         };
         let settle_steps = (SETTLE_S * config.physics_rate_hz).round() as usize;
         for _ in 0..settle_steps {
-            let f = friction.at(&robot.wheel_contacts_xy(&world.physics));
-            robot.set_wheel_friction(&mut world.physics, f);
+            let f = friction.at(&robot.wheel_contacts_xy(&world));
+            robot.set_wheel_friction(&mut world, f);
             world.step();
         }
-        let rolling_radius_m = robot.wheel_heights_m(&world.physics).map(|h| {
+        let axle_height_m = robot.wheel_heights_m(&world).map(|h| {
             let r = h - floor_z;
             if (0.9 * drive.wheel_radius_m..=1.01 * drive.wheel_radius_m).contains(&r) {
                 r
@@ -123,15 +129,19 @@ impl Simulation {
                 drive.wheel_radius_m
             }
         });
-        robot.set_axle_height((rolling_radius_m[LEFT] + rolling_radius_m[RIGHT]) / 2.0);
-        let state = robot
-            .state(&world.physics)
-            .ok_or_else(|| SimError::Unstable {
-                stamp_ns: 0,
-                message: "the robot's bodies are missing".to_owned(),
-            })?;
+        robot.set_axle_height((axle_height_m[LEFT] + axle_height_m[RIGHT]) / 2.0);
+        let state = robot.state(&world).ok_or_else(|| SimError::Unstable {
+            stamp_ns: 0,
+            message: "the robot's bodies are missing".to_owned(),
+        })?;
 
         let legs = plan::expand(start, &scene.robot.plan);
+        let rolling_radius_m = rolling::calibrate(
+            &drive,
+            config.physics_rate_hz,
+            config.solver_iterations,
+            calibration_speed_mps(&legs),
+        )?;
         let planned_end = legs.last().map_or(start, Leg::end);
         let nominal_s: f64 = legs
             .iter()
@@ -235,16 +245,24 @@ impl Simulation {
             self.gains[i] = shaft_gain(self.rolling_radius_m[i], r, slip[i], self.scale_errors[i]);
             body_rates[i] = self.shaft_command_rps[i] / self.gains[i];
         }
-        let physics = &mut self.world.physics;
-        self.robot.set_wheel_rates(physics, body_rates);
-        let friction = self.friction.at(&self.robot.wheel_contacts_xy(physics));
-        self.robot.set_wheel_friction(physics, friction);
+        let base = from.truth.world_from_base.translation.vector;
+        let origin = self
+            .world
+            .to_scene(&Isometry3::identity())
+            .translation
+            .vector;
+        if (base - origin).xy().norm() > REBASE_DISTANCE_M {
+            self.world.rebase([base.x, base.y]);
+        }
+        self.robot.set_wheel_rates(&mut self.world, body_rates);
+        let friction = self.friction.at(&self.robot.wheel_contacts_xy(&self.world));
+        self.robot.set_wheel_friction(&mut self.world, friction);
         self.world.step();
         self.step_index += 1;
         let stamp_ns = (self.step_index as f64 * 1e9 / self.config.physics_rate_hz).round() as i64;
         let state = self
             .robot
-            .state(&self.world.physics)
+            .state(&self.world)
             .filter(is_finite)
             .ok_or_else(|| SimError::Unstable {
                 stamp_ns,
@@ -386,6 +404,17 @@ fn record(
         wheel_angles_rad,
         shaft_angles_rad,
     }
+}
+
+/// The speed of the calibration roll: the plan's first straight or arc, within
+/// 0.05–1 m/s (0.2 m/s for a plan without one).
+fn calibration_speed_mps(legs: &[Leg]) -> f64 {
+    legs.iter()
+        .find_map(|leg| match *leg {
+            Leg::Line { speed_mps, .. } | Leg::Arc { speed_mps, .. } => Some(speed_mps.abs()),
+            Leg::Rotate { .. } | Leg::Hold { .. } => None,
+        })
+        .map_or(0.2, |v| v.clamp(0.05, 1.0))
 }
 
 fn is_finite(state: &RobotState) -> bool {

@@ -10,10 +10,17 @@
 //!   ⇒ encoder distance r·Δφ = (1 + s)/(1 + e_w) · ground advance
 //! ```
 //!
-//! `r_eff` is the physics wheel's rolling radius, taken as its centre height above the
-//! floor measured after settling (contact compliance sinks it 0.08 mm below `r`); folding
-//! it in removes that artefact, so with `s = 0` and `e = 0` the encoder distance equals
-//! the ground distance (measured: within 0.1 %). The slip is defined so the *excess* is exactly `s`: a straight drive
+//! `r_eff` is the physics wheel's rolling radius, the ground advance per radian of each
+//! wheel measured once per run in a calibration roll (`rolling.rs`): the axle height
+//! after settling was 0.1 % short of it (contact compliance, the friction point between
+//! the surfaces, solver creep), which made the noise-free encoders under-read the ground
+//! by 0.1 %. With `r_eff` folded in, `s = 0` and `e = 0` give encoder distance = ground
+//! distance (measured: within 5·10⁻⁵ on straights at 0.05–0.3 m/s; turns in place,
+//! where the solver lets a wheel rolling backwards creep ≈ 4·10⁻⁴ farther than one
+//! rolling forwards, within ≈ 2·10⁻⁴ on the heading). The physical wheel's rotation is
+//! still what drives the shaft, so whatever the wheel does besides rolling — spinning on
+//! a low-friction zone, locking — reaches the encoders as it would on the robot. The
+//! slip is defined so the *excess* is exactly `s`: a straight drive
 //! with `s = 0.1` reads 10 % more on the encoders than the robot truly drove (not the
 //! 11.1 % a `(1 − s)` ground factor would give). The motor drives the physical wheel at
 //! `φ̇_cmd / gain` so the shaft turns at the commanded rate.

@@ -21,7 +21,8 @@ pub struct SimSummary {
     /// The per-run encoder scale errors `[e_left, e_right]` (true rolling radius
     /// `r·(1 + e)`).
     pub encoder_scale_errors: [f64; 2],
-    /// The physics wheels' rolling radii measured after settling, m.
+    /// The physics wheels' effective rolling radii (ground advance per radian) from the
+    /// run's calibration roll, m.
     pub rolling_radius_m: [f64; 2],
     /// `r ×` the last encoder angle of each wheel, m.
     pub encoder_distance_m: [f64; 2],

@@ -67,6 +67,28 @@ fn without_slip_encoders_and_truth_agree() {
 }
 
 #[test]
+fn noise_off_encoders_read_the_ground_advance_within_two_parts_in_ten_thousand() {
+    // The calibrated rolling radius (`rolling.rs`) leaves the solver's creep only:
+    // measured −2·10⁻⁵ here (it was −1.1·10⁻³ with the axle height as the radius).
+    let summary = straight_drive(&SimConfig::default().without_noise());
+    let ratio = encoder_over_true(&summary);
+    assert!(
+        (ratio - 1.0).abs() < 2e-4,
+        "encoder/true − 1 = {:e}",
+        ratio - 1.0
+    );
+    // Each wheel on its own too: the physics' left/right difference is calibrated, so
+    // the controller holds the true heading (no 0.4 mrad/m drift).
+    let [left, right] = summary.encoder_distance_m;
+    assert!((left - right).abs() / summary.true_path_length_m < 2e-4);
+    assert!(
+        summary.true_end.yaw_rad.abs() < 0.5e-3,
+        "{:?}",
+        summary.true_end
+    );
+}
+
+#[test]
 fn with_noise_the_excess_is_slip_over_the_drawn_scale_error() {
     for (seed, slip) in [(3, 0.1), (4, 0.0)] {
         let config = SimConfig {
