@@ -112,12 +112,84 @@ fn straight_drive_is_refused_as_unobservable() {
     let beams = drive(25.0, straight, PAPER, 0.01, 4);
     let err = calibrate_mount(&beams, LEVER, &CalibrationConfig::default()).unwrap_err();
     match err {
-        CalibrationError::Unobservable { angle, .. } => {
+        // Straight, each surface is seen from one side of the scan plane only. Yaw and
+        // pitch then move points within the walls, floor and ceiling (all parallel to
+        // the drive), and a roll turns the whole cross-section rigidly about the drive
+        // axis, which the planes' own parameters absorb: none of the three is
+        // determined, and the refusal must say so before any solve.
+        CalibrationError::Unobservable {
+            angle, condition, ..
+        } => {
             assert!(
-                angle.starts_with("alpha") || angle.starts_with("beta"),
+                ["alpha", "beta", "gamma"]
+                    .iter()
+                    .any(|name| angle.starts_with(name)),
                 "{angle}"
+            );
+            assert!(
+                condition > CalibrationConfig::default().max_condition,
+                "{condition}"
             );
         }
         other => panic!("expected Unobservable, got {other}"),
+    }
+}
+
+#[test]
+#[ignore = "exploration"]
+fn explore() {
+    let sets = [
+        PAPER,
+        MountAngles {
+            alpha_rad: 0.04,
+            beta_rad: -0.03,
+            gamma_rad: -0.05,
+        },
+    ];
+    for truth in sets {
+        for seed in [2, 5, 6] {
+            for start in [MountAngles::default()] {
+                let beams = drive(circle_duration(), circle_pose, truth, 0.01, seed);
+                let config = CalibrationConfig {
+                    initial: start,
+                    ..Default::default()
+                };
+                let t = std::time::Instant::now();
+                let r = calibrate_mount(&beams, LEVER, &config).unwrap();
+                let e = [
+                    r.alpha_rad - truth.alpha_rad,
+                    r.beta_rad - truth.beta_rad,
+                    r.gamma_rad - truth.gamma_rad,
+                ];
+                println!(
+                    "seed {seed} start {:?}: err mrad {:.3} {:.3} {:.3} sigma mrad {:.3} {:.3} {:.3} formal {:.3} {:.3} {:.3} it {} n {} {:?}",
+                    start.alpha_rad,
+                    e[0] * 1e3,
+                    e[1] * 1e3,
+                    e[2] * 1e3,
+                    r.sigma_rad[0] * 1e3,
+                    r.sigma_rad[1] * 1e3,
+                    r.sigma_rad[2] * 1e3,
+                    r.formal_sigma_rad[0] * 1e3,
+                    r.formal_sigma_rad[1] * 1e3,
+                    r.formal_sigma_rad[2] * 1e3,
+                    r.iterations,
+                    r.correspondences,
+                    t.elapsed()
+                );
+                for h in &r.history {
+                    print!(
+                        "[{:.2} {:.2} {:.2} {:.1} {} {}] ",
+                        (h.angles_rad[0] - truth.alpha_rad) * 1e3,
+                        (h.angles_rad[1] - truth.beta_rad) * 1e3,
+                        (h.angles_rad[2] - truth.gamma_rad) * 1e3,
+                        h.rmse_m * 1e3,
+                        h.planes,
+                        h.correspondences
+                    );
+                }
+                println!();
+            }
+        }
     }
 }

@@ -75,7 +75,7 @@ impl<'a> ViewCloud<'a> {
         let mut order = [0_usize, 1, 2];
         order.sort_by(|&i, &j| eigen.eigenvalues[i].total_cmp(&eigen.eigenvalues[j]));
         let (smallest, middle) = (eigen.eigenvalues[order[0]], eigen.eigenvalues[order[1]]);
-        if !(smallest <= planarity * middle) || middle <= 0.0 {
+        if smallest.is_nan() || smallest > planarity * middle || middle <= 0.0 {
             return None;
         }
         let normal = eigen.eigenvectors.column(order[0]).normalize();

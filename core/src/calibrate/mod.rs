@@ -4,20 +4,28 @@
 //! On a circle every surface is seen twice, once by each half of the vertical scan (the
 //! beams pointing into the circle and those pointing out). A wrong mount makes the two
 //! reconstructions disagree; the mount angles that make them agree are the estimate.
-//! Correspondences are found automatically (nearest neighbour, point-to-plane), the
-//! angles are fitted with Levenberg–Marquardt under a robust loss, re-associated in an
-//! outer loop, and the fit reports σ of each angle and whether the drive determines it.
+//! The default cost ([`CostKind::Planes`], the planar constraints of So et al. 2013) segments
+//! both views together into large planes by RANSAC, assigns each beam to the plane its
+//! ray hits, and solves the angles and the planes jointly by Levenberg–Marquardt under a
+//! robust loss, re-segmenting in an outer loop with a shrinking gate; each residual then
+//! carries one beam's range noise, zero-mean. The costs between the two views
+//! (patch-to-plane, and the paper's point pairs) remain for comparison. Every fit
+//! reports σ of each angle and whether the drive determines it.
 
 mod correspond;
 mod error;
+mod joint;
+mod planar;
 mod posed_beam;
 mod problem;
 mod report;
 mod residual;
+mod rng;
+mod segment;
 mod solve;
 
 pub use error::CalibrationError;
 pub use posed_beam::{PosedBeam, View};
 pub use report::{CalibrationReport, IterationRecord, Observability};
-pub use residual::{PointPair, PointToPlane};
+pub use residual::{LocalPlane, PointOnPlane, PointPair, PointToPlane};
 pub use solve::{CalibrationConfig, CostKind, calibrate_mount};

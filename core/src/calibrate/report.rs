@@ -12,14 +12,22 @@ pub struct IterationRecord {
     pub iteration: usize,
     /// The angles at the start of this iteration, rad.
     pub angles_rad: [f64; 3],
+    /// Mean weighted squared residual `Σ wᵢ rᵢ² / m` of this association at these
+    /// angles: m² with Huber weights; for the planar cost the weights also hold the noise
+    /// model's `1/(ρ̂ᵢ cos)²`, so it is dimensionless: about the relative range variance
+    /// at the optimum.
+    pub cost: f64,
     /// RMS of the residuals of this association at these angles, m.
     pub rmse_m: f64,
     /// Robust scale of the residuals (1.4826 · MAD), m.
     pub robust_sigma_m: f64,
     /// Correspondences in this association.
     pub correspondences: usize,
-    /// Distance gate of the association, m.
+    /// Distance gate of the association, m (planar cost: the relative range gate times
+    /// the median noise scale of the assigned beams).
     pub max_distance_m: f64,
+    /// Planes in the model (planar cost; 0 for the others).
+    pub planes: usize,
 }
 
 /// How well the drive determines each angle, from the normal matrix `JᵀWJ`.

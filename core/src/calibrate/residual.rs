@@ -63,6 +63,104 @@ impl PointPair {
     }
 }
 
+/// A plane `n·p = d` with a local two-parameter update of its normal,
+/// `n(a, b) = normalize(n₀ + a t₁ + b t₂)`, `t₁, t₂` unit and orthogonal to `n₀`: a
+/// minimal parametrisation around the current normal, free of the singularities of
+/// spherical angles.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LocalPlane {
+    /// The normal the update starts from (unit).
+    pub base_normal: Vector3<f64>,
+    /// Two unit tangents, orthogonal to the base normal and to each other.
+    pub tangents: [Vector3<f64>; 2],
+}
+
+impl LocalPlane {
+    /// The local parametrisation around unit `normal`.
+    pub fn new(normal: &Vector3<f64>) -> Self {
+        let n = normal.normalize();
+        // The axis least aligned with n gives a well-conditioned first tangent.
+        let axis = if n.x.abs() <= n.y.abs() && n.x.abs() <= n.z.abs() {
+            Vector3::x()
+        } else if n.y.abs() <= n.z.abs() {
+            Vector3::y()
+        } else {
+            Vector3::z()
+        };
+        let t1 = n.cross(&axis).normalize();
+        let t2 = n.cross(&t1);
+        Self {
+            base_normal: n,
+            tangents: [t1, t2],
+        }
+    }
+
+    /// `n(a, b)`.
+    pub fn normal(&self, a: f64, b: f64) -> Vector3<f64> {
+        (self.base_normal + a * self.tangents[0] + b * self.tangents[1]).normalize()
+    }
+
+    /// `∂n/∂a` and `∂n/∂b`: with `m = n₀ + a t₁ + b t₂`, `∂n/∂a = (I − n nᵀ) t₁ / |m|`.
+    pub fn normal_derivatives(&self, a: f64, b: f64) -> [Vector3<f64>; 2] {
+        let m = self.base_normal + a * self.tangents[0] + b * self.tangents[1];
+        let norm = m.norm();
+        let n = m / norm;
+        self.tangents.map(|t| (t - n * n.dot(&t)) / norm)
+    }
+}
+
+/// The planar constraint of So et al. (2013): a beam lies on a plane of the scene,
+///
+/// `r(α, β, γ, a, b, d) = n(a, b) · p_W(beam; α, β, γ) − d`.
+///
+/// Both views constrain the same plane, so the angles are what make them agree. The
+/// residual's noise is the beam's range noise projected on the normal: zero-mean, and
+/// no other noisy point enters it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PointOnPlane {
+    /// The beam.
+    pub beam: PosedBeam,
+    /// Index of the plane it lies on.
+    pub plane: usize,
+}
+
+impl PointOnPlane {
+    /// The signed distance of the beam's point from the plane `(n, d)`, m.
+    pub fn residual(
+        &self,
+        rotation: &Matrix3<f64>,
+        lever_arm: &Vector3<f64>,
+        normal: &Vector3<f64>,
+        offset_m: f64,
+    ) -> f64 {
+        normal.dot(&self.beam.point_in_world(rotation, lever_arm).coords) - offset_m
+    }
+
+    /// `∂r/∂(α, β, γ, a, b, d)` at `angles` and the plane's `(a, b)`:
+    /// `(nᵀ J_beam, ∂n/∂a · p, ∂n/∂b · p, −1)`.
+    pub fn jacobian(
+        &self,
+        angles: &MountAngles,
+        lever_arm: &Vector3<f64>,
+        plane: &LocalPlane,
+        ab: [f64; 2],
+    ) -> [f64; 6] {
+        let rotation: Matrix3<f64> = *angles.rotation().matrix();
+        let p = self.beam.point_in_world(&rotation, lever_arm).coords;
+        let n = plane.normal(ab[0], ab[1]);
+        let angle_row = n.transpose() * self.beam.jacobian(angles);
+        let [dn_a, dn_b] = plane.normal_derivatives(ab[0], ab[1]);
+        [
+            angle_row[0],
+            angle_row[1],
+            angle_row[2],
+            dn_a.dot(&p),
+            dn_b.dot(&p),
+            -1.0,
+        ]
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -133,6 +231,52 @@ mod tests {
         for k in 0..3 {
             let d = numeric(|r| cost.residual(r, &lever).into(), angles, k);
             assert!((j.column(k) - Vector3::from(d)).norm() < 1e-8);
+        }
+    }
+
+    #[test]
+    fn point_on_plane_jacobian_matches_central_differences() {
+        let (a, _) = beams();
+        let cost = PointOnPlane { beam: a, plane: 0 };
+        let lever = Vector3::new(0.15, 0.0, 0.3);
+        let plane = LocalPlane::new(&Vector3::new(0.2, 0.9, -0.3));
+        let x0 = [-0.0058, 0.0126, 0.0355, 0.02, -0.03, 1.7];
+        let r = |x: [f64; 6]| {
+            let angles = MountAngles::from_array([x[0], x[1], x[2]]);
+            let n = plane.normal(x[3], x[4]);
+            cost.residual(angles.rotation().matrix(), &lever, &n, x[5])
+        };
+        let j = cost.jacobian(
+            &MountAngles::from_array([x0[0], x0[1], x0[2]]),
+            &lever,
+            &plane,
+            [x0[3], x0[4]],
+        );
+        let h = 1e-6;
+        for k in 0..6 {
+            let (mut plus, mut minus) = (x0, x0);
+            plus[k] += h;
+            minus[k] -= h;
+            let d = (r(plus) - r(minus)) / (2.0 * h);
+            assert!((j[k] - d).abs() < 1e-8, "{k}: {} vs {d}", j[k]);
+        }
+    }
+
+    #[test]
+    fn local_plane_tangents_are_orthonormal_to_the_normal() {
+        for n in [
+            Vector3::x(),
+            Vector3::new(0.0, -1.0, 0.0),
+            Vector3::new(0.01, 0.02, 1.0),
+            Vector3::new(0.6, -0.6, 0.5),
+        ] {
+            let p = LocalPlane::new(&n);
+            let [t1, t2] = p.tangents;
+            assert!((p.base_normal - n.normalize()).norm() < 1e-15);
+            assert!(t1.dot(&p.base_normal).abs() < 1e-15 && t2.dot(&p.base_normal).abs() < 1e-15);
+            assert!(t1.dot(&t2).abs() < 1e-15);
+            assert!((t1.norm() - 1.0).abs() < 1e-15 && (t2.norm() - 1.0).abs() < 1e-15);
+            assert!((p.normal(0.0, 0.0) - p.base_normal).norm() < 1e-15);
         }
     }
 }

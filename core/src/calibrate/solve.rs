@@ -11,10 +11,14 @@ use super::{CalibrationError, CalibrationReport, IterationRecord, Observability,
 use crate::frames::MountAngles;
 
 /// The cost calibration minimises.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CostKind {
-    /// Point-to-plane between the views (default).
+    /// Planar constraints (So et al. 2013; default): both views segmented into large
+    /// planes, every beam pulled onto its plane, angles and planes solved jointly.
+    #[default]
+    Planes,
+    /// Patch-to-plane between the two views.
     PointToPlane,
     /// The paper's Eq. 17: distances of matched point pairs (matched automatically).
     PointPair,
@@ -54,12 +58,40 @@ pub struct CalibrationConfig {
     pub min_correspondences: usize,
     /// Before solving, a normal matrix whose condition number exceeds this is refused.
     pub max_condition: f64,
+    /// Planes: most beams in the fit (an even subsample over the drive).
+    pub max_fit_beams: usize,
+    /// Planes: points in the RANSAC subsample.
+    pub ransac_points: usize,
+    /// Planes: hypotheses per RANSAC plane.
+    pub ransac_hypotheses: usize,
+    /// Planes: RANSAC inlier distance of the first segmentation, m (also the largest).
+    pub ransac_threshold_m: f64,
+    /// Planes: smallest RANSAC inlier distance of a re-segmentation, m.
+    pub min_ransac_threshold_m: f64,
+    /// Planes: a plane needs this fraction of the RANSAC subsample.
+    pub min_plane_fraction: f64,
+    /// Planes: most planes.
+    pub max_planes: usize,
+    /// Planes: seed of the RANSAC generator (the result is deterministic).
+    pub seed: u64,
+    /// Planes: first gate of the assignment, as a fraction of the predicted range.
+    pub initial_gate: f64,
+    /// Planes: smallest gate, fraction of the predicted range.
+    pub min_gate: f64,
+    /// Planes: the gate shrinks to this many robust σ of the relative range error.
+    pub gate_sigmas: f64,
+    /// Planes: rays meeting their plane at a smaller |cos(incidence)| are not used.
+    pub min_incidence_cos: f64,
+    /// Planes: floor of |cos(incidence)| in the noise model `σ_r ∝ ρ̂ |cos|`.
+    pub incidence_floor: f64,
+    /// Planes: re-run RANSAC after a solve that moved an angle more than this, rad.
+    pub resegment_above_rad: f64,
 }
 
 impl Default for CalibrationConfig {
     fn default() -> Self {
         Self {
-            cost: CostKind::PointToPlane,
+            cost: CostKind::Planes,
             initial: MountAngles::default(),
             max_iterations: 20,
             angle_tolerance_rad: 1e-7,
@@ -74,11 +106,25 @@ impl Default for CalibrationConfig {
             sigma_limit_rad: 2e-3,
             min_correspondences: 200,
             max_condition: 1e6,
+            max_fit_beams: 200_000,
+            ransac_points: 20_000,
+            ransac_hypotheses: 300,
+            ransac_threshold_m: 0.12,
+            min_ransac_threshold_m: 0.03,
+            min_plane_fraction: 0.02,
+            max_planes: 12,
+            seed: 0x5ca1_ab1e,
+            initial_gate: 0.1,
+            min_gate: 0.01,
+            gate_sigmas: 4.0,
+            min_incidence_cos: 0.2,
+            incidence_floor: 0.3,
+            resegment_above_rad: 1e-3,
         }
     }
 }
 
-const ANGLE_NAMES: [&str; 3] = ["alpha (yaw)", "beta (pitch)", "gamma (roll)"];
+pub(super) const ANGLE_NAMES: [&str; 3] = ["alpha (yaw)", "beta (pitch)", "gamma (roll)"];
 
 /// Estimates the mount angles from the beams of a drive that sees its surfaces from both
 /// sides of the scan plane (a circle), each beam posed by the estimated trajectory.
@@ -97,6 +143,9 @@ pub fn calibrate_mount(
             right: right.len(),
             needed,
         });
+    }
+    if config.cost == CostKind::Planes {
+        return super::planar::calibrate_planes(beams, &lever, config);
     }
 
     let mut angles = config.initial;
@@ -203,7 +252,7 @@ fn normal_matrix(
 
 /// Refuses when some direction of the angles would have σ above `limit_rad` given the
 /// residual variance `s2`, naming the angle that direction is mostly made of.
-fn verdict(
+pub(super) fn verdict(
     normal: &Matrix3<f64>,
     s2: f64,
     limit_rad: f64,
@@ -239,7 +288,7 @@ fn verdict(
 }
 
 /// Every `n`-th beam so that at most `count` remain, spread evenly over the drive.
-fn subsample(beams: &[PosedBeam], count: usize) -> Vec<PosedBeam> {
+pub(super) fn subsample(beams: &[PosedBeam], count: usize) -> Vec<PosedBeam> {
     let stride = beams.len().div_ceil(count.max(1)).max(1);
     beams.iter().step_by(stride).copied().collect()
 }
@@ -284,7 +333,7 @@ fn associate_and_weigh(
             ));
             Terms::Plane(t)
         }
-        CostKind::PointPair => {
+        CostKind::Planes | CostKind::PointPair => {
             let queries_left = subsample(left, config.patches_per_view);
             let queries_right = subsample(right, config.patches_per_view);
             let mut t = nearest_pairs(
@@ -314,7 +363,7 @@ fn associate_and_weigh(
     let rmse_m = (residuals.iter().map(|r| r * r).sum::<f64>() / residuals.len() as f64).sqrt();
     let robust_sigma_m = 1.4826 * median(residuals.iter().map(|r| r.abs()).collect());
     let threshold = config.huber_threshold * robust_sigma_m.max(1e-9);
-    let weights = residuals
+    let weights: Vec<f64> = residuals
         .iter()
         .map(|r| {
             if r.abs() <= threshold {
@@ -324,9 +373,17 @@ fn associate_and_weigh(
             }
         })
         .collect();
+    let cost = residuals
+        .iter()
+        .zip(&weights)
+        .map(|(r, w)| w * r * r)
+        .sum::<f64>()
+        / residuals.len() as f64;
     let record = IterationRecord {
         iteration: 0,
         angles_rad: angles.to_array(),
+        cost,
+        planes: 0,
         rmse_m,
         robust_sigma_m,
         correspondences: terms.len(),
@@ -389,7 +446,7 @@ fn jackknife(
     })
 }
 
-fn median(mut values: Vec<f64>) -> f64 {
+pub(super) fn median(mut values: Vec<f64>) -> f64 {
     if values.is_empty() {
         return f64::NAN;
     }

@@ -1,0 +1,574 @@
+//! The joint least-squares problem of the planar-constraint cost: the three mount angles
+//! and, per plane, a local normal update `(a, b)` and the offset `d`.
+
+use levenberg_marquardt::LeastSquaresProblem;
+use nalgebra::{DMatrix, DVector, Dyn, Matrix3, Matrix6, Owned, Vector3, Vector6};
+
+use super::PosedBeam;
+use super::residual::{LocalPlane, PointOnPlane};
+use super::segment::{Assigned, WorldPlane};
+use crate::frames::MountAngles;
+
+/// Weighted least squares over `x = (α, β, γ, a₀, b₀, d₀, a₁, …)`; residual `i` is
+/// `√w_i · r_i`.
+pub(crate) struct JointProblem<'a> {
+    pub(crate) beams: &'a [PosedBeam],
+    pub(crate) assigned: &'a [Assigned],
+    /// One weight per assigned beam.
+    pub(crate) weights: &'a [f64],
+    pub(crate) lever: Vector3<f64>,
+    pub(crate) local: Vec<LocalPlane>,
+    pub(crate) x: DVector<f64>,
+}
+
+impl<'a> JointProblem<'a> {
+    /// The problem at `angles` and `planes` (each plane's update starts at zero).
+    pub(crate) fn new(
+        beams: &'a [PosedBeam],
+        assigned: &'a [Assigned],
+        weights: &'a [f64],
+        lever: Vector3<f64>,
+        angles: MountAngles,
+        planes: &[WorldPlane],
+    ) -> Self {
+        let local = planes.iter().map(|p| LocalPlane::new(&p.normal)).collect();
+        let mut x = DVector::zeros(3 + 3 * planes.len());
+        x.fixed_rows_mut::<3>(0)
+            .copy_from(&Vector3::from(angles.to_array()));
+        for (s, p) in planes.iter().enumerate() {
+            x[3 + 3 * s + 2] = p.offset_m;
+        }
+        Self {
+            beams,
+            assigned,
+            weights,
+            lever,
+            local,
+            x,
+        }
+    }
+
+    pub(crate) fn angles(&self) -> MountAngles {
+        MountAngles::from_array([self.x[0], self.x[1], self.x[2]])
+    }
+
+    /// The planes at the current parameters.
+    pub(crate) fn planes(&self) -> Vec<WorldPlane> {
+        self.local
+            .iter()
+            .enumerate()
+            .map(|(s, l)| WorldPlane {
+                normal: l.normal(self.x[3 + 3 * s], self.x[3 + 3 * s + 1]),
+                offset_m: self.x[3 + 3 * s + 2],
+            })
+            .collect()
+    }
+
+    fn term(&self, a: &Assigned) -> PointOnPlane {
+        PointOnPlane {
+            beam: self.beams[a.beam],
+            plane: a.plane,
+        }
+    }
+
+    /// Unweighted residuals, one per assigned beam.
+    pub(crate) fn raw_residuals(&self) -> Vec<f64> {
+        let rotation: Matrix3<f64> = *self.angles().rotation().matrix();
+        let planes = self.planes();
+        self.assigned
+            .iter()
+            .map(|a| {
+                let p = &planes[a.plane];
+                self.term(a)
+                    .residual(&rotation, &self.lever, &p.normal, p.offset_m)
+            })
+            .collect()
+    }
+
+    /// Unweighted Jacobian rows: the 3 angle entries and the 3 of the beam's plane.
+    pub(crate) fn raw_rows(&self) -> Vec<[f64; 6]> {
+        let angles = self.angles();
+        self.assigned
+            .iter()
+            .map(|a| {
+                let s = a.plane;
+                self.term(a).jacobian(
+                    &angles,
+                    &self.lever,
+                    &self.local[s],
+                    [self.x[3 + 3 * s], self.x[3 + 3 * s + 1]],
+                )
+            })
+            .collect()
+    }
+}
+
+impl LeastSquaresProblem<f64, Dyn, Dyn> for JointProblem<'_> {
+    type ResidualStorage = Owned<f64, Dyn>;
+    type JacobianStorage = Owned<f64, Dyn, Dyn>;
+    type ParameterStorage = Owned<f64, Dyn>;
+
+    fn set_params(&mut self, x: &DVector<f64>) {
+        self.x.copy_from(x);
+    }
+
+    fn params(&self) -> DVector<f64> {
+        self.x.clone()
+    }
+
+    fn residuals(&self) -> Option<DVector<f64>> {
+        let r = self.raw_residuals();
+        Some(DVector::from_iterator(
+            r.len(),
+            r.iter().zip(self.weights).map(|(r, w)| r * w.sqrt()),
+        ))
+    }
+
+    fn jacobian(&self) -> Option<DMatrix<f64>> {
+        let rows = self.raw_rows();
+        let mut j = DMatrix::<f64>::zeros(rows.len(), self.x.len());
+        for (i, ((row, w), a)) in rows.iter().zip(self.weights).zip(self.assigned).enumerate() {
+            let s = w.sqrt();
+            for k in 0..3 {
+                j[(i, k)] = row[k] * s;
+                j[(i, 3 + 3 * a.plane + k)] = row[3 + k] * s;
+            }
+        }
+        Some(j)
+    }
+}
+
+/// The normal equations of one group of residuals restricted to one plane: the 6×6
+/// `JᵀWJ` and `JᵀWr` over `(α, β, γ, a, b, d)`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PlaneBlock {
+    pub(crate) normal: Matrix6<f64>,
+    pub(crate) gradient: Vector6<f64>,
+    pub(crate) count: usize,
+}
+
+impl Default for PlaneBlock {
+    fn default() -> Self {
+        Self {
+            normal: Matrix6::zeros(),
+            gradient: Vector6::zeros(),
+            count: 0,
+        }
+    }
+}
+
+impl PlaneBlock {
+    fn minus(&self, other: &Self) -> Self {
+        Self {
+            normal: self.normal - other.normal,
+            gradient: self.gradient - other.gradient,
+            count: self.count.saturating_sub(other.count),
+        }
+    }
+}
+
+/// The angles' information after eliminating the planes (the Schur complement; its
+/// inverse is the angle block of the joint inverse) and the reduced gradient.
+///
+/// Each residual involves one plane only, so the planes' block is block diagonal and
+/// the elimination is a sum over planes: `S = Σ_s A_s − B_s C_s⁻¹ B_sᵀ`. A plane with
+/// fewer than `min_count` residuals or a singular `C_s` is left out.
+pub(crate) fn reduce(blocks: &[PlaneBlock], min_count: usize) -> (Matrix3<f64>, Vector3<f64>) {
+    let mut s = Matrix3::zeros();
+    let mut g = Vector3::zeros();
+    for block in blocks.iter().filter(|b| b.count >= min_count) {
+        let a = block.normal.fixed_view::<3, 3>(0, 0).into_owned();
+        let b = block.normal.fixed_view::<3, 3>(0, 3).into_owned();
+        let c = block.normal.fixed_view::<3, 3>(3, 3).into_owned();
+        let Some(c_inv) = c.try_inverse() else {
+            continue;
+        };
+        s += a - b * c_inv * b.transpose();
+        g += block.gradient.fixed_rows::<3>(0) - b * c_inv * block.gradient.fixed_rows::<3>(3);
+    }
+    (s, g)
+}
+
+/// Normal-equation blocks per (time block, plane) and the weighted squared residual sum.
+pub(crate) struct Information {
+    /// `[time block][plane]`.
+    pub(crate) blocks: Vec<Vec<PlaneBlock>>,
+    pub(crate) weighted_sq: f64,
+    pub(crate) residuals: usize,
+    pub(crate) parameters: usize,
+}
+
+impl Information {
+    /// Accumulates `problem` at its parameters, residual `i` in time block `block_of(i)`.
+    pub(crate) fn new(
+        problem: &JointProblem<'_>,
+        time_blocks: usize,
+        block_of: impl Fn(usize) -> usize,
+    ) -> Self {
+        let planes = problem.local.len();
+        let mut blocks = vec![vec![PlaneBlock::default(); planes]; time_blocks.max(1)];
+        let residuals = problem.raw_residuals();
+        let rows = problem.raw_rows();
+        let mut weighted_sq = 0.0;
+        for (i, ((row, r), (w, a))) in rows
+            .iter()
+            .zip(&residuals)
+            .zip(problem.weights.iter().zip(problem.assigned))
+            .enumerate()
+        {
+            let j = Vector6::from(*row);
+            let block = &mut blocks[block_of(i).min(time_blocks.max(1) - 1)][a.plane];
+            block.normal += *w * j * j.transpose();
+            block.gradient += *w * *r * j;
+            block.count += 1;
+            weighted_sq += w * r * r;
+        }
+        Self {
+            blocks,
+            weighted_sq,
+            residuals: residuals.len(),
+            parameters: 3 + 3 * planes,
+        }
+    }
+
+    /// Per-plane totals over all time blocks.
+    pub(crate) fn totals(&self) -> Vec<PlaneBlock> {
+        let planes = self.blocks.first().map_or(0, Vec::len);
+        (0..planes)
+            .map(|s| {
+                self.blocks
+                    .iter()
+                    .fold(PlaneBlock::default(), |acc, b| PlaneBlock {
+                        normal: acc.normal + b[s].normal,
+                        gradient: acc.gradient + b[s].gradient,
+                        count: acc.count + b[s].count,
+                    })
+            })
+            .collect()
+    }
+
+    /// Per-plane totals without time block `b`.
+    pub(crate) fn without(&self, b: usize) -> Vec<PlaneBlock> {
+        self.totals()
+            .iter()
+            .zip(&self.blocks[b])
+            .map(|(t, x)| t.minus(x))
+            .collect()
+    }
+
+    /// `s² = Σ w r² / (m − n)`.
+    pub(crate) fn variance(&self) -> f64 {
+        self.weighted_sq / (self.residuals as f64 - self.parameters as f64).max(1.0)
+    }
+}
+
+/// Entries of `z = (R e_y, R e_z, 1)`: a beam's point `p_L = (0, p_y, p_z)` only sees the
+/// rotation through its last two columns.
+const Z: usize = 7;
+/// Entries of `ξ = vec(n' zᵀ)` with `n' = (n, d)`.
+const XI: usize = 4 * Z;
+
+/// The joint problem compressed exactly to sufficient statistics.
+///
+/// With `q = A R p_L + o` (`o` the lidar origin in the world), `r = nᵀq − d` is bilinear:
+/// `r = n'ᵀ G z` with `G = [p_y A | p_z A | o ; 0 0 −1]` (4×7). So for plane `s`,
+/// `Σ wᵢ rᵢ² = ξᵀ Q_s ξ` with `Q_s = Σ wᵢ gᵢ gᵢᵀ`, `gᵢ = vec(Gᵢ)`: the same cost as
+/// [`JointProblem`], whatever the number of beams, with 28 residuals a plane
+/// (`F_s ξ`, `F_sᵀ F_s = Q_s`). LM then costs microseconds an iteration; the statistics
+/// are gathered once per association.
+pub(crate) struct CompressedProblem {
+    factors: Vec<DMatrix<f64>>,
+    local: Vec<LocalPlane>,
+    x: DVector<f64>,
+}
+
+/// `z` and `∂z/∂(α, β, γ)` at `angles`.
+fn z_and_derivatives(angles: &MountAngles) -> ([f64; Z], [[f64; Z]; 3]) {
+    let rz = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), angles.alpha_rad);
+    let ry = nalgebra::Rotation3::from_axis_angle(&Vector3::y_axis(), angles.beta_rad);
+    let rx = nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), angles.gamma_rad);
+    let r = (rz * ry * rx).into_inner();
+    let cross = |v: Vector3<f64>| v.cross_matrix();
+    // ∂R/∂α = [e_z]× R, ∂R/∂β = Rz [e_y]× Ry Rx, ∂R/∂γ = R [e_x]×.
+    let d = [
+        cross(Vector3::z()) * r,
+        rz.into_inner() * cross(Vector3::y()) * ry.into_inner() * rx.into_inner(),
+        r * cross(Vector3::x()),
+    ];
+    let pack = |m: &Matrix3<f64>, one: f64| {
+        let mut z = [0.0; Z];
+        for row in 0..3 {
+            z[row] = m[(row, 1)];
+            z[3 + row] = m[(row, 2)];
+        }
+        z[6] = one;
+        z
+    };
+    (pack(&r, 1.0), d.map(|m| pack(&m, 0.0)))
+}
+
+impl CompressedProblem {
+    /// Gathers the statistics of `problem` (its beams, assignment, weights) and starts
+    /// at its parameters.
+    pub(crate) fn new(problem: &JointProblem<'_>) -> Self {
+        let planes = problem.local.len();
+        let mut q = vec![DMatrix::<f64>::zeros(XI, XI); planes];
+        let mut g = [0.0; XI];
+        for (a, w) in problem.assigned.iter().zip(problem.weights) {
+            let beam = &problem.beams[a.beam];
+            let rot = beam
+                .world_from_base
+                .rotation
+                .to_rotation_matrix()
+                .into_inner();
+            let o = (beam.world_from_base * nalgebra::Point3::from(problem.lever)).coords;
+            let (py, pz) = (beam.point_in_lidar.y, beam.point_in_lidar.z);
+            g.fill(0.0);
+            for row in 0..3 {
+                for col in 0..3 {
+                    g[row * Z + col] = py * rot[(row, col)];
+                    g[row * Z + 3 + col] = pz * rot[(row, col)];
+                }
+                g[row * Z + 6] = o[row];
+            }
+            g[3 * Z + 6] = -1.0;
+            let qs = &mut q[a.plane];
+            // Upper triangle only; mirrored below. Zero entries of g are skipped.
+            for i in 0..XI {
+                let gi = w * g[i];
+                if gi == 0.0 {
+                    continue;
+                }
+                for j in i..XI {
+                    qs[(i, j)] += gi * g[j];
+                }
+            }
+        }
+        let factors = q
+            .into_iter()
+            .map(|mut qs| {
+                for i in 0..XI {
+                    for j in 0..i {
+                        qs[(i, j)] = qs[(j, i)];
+                    }
+                }
+                let eigen = nalgebra::SymmetricEigen::new(qs);
+                let largest = eigen.eigenvalues.iter().copied().fold(0.0, f64::max);
+                let keep: Vec<usize> = (0..XI)
+                    .filter(|&k| eigen.eigenvalues[k] > 1e-13 * largest)
+                    .collect();
+                let mut f = DMatrix::zeros(keep.len(), XI);
+                for (row, &k) in keep.iter().enumerate() {
+                    let s = eigen.eigenvalues[k].sqrt();
+                    for col in 0..XI {
+                        f[(row, col)] = s * eigen.eigenvectors[(col, k)];
+                    }
+                }
+                f
+            })
+            .collect();
+        Self {
+            factors,
+            local: problem.local.clone(),
+            x: problem.x.clone(),
+        }
+    }
+
+    /// The angles and planes at the current parameters, into `problem`.
+    pub(crate) fn write_into(&self, problem: &mut JointProblem<'_>) {
+        problem.x.copy_from(&self.x);
+    }
+
+    fn plane_vector(&self, s: usize) -> ([f64; 4], [[f64; 4]; 3]) {
+        let (a, b, d) = (
+            self.x[3 + 3 * s],
+            self.x[3 + 3 * s + 1],
+            self.x[3 + 3 * s + 2],
+        );
+        let n = self.local[s].normal(a, b);
+        let [da, db] = self.local[s].normal_derivatives(a, b);
+        (
+            [n.x, n.y, n.z, d],
+            [
+                [da.x, da.y, da.z, 0.0],
+                [db.x, db.y, db.z, 0.0],
+                [0.0, 0.0, 0.0, 1.0],
+            ],
+        )
+    }
+
+    fn angles(&self) -> MountAngles {
+        MountAngles::from_array([self.x[0], self.x[1], self.x[2]])
+    }
+
+    fn rows(&self) -> usize {
+        self.factors.iter().map(|f| f.nrows()).sum()
+    }
+}
+
+/// `vec(n' zᵀ)`.
+fn outer(n: &[f64; 4], z: &[f64; Z]) -> DVector<f64> {
+    DVector::from_fn(XI, |k, _| n[k / Z] * z[k % Z])
+}
+
+impl LeastSquaresProblem<f64, Dyn, Dyn> for CompressedProblem {
+    type ResidualStorage = Owned<f64, Dyn>;
+    type JacobianStorage = Owned<f64, Dyn, Dyn>;
+    type ParameterStorage = Owned<f64, Dyn>;
+
+    fn set_params(&mut self, x: &DVector<f64>) {
+        self.x.copy_from(x);
+    }
+
+    fn params(&self) -> DVector<f64> {
+        self.x.clone()
+    }
+
+    fn residuals(&self) -> Option<DVector<f64>> {
+        let (z, _) = z_and_derivatives(&self.angles());
+        let mut out = DVector::zeros(self.rows());
+        let mut row = 0;
+        for (s, f) in self.factors.iter().enumerate() {
+            let (n, _) = self.plane_vector(s);
+            out.rows_mut(row, f.nrows()).copy_from(&(f * outer(&n, &z)));
+            row += f.nrows();
+        }
+        Some(out)
+    }
+
+    fn jacobian(&self) -> Option<DMatrix<f64>> {
+        let (z, dz) = z_and_derivatives(&self.angles());
+        let mut j = DMatrix::zeros(self.rows(), self.x.len());
+        let mut row = 0;
+        for (s, f) in self.factors.iter().enumerate() {
+            let (n, dn) = self.plane_vector(s);
+            let rows = f.nrows();
+            for k in 0..3 {
+                j.view_mut((row, k), (rows, 1))
+                    .copy_from(&(f * outer(&n, &dz[k])));
+                j.view_mut((row, 3 + 3 * s + k), (rows, 1))
+                    .copy_from(&(f * outer(&dn[k], &z)));
+            }
+            row += rows;
+        }
+        Some(j)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::frames::beam_point_in_lidar;
+    use nalgebra::Isometry3;
+
+    /// Beams on two planes with small residuals, assigned, with uneven weights.
+    fn setup() -> (Vec<PosedBeam>, Vec<Assigned>, Vec<f64>, Vec<WorldPlane>) {
+        let mut beams = Vec::new();
+        let mut assigned = Vec::new();
+        let mut weights = Vec::new();
+        for i in 0..60 {
+            let t = i as f64 * 0.1;
+            beams.push(PosedBeam {
+                world_from_base: Isometry3::new(
+                    Vector3::new(t.cos(), t.sin(), 0.0),
+                    Vector3::z() * (0.3 + t),
+                ),
+                point_in_lidar: beam_point_in_lidar(2.0 + 0.01 * i as f64, 0.1 * i as f64),
+                stamp_ns: i,
+            });
+            assigned.push(Assigned {
+                beam: i as usize,
+                plane: (i % 2) as usize,
+                scale_m: 1.0,
+            });
+            weights.push(0.5 + 0.01 * i as f64);
+        }
+        let planes = vec![
+            WorldPlane {
+                normal: Vector3::new(0.1, 0.2, 1.0).normalize(),
+                offset_m: 0.3,
+            },
+            WorldPlane {
+                normal: Vector3::new(1.0, -0.3, 0.05).normalize(),
+                offset_m: -2.0,
+            },
+        ];
+        (beams, assigned, weights, planes)
+    }
+
+    #[test]
+    fn compressed_cost_equals_the_sum_over_beams() {
+        let (beams, assigned, weights, planes) = setup();
+        let lever = Vector3::new(0.15, 0.0, 0.3);
+        let angles = MountAngles::from_array([-0.0058, 0.0126, 0.0355]);
+        let mut joint = JointProblem::new(&beams, &assigned, &weights, lever, angles, &planes);
+        let mut compressed = CompressedProblem::new(&joint);
+        let x = DVector::from_vec(vec![0.02, -0.01, 0.05, 0.01, -0.02, 0.4, -0.03, 0.01, -1.9]);
+        joint.set_params(&x);
+        compressed.set_params(&x);
+        let direct = joint.residuals().map(|r| r.norm_squared());
+        let packed = compressed.residuals().map(|r| r.norm_squared());
+        let (Some(direct), Some(packed)) = (direct, packed) else {
+            panic!("no residuals");
+        };
+        assert!(
+            (direct - packed).abs() < 1e-9 * direct,
+            "{direct} vs {packed}"
+        );
+        // The gradients agree too: Jᵀr of both.
+        let gd = joint.jacobian().unwrap().transpose() * joint.residuals().unwrap();
+        let gp = compressed.jacobian().unwrap().transpose() * compressed.residuals().unwrap();
+        assert!(
+            (gd - &gp).norm() < 1e-8 * gp.norm().max(1.0),
+            "{gd} vs {gp}"
+        );
+    }
+
+    #[test]
+    fn compressed_jacobian_matches_central_differences() {
+        let (beams, assigned, weights, planes) = setup();
+        let lever = Vector3::new(0.15, 0.0, 0.3);
+        let angles = MountAngles::from_array([0.03, -0.02, 0.04]);
+        let joint = JointProblem::new(&beams, &assigned, &weights, lever, angles, &planes);
+        let mut problem = CompressedProblem::new(&joint);
+        let x0 = DVector::from_vec(vec![0.02, -0.01, 0.05, 0.01, -0.02, 0.4, -0.03, 0.01, -1.9]);
+        problem.set_params(&x0);
+        let j = problem.jacobian().unwrap();
+        let h = 1e-6;
+        for k in 0..x0.len() {
+            let (mut plus, mut minus) = (x0.clone(), x0.clone());
+            plus[k] += h;
+            minus[k] -= h;
+            problem.set_params(&plus);
+            let rp = problem.residuals().unwrap();
+            problem.set_params(&minus);
+            let rm = problem.residuals().unwrap();
+            let numeric = (rp - rm) / (2.0 * h);
+            let err = (j.column(k) - &numeric).norm();
+            assert!(err < 1e-6 * numeric.norm().max(1.0), "{k}: {err}");
+        }
+    }
+
+    #[test]
+    fn joint_jacobian_matches_central_differences() {
+        let (beams, assigned, weights, planes) = setup();
+        let lever = Vector3::new(0.15, 0.0, 0.3);
+        let angles = MountAngles::from_array([0.03, -0.02, 0.04]);
+        let mut problem = JointProblem::new(&beams, &assigned, &weights, lever, angles, &planes);
+        let x0 = DVector::from_vec(vec![0.02, -0.01, 0.05, 0.01, -0.02, 0.4, -0.03, 0.01, -1.9]);
+        problem.set_params(&x0);
+        let j = problem.jacobian().unwrap();
+        let h = 1e-6;
+        for k in 0..x0.len() {
+            let (mut plus, mut minus) = (x0.clone(), x0.clone());
+            plus[k] += h;
+            minus[k] -= h;
+            problem.set_params(&plus);
+            let rp = problem.residuals().unwrap();
+            problem.set_params(&minus);
+            let rm = problem.residuals().unwrap();
+            let numeric = (rp - rm) / (2.0 * h);
+            assert!((j.column(k) - &numeric).norm() < 1e-7, "{k}");
+        }
+    }
+}

@@ -1,0 +1,289 @@
+//! The planar-constraint calibration (So et al. 2013, cited by the paper): segment the
+//! cloud of both views into large planes, assign beams to them, and solve jointly for the
+//! mount angles and the planes; re-segment with a shrinking gate until the angles settle.
+
+use levenberg_marquardt::LevenbergMarquardt;
+use nalgebra::{Matrix3, Vector3};
+
+use super::joint::{CompressedProblem, Information, JointProblem, reduce};
+use super::rng::SplitMix64;
+use super::segment::{AssignSettings, Assigned, RansacSettings, WorldPlane, assign, ransac};
+use super::solve::{ANGLE_NAMES, median, subsample, verdict};
+use super::{CalibrationConfig, CalibrationError, CalibrationReport, IterationRecord, PosedBeam};
+use crate::frames::MountAngles;
+
+/// Planes with fewer residuals than this are left out of σ (their parameters would be
+/// poorly determined and only add noise to the elimination).
+const MIN_PLANE_RESIDUALS: usize = 20;
+
+/// Large planes of the cloud of `beams` reconstructed under `angles`.
+fn segment(
+    beams: &[PosedBeam],
+    angles: MountAngles,
+    lever: &Vector3<f64>,
+    threshold_m: f64,
+    config: &CalibrationConfig,
+    rng: &mut SplitMix64,
+) -> Vec<WorldPlane> {
+    let rotation: Matrix3<f64> = *angles.rotation().matrix();
+    let points: Vec<Vector3<f64>> = subsample(beams, config.ransac_points)
+        .iter()
+        .map(|b| b.point_in_world(&rotation, lever).coords)
+        .collect();
+    let settings = RansacSettings {
+        threshold_m,
+        hypotheses: config.ransac_hypotheses,
+        min_inliers: ((config.min_plane_fraction * points.len() as f64).ceil() as usize).max(3),
+        max_planes: config.max_planes,
+    };
+    ransac(&points, &settings, rng)
+}
+
+/// The assignment at `angles` with Huber weights on the residuals standardised by the
+/// noise model: `u = r / (ρ̂ · max(|n·b|, floor))` is the relative range error, whose
+/// robust scale `s` sets both the Huber threshold and the next gate.
+struct Association {
+    assigned: Vec<Assigned>,
+    weights: Vec<f64>,
+    relative_sigma: f64,
+    record: IterationRecord,
+}
+
+fn associate(
+    beams: &[PosedBeam],
+    angles: MountAngles,
+    lever: &Vector3<f64>,
+    planes: &[WorldPlane],
+    gate: f64,
+    config: &CalibrationConfig,
+) -> Result<Association, CalibrationError> {
+    let rotation: Matrix3<f64> = *angles.rotation().matrix();
+    let settings = AssignSettings {
+        gate,
+        min_incidence_cos: config.min_incidence_cos,
+        incidence_floor: config.incidence_floor,
+    };
+    let assigned = assign(beams, &rotation, lever, planes, &settings);
+    if assigned.len() < config.min_correspondences {
+        return Err(CalibrationError::TooFewCorrespondences {
+            found: assigned.len(),
+            needed: config.min_correspondences,
+        });
+    }
+    let ones = vec![1.0; assigned.len()];
+    let residuals =
+        JointProblem::new(beams, &assigned, &ones, *lever, angles, planes).raw_residuals();
+    let standardised: Vec<f64> = residuals
+        .iter()
+        .zip(&assigned)
+        .map(|(r, a)| r / a.scale_m)
+        .collect();
+    let relative_sigma =
+        (1.4826 * median(standardised.iter().map(|u| u.abs()).collect())).max(1e-12);
+    let threshold = config.huber_threshold * relative_sigma;
+    let weights: Vec<f64> = standardised
+        .iter()
+        .zip(&assigned)
+        .map(|(u, a)| {
+            let huber = if u.abs() <= threshold {
+                1.0
+            } else {
+                threshold / u.abs()
+            };
+            huber / (a.scale_m * a.scale_m)
+        })
+        .collect();
+    let n = residuals.len() as f64;
+    let record = IterationRecord {
+        iteration: 0,
+        angles_rad: angles.to_array(),
+        cost: residuals
+            .iter()
+            .zip(&weights)
+            .map(|(r, w)| w * r * r)
+            .sum::<f64>()
+            / n,
+        rmse_m: (residuals.iter().map(|r| r * r).sum::<f64>() / n).sqrt(),
+        robust_sigma_m: 1.4826 * median(residuals.iter().map(|r| r.abs()).collect()),
+        correspondences: assigned.len(),
+        max_distance_m: gate * median(assigned.iter().map(|a| a.scale_m).collect()),
+        planes: planes.len(),
+    };
+    Ok(Association {
+        assigned,
+        weights,
+        relative_sigma,
+        record,
+    })
+}
+
+/// Calibration by the planar-constraint cost; `beams` already checked for both views.
+pub(super) fn calibrate_planes(
+    beams: &[PosedBeam],
+    lever: &Vector3<f64>,
+    config: &CalibrationConfig,
+) -> Result<CalibrationReport, CalibrationError> {
+    let fit = subsample(beams, config.max_fit_beams);
+    let mut rng = SplitMix64::new(config.seed);
+    let mut angles = config.initial;
+    let mut planes = segment(
+        &fit,
+        angles,
+        lever,
+        config.ransac_threshold_m,
+        config,
+        &mut rng,
+    );
+    let mut gate = config.initial_gate;
+    let mut history = Vec::new();
+    let mut converged = false;
+    let mut iteration = 0;
+    let association = loop {
+        let association = associate(&fit, angles, lever, &planes, gate, config)?;
+        if iteration == 0 {
+            // Judge before solving: along an undetermined direction the solver could
+            // slide anywhere. The residuals still hold the mount error, so judge by the
+            // conditioning of the angles' information once the planes are eliminated.
+            let problem = JointProblem::new(
+                &fit,
+                &association.assigned,
+                &association.weights,
+                *lever,
+                angles,
+                &planes,
+            );
+            let information = Information::new(&problem, 1, |_| 0);
+            let (marginal, _) = reduce(&information.totals(), MIN_PLANE_RESIDUALS);
+            let s2 = information.variance();
+            let start = verdict(&marginal, s2, f64::INFINITY)?;
+            if start.condition_number > config.max_condition {
+                let weakest = start.eigenvectors[0];
+                let angle = (0..3)
+                    .max_by(|&i, &j| weakest[i].abs().total_cmp(&weakest[j].abs()))
+                    .unwrap_or(0);
+                return Err(CalibrationError::Unobservable {
+                    angle: ANGLE_NAMES[angle],
+                    sigma_rad: (s2 / start.eigenvalues[0].max(f64::MIN_POSITIVE)).sqrt(),
+                    limit_rad: config.sigma_limit_rad,
+                    condition: start.condition_number,
+                });
+            }
+        }
+        history.push(IterationRecord {
+            iteration,
+            ..association.record.clone()
+        });
+        if converged || iteration >= config.max_iterations {
+            break association;
+        }
+        let mut problem = JointProblem::new(
+            &fit,
+            &association.assigned,
+            &association.weights,
+            *lever,
+            angles,
+            &planes,
+        );
+        // The same cost, compressed to its sufficient statistics.
+        let (compressed, report) =
+            LevenbergMarquardt::new().minimize(CompressedProblem::new(&problem));
+        compressed.write_into(&mut problem);
+        let solved = problem.angles();
+        let change = solved
+            .to_array()
+            .iter()
+            .zip(angles.to_array())
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        angles = solved;
+        planes = problem.planes();
+        if change > config.resegment_above_rad {
+            let threshold = (4.0 * association.record.robust_sigma_m)
+                .clamp(config.min_ransac_threshold_m, config.ransac_threshold_m);
+            planes = segment(&fit, angles, lever, threshold, config, &mut rng);
+        }
+        gate = (config.gate_sigmas * association.relative_sigma).clamp(config.min_gate, gate);
+        converged = report.termination.was_successful() && change < config.angle_tolerance_rad;
+        iteration += 1;
+    };
+
+    // Uncertainty at the estimate, with the final association and weights.
+    let problem = JointProblem::new(
+        &fit,
+        &association.assigned,
+        &association.weights,
+        *lever,
+        angles,
+        &planes,
+    );
+    let stamps: Vec<i64> = association
+        .assigned
+        .iter()
+        .map(|a| fit[a.beam].stamp_ns)
+        .collect();
+    let t0 = stamps.iter().copied().min().unwrap_or(0);
+    let t1 = stamps.iter().copied().max().unwrap_or(0);
+    let blocks = config.jackknife_blocks.max(1);
+    let span = (t1 - t0).max(1) as f64;
+    let information = Information::new(&problem, blocks, |i| {
+        (((stamps[i] - t0) as f64 / span * blocks as f64) as usize).min(blocks - 1)
+    });
+    let s2 = information.variance();
+    let (marginal, _) = reduce(&information.totals(), MIN_PLANE_RESIDUALS);
+    let observability = verdict(&marginal, s2, config.sigma_limit_rad)?;
+    let covariance = marginal
+        .try_inverse()
+        .map(|inv| inv * s2)
+        .unwrap_or_else(Matrix3::zeros);
+    let formal_sigma_rad = [0, 1, 2].map(|k| covariance[(k, k)].max(0.0).sqrt());
+    let jackknife_sigma_rad = jackknife(&information, blocks);
+    let sigma_rad = [0, 1, 2].map(|k| formal_sigma_rad[k].max(jackknife_sigma_rad[k]));
+
+    let rmse_before_m = history.first().map_or(f64::NAN, |r| r.rmse_m);
+    let rmse_after_m = history.last().map_or(f64::NAN, |r| r.rmse_m);
+    Ok(CalibrationReport {
+        alpha_rad: angles.alpha_rad,
+        beta_rad: angles.beta_rad,
+        gamma_rad: angles.gamma_rad,
+        sigma_rad,
+        formal_sigma_rad,
+        jackknife_sigma_rad,
+        iterations: iteration,
+        correspondences: association.assigned.len(),
+        history,
+        rmse_before_m,
+        rmse_after_m,
+        converged,
+        cost: config.cost,
+        observability,
+    })
+}
+
+/// Delete-one-block jackknife over time, each re-fit one Gauss–Newton step from the
+/// estimate (the problem is nearly linear there, so one step is the re-fit to first
+/// order): `θ_b = θ̂ − S_b⁻¹ g_b` with `S_b`, `g_b` the reduced information and gradient
+/// without block `b`; `σ² = (B − 1)/B Σ (θ_b − θ̄)²`.
+fn jackknife(information: &Information, blocks: usize) -> [f64; 3] {
+    if blocks < 2 {
+        return [f64::NAN; 3];
+    }
+    let estimates: Vec<Vector3<f64>> = (0..blocks)
+        .filter_map(|b| {
+            let (s, g) = reduce(&information.without(b), MIN_PLANE_RESIDUALS);
+            s.cholesky().map(|c| -c.solve(&g))
+        })
+        .collect();
+    let n = estimates.len() as f64;
+    if estimates.len() < 2 {
+        return [f64::NAN; 3];
+    }
+    let mean = estimates.iter().sum::<Vector3<f64>>() / n;
+    [0, 1, 2].map(|k| {
+        ((n - 1.0) / n
+            * estimates
+                .iter()
+                .map(|e| (e[k] - mean[k]).powi(2))
+                .sum::<f64>())
+        .sqrt()
+    })
+}

@@ -1,0 +1,297 @@
+//! Segmentation for the planar-constraint cost: large planes by sequential RANSAC on a
+//! subsample of the cloud (both views together), then every beam assigned to the plane
+//! its ray hits.
+//!
+//! The assignment is built so that no choice depends on a single noisy range in a
+//! one-sided way: for each plane the *predicted* range `ρ̂` (the ray cut with the
+//! plane) depends only on the pose, the beam's direction and the model; a ray whose
+//! predicted ranges on two planes are close is dropped whatever it measured; and the
+//! measured range is kept when `|ρ − ρ̂| < gate · ρ̂`, a window symmetric about the model,
+//! so zero-mean range noise stays zero-mean after selection.
+
+use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+
+use super::PosedBeam;
+use super::rng::SplitMix64;
+
+/// A plane of the scene, `n · p = d`, `n` unit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct WorldPlane {
+    pub(crate) normal: Vector3<f64>,
+    pub(crate) offset_m: f64,
+}
+
+impl WorldPlane {
+    fn distance(&self, p: &Vector3<f64>) -> f64 {
+        self.normal.dot(p) - self.offset_m
+    }
+}
+
+/// Settings of the sequential RANSAC.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct RansacSettings {
+    /// Inlier distance, m.
+    pub(crate) threshold_m: f64,
+    /// Hypotheses per plane.
+    pub(crate) hypotheses: usize,
+    /// A plane needs at least this many inliers.
+    pub(crate) min_inliers: usize,
+    /// Most planes.
+    pub(crate) max_planes: usize,
+}
+
+/// The least-squares plane of `points[indices]` (smallest scatter eigenvector).
+fn fit_plane(points: &[Vector3<f64>], indices: &[usize]) -> Option<WorldPlane> {
+    if indices.len() < 3 {
+        return None;
+    }
+    let n = indices.len() as f64;
+    let centroid = indices.iter().map(|&i| points[i]).sum::<Vector3<f64>>() / n;
+    let scatter = indices
+        .iter()
+        .map(|&i| {
+            let d = points[i] - centroid;
+            d * d.transpose()
+        })
+        .sum::<Matrix3<f64>>();
+    let eigen = SymmetricEigen::new(scatter);
+    let smallest = (0..3).min_by(|&i, &j| eigen.eigenvalues[i].total_cmp(&eigen.eigenvalues[j]))?;
+    let normal = eigen.eigenvectors.column(smallest).normalize();
+    normal.iter().all(|v| v.is_finite()).then(|| WorldPlane {
+        normal,
+        offset_m: normal.dot(&centroid),
+    })
+}
+
+fn inliers(
+    points: &[Vector3<f64>],
+    candidates: &[usize],
+    plane: &WorldPlane,
+    t: f64,
+) -> Vec<usize> {
+    candidates
+        .iter()
+        .copied()
+        .filter(|&i| plane.distance(&points[i]).abs() < t)
+        .collect()
+}
+
+/// Sequential RANSAC: the plane with most inliers among random 3-point hypotheses,
+/// refined by least squares on its inliers (twice), removed, repeated. Planes that
+/// come out twice (the two views of a surface before calibration) are merged.
+pub(crate) fn ransac(
+    points: &[Vector3<f64>],
+    settings: &RansacSettings,
+    rng: &mut SplitMix64,
+) -> Vec<WorldPlane> {
+    let t = settings.threshold_m;
+    let mut remaining: Vec<usize> = (0..points.len()).collect();
+    let mut planes: Vec<(WorldPlane, Vec<usize>)> = Vec::new();
+    while planes.len() < settings.max_planes && remaining.len() >= settings.min_inliers.max(3) {
+        let mut best: Option<(usize, WorldPlane)> = None;
+        for _ in 0..settings.hypotheses {
+            let [a, b, c] = [0; 3].map(|_| points[remaining[rng.below(remaining.len())]]);
+            let cross = (b - a).cross(&(c - a));
+            let norm = cross.norm();
+            if norm < 1e-6 {
+                continue;
+            }
+            let normal = cross / norm;
+            let plane = WorldPlane {
+                normal,
+                offset_m: normal.dot(&a),
+            };
+            let count = remaining
+                .iter()
+                .filter(|&&i| plane.distance(&points[i]).abs() < t)
+                .count();
+            if best.is_none_or(|(c, _)| count > c) {
+                best = Some((count, plane));
+            }
+        }
+        let Some((count, mut plane)) = best else {
+            break;
+        };
+        if count < settings.min_inliers {
+            break;
+        }
+        let mut members = inliers(points, &remaining, &plane, t);
+        for _ in 0..2 {
+            let Some(refined) = fit_plane(points, &members) else {
+                break;
+            };
+            plane = refined;
+            members = inliers(points, &remaining, &plane, t);
+        }
+        if members.len() < settings.min_inliers {
+            break;
+        }
+        remaining.retain(|&i| plane.distance(&points[i]).abs() >= t);
+        // Merge with an earlier plane of (nearly) the same normal and offset.
+        let twin = planes.iter().position(|(p, _)| {
+            let cos = p.normal.dot(&plane.normal);
+            let offset = if cos < 0.0 {
+                -plane.offset_m
+            } else {
+                plane.offset_m
+            };
+            cos.abs() > (5.0_f64).to_radians().cos() && (offset - p.offset_m).abs() < 2.0 * t
+        });
+        match twin {
+            Some(k) => {
+                let mut union = std::mem::take(&mut planes[k].1);
+                union.extend(members);
+                if let Some(merged) = fit_plane(points, &union) {
+                    planes[k] = (merged, union);
+                }
+            }
+            None => planes.push((plane, members)),
+        }
+    }
+    planes.into_iter().map(|(p, _)| p).collect()
+}
+
+/// A beam assigned to a plane, with its noise scale from the model.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Assigned {
+    /// Index into the beams.
+    pub(crate) beam: usize,
+    /// Index into the planes.
+    pub(crate) plane: usize,
+    /// The residual's scale for unit relative range noise:
+    /// `ρ̂ · max(|n · b|, incidence_floor)`, m.
+    pub(crate) scale_m: f64,
+}
+
+/// Settings of [`assign`].
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct AssignSettings {
+    /// Keep `|ρ − ρ̂| < gate · ρ̂`.
+    pub(crate) gate: f64,
+    /// Drop rays that meet their plane at a smaller |cos(incidence)|.
+    pub(crate) min_incidence_cos: f64,
+    /// Floor of |cos(incidence)| in the noise scale.
+    pub(crate) incidence_floor: f64,
+}
+
+/// Assigns each beam to the plane its ray hits (see the module's notes).
+pub(crate) fn assign(
+    beams: &[PosedBeam],
+    rotation: &Matrix3<f64>,
+    lever: &Vector3<f64>,
+    planes: &[WorldPlane],
+    settings: &AssignSettings,
+) -> Vec<Assigned> {
+    let gate = settings.gate;
+    let mut predicted = vec![f64::NAN; planes.len()];
+    beams
+        .iter()
+        .enumerate()
+        .filter_map(|(index, beam)| {
+            let range = beam.point_in_lidar.coords.norm();
+            if range <= 0.0 {
+                return None;
+            }
+            let origin = beam.world_from_base * nalgebra::Point3::from(*lever);
+            let dir =
+                beam.world_from_base.rotation * (rotation * (beam.point_in_lidar.coords / range));
+            for (rho, plane) in predicted.iter_mut().zip(planes) {
+                let nb = plane.normal.dot(&dir);
+                *rho = if nb.abs() > 1e-9 {
+                    -plane.distance(&origin.coords) / nb
+                } else {
+                    f64::NAN
+                };
+            }
+            let (best, rho_hat) = predicted
+                .iter()
+                .enumerate()
+                .filter(|(_, rho)| **rho > 0.0 && (range - **rho).abs() < gate * **rho)
+                .min_by(|(_, a), (_, b)| {
+                    ((range - **a).abs() / **a).total_cmp(&((range - **b).abs() / **b))
+                })
+                .map(|(k, rho)| (k, *rho))?;
+            let ambiguous = predicted.iter().enumerate().any(|(k, rho)| {
+                k != best && *rho > 0.0 && (rho - rho_hat).abs() < 2.5 * gate * rho.max(rho_hat)
+            });
+            let cos = planes[best].normal.dot(&dir).abs();
+            (!ambiguous && cos >= settings.min_incidence_cos).then_some(Assigned {
+                beam: index,
+                plane: best,
+                scale_m: rho_hat * cos.max(settings.incidence_floor),
+            })
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Isometry3;
+
+    #[test]
+    fn ransac_finds_the_floor_and_a_wall() {
+        let mut rng = SplitMix64::new(3);
+        let mut points = Vec::new();
+        for i in 0..400 {
+            let (u, v) = ((i % 20) as f64 * 0.1, (i / 20) as f64 * 0.1);
+            points.push(Vector3::new(u, v, 0.0));
+            points.push(Vector3::new(3.0, u, 0.2 + v));
+        }
+        let settings = RansacSettings {
+            threshold_m: 0.02,
+            hypotheses: 100,
+            min_inliers: 50,
+            max_planes: 5,
+        };
+        let planes = ransac(&points, &settings, &mut rng);
+        assert_eq!(planes.len(), 2, "{planes:?}");
+        let floor = planes
+            .iter()
+            .any(|p| p.normal.z.abs() > 1.0 - 1e-9 && p.offset_m.abs() < 1e-9);
+        let wall = planes
+            .iter()
+            .any(|p| p.normal.x.abs() > 1.0 - 1e-9 && (p.offset_m.abs() - 3.0).abs() < 1e-9);
+        assert!(floor && wall, "{planes:?}");
+    }
+
+    #[test]
+    fn assignment_keeps_a_symmetric_window_and_drops_corner_rays() {
+        let floor = WorldPlane {
+            normal: Vector3::z(),
+            offset_m: 0.0,
+        };
+        let wall = WorldPlane {
+            normal: Vector3::x(),
+            offset_m: 2.0,
+        };
+        let lever = Vector3::new(0.0, 0.0, 2.0);
+        let rotation = Matrix3::identity();
+        // The lidar looks along its +y; a base yawed by −90° turns that to world +x.
+        let pose = Isometry3::new(
+            Vector3::zeros(),
+            Vector3::z() * -std::f64::consts::FRAC_PI_2,
+        );
+        let beam = |range: f64, theta: f64| PosedBeam {
+            world_from_base: pose,
+            point_in_lidar: crate::frames::beam_point_in_lidar(range, theta),
+            stamp_ns: 0,
+        };
+        // Horizontal ray: predicted 2 m on the wall; gate 10 %.
+        let settings = AssignSettings {
+            gate: 0.1,
+            min_incidence_cos: 0.2,
+            incidence_floor: 0.3,
+        };
+        let beams = [
+            beam(2.19, 0.0),                          // inside the window
+            beam(1.81, 0.0),                          // inside, the other side
+            beam(2.21, 0.0),                          // outside
+            beam(1.79, 0.0),                          // outside, the other side
+            beam(2.83, -std::f64::consts::FRAC_PI_4), // the corner: both planes at 2.83 m
+        ];
+        let kept = assign(&beams, &rotation, &lever, &[floor, wall], &settings);
+        let kept: Vec<usize> = kept.iter().map(|a| a.beam).collect();
+        assert_eq!(kept, vec![0, 1]);
+    }
+}
