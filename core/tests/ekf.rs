@@ -50,8 +50,10 @@ fn drain(ekf: &mut Ekf) -> Vec<StampedPose> {
 #[test]
 fn scalar_yaw_update_equals_the_closed_form() {
     let robot = robot();
+    // The closed form of the model without the odometry scale (k held at 1).
     let config = EkfConfig {
         use_gyro: false,
+        estimate_odometry_scale: false,
         ..EkfConfig::from_robot(&robot)
     };
     let mut ekf = Ekf::new(&robot, config);
@@ -90,10 +92,12 @@ fn scalar_yaw_update_equals_the_closed_form() {
 #[test]
 fn with_linear_models_it_equals_the_closed_form_kalman_filter() {
     let robot = robot();
-    // The gates are the filter's one non-linear element: open them.
+    // The gates are the filter's one non-linear element: open them. The odometry scale
+    // makes the turn bilinear (θ' = θ + k·Δθ): hold it at 1 (tested on its own below).
     let config = EkfConfig {
         yaw_gate_chi2: f64::INFINITY,
         gyro_gate_chi2: f64::INFINITY,
+        estimate_odometry_scale: false,
         ..EkfConfig::from_robot(&robot)
     };
     let mut ekf = Ekf::new(&robot, config);
@@ -209,6 +213,68 @@ fn with_linear_models_it_equals_the_closed_form_kalman_filter() {
     let stats = ekf.stats();
     assert_eq!((stats.yaw.accepted, stats.gyro.accepted), (61, 61));
     assert_eq!(stats.yaw.gated + stats.gyro.gated, 0);
+}
+
+/// Encoders over-reading by 5 %: a 2 m straight (read as 2.1 m), then a 90° turn in
+/// place that the wheels read as 94.5°. Before the turn nothing sees the scale; the
+/// turn measures k against the IMU, and the cross-covariance P_{X,k} built up along
+/// the straight moves X back to the true 2 m.
+#[test]
+fn a_turn_measures_the_odometry_scale_and_corrects_the_straight_before_it() {
+    let robot = robot();
+    let mut ekf = Ekf::new(&robot, EkfConfig::from_robot(&robot));
+    let (r, d) = (robot.drive.wheel_radius_m, robot.drive.half_track_m);
+    let over = 1.05;
+    let (mut t, mut left, mut right, mut yaw) = (0, 0.0, 0.0, 0.0);
+    let psi0 = 0.7;
+    let mut step = |ekf: &mut Ekf, dl: f64, dr: f64| {
+        // True wheel distances dl, dr over 20 ms; the IMU (noise-free) 10 ms later.
+        left += over * dl / r;
+        right += over * dr / r;
+        t += 20 * MS;
+        ekf.push_wheels(&wheels(t, left, right));
+        let rate = (dr - dl) / (2.0 * d) / 0.02;
+        yaw += (dr - dl) / (2.0 * d);
+        ekf.push_imu(&imu(t + 10 * MS, psi0 + yaw + rate * 0.01, rate));
+    };
+    ekf.push_wheels(&wheels(0, 0.0, 0.0));
+    ekf.push_imu(&imu(10 * MS, psi0, 0.0));
+    // Rest 1 s, then 2 m at 0.2 m/s.
+    for _ in 0..50 {
+        step(&mut ekf, 0.0, 0.0);
+    }
+    for _ in 0..500 {
+        step(&mut ekf, 0.004, 0.004);
+    }
+    let before = *ekf.state().unwrap();
+    assert!((before.x[0] - 2.1).abs() < 1e-3, "{}", before.x[0]);
+    assert!(
+        (before.x[6] - 1.0).abs() < 1e-9,
+        "the scale is unobservable so far"
+    );
+    // 90° in place at 0.5 rad/s, then rest 1 s.
+    let roll = 0.5 * d * 0.02;
+    let turn_steps = (std::f64::consts::FRAC_PI_2 / 0.5 / 0.02).round() as usize;
+    for _ in 0..turn_steps {
+        step(&mut ekf, -roll, roll);
+    }
+    for _ in 0..50 {
+        step(&mut ekf, 0.0, 0.0);
+    }
+    let after = *ekf.state().unwrap();
+    let k = after.x[6];
+    // One turn is not exact: the filter's random wheel noise (1 %/√m, each wheel
+    // rolling 0.165 m) alone explains σ ≈ 0.01·√(2·0.165)/(2d) = 0.029 rad of the
+    // turn's 1.65 rad, i.e. 1.7 % of k, against the 5 % prior: the posterior σ_k is
+    // ≈ 1.6 % and (σ_post/σ_prior)² ≈ 10 % of the error remains. Ask for ≥ 5×.
+    let true_k = 1.0 / over;
+    let sigma_k = after.p[(6, 6)].sqrt();
+    assert!((k - true_k).abs() < 0.2 * (1.0 - true_k), "k {k}");
+    assert!(sigma_k < 0.02 && sigma_k > 0.01, "σ_k {sigma_k}");
+    // The 10 cm read too much on the straight is taken back, as far as k is known.
+    assert!((after.x[0] - 2.0).abs() < 0.02, "X {}", after.x[0]);
+    assert!(after.x[1].abs() < 0.01, "Y {}", after.x[1]);
+    assert!((after.x[2] - std::f64::consts::FRAC_PI_2).abs() < 0.01);
 }
 
 /// A straight drive where one IMU yaw reading jumps by 90°.

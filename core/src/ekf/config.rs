@@ -44,6 +44,15 @@ pub struct EkfConfig {
     pub estimate_yaw_offset: bool,
     /// Random walk of the IMU's yaw offset (yaw drift), rad per √s.
     pub yaw_offset_walk_rad_per_sqrt_s: f64,
+    /// Estimate the odometry scale k (ground distance = k × encoder distance, both
+    /// wheels; otherwise k is held at exactly 1). [`FusionMode::Odometry`] always holds
+    /// it at 1.
+    pub estimate_odometry_scale: bool,
+    /// Prior σ of k about 1: what slip and the tyres' rolling radius may do to the
+    /// encoders' distance (a few per cent on a hard floor).
+    pub odometry_scale_sigma: f64,
+    /// Random walk of k per √metre of wheel travel (the floor and the load change).
+    pub odometry_scale_walk_per_sqrt_m: f64,
     /// Use IMU yaw updates.
     pub use_yaw: bool,
     /// Use gyro rate updates.
@@ -76,6 +85,9 @@ impl EkfConfig {
             gyro_bias_walk_rps_per_sqrt_s: 0.01_f64.to_radians(),
             estimate_yaw_offset: true,
             yaw_offset_walk_rad_per_sqrt_s: 0.0,
+            estimate_odometry_scale: true,
+            odometry_scale_sigma: 0.05,
+            odometry_scale_walk_per_sqrt_m: 0.001,
             use_yaw: true,
             use_gyro: true,
             estimate_gyro_bias: true,

@@ -1,12 +1,15 @@
-//! The extended Kalman filter over `(X, Y, θ, ω, b, o)`; the prediction model is in
+//! The extended Kalman filter over `(X, Y, θ, ω, b, o, k)`; the prediction model is in
 //! `motion_model.rs`.
 
 use std::collections::VecDeque;
 
-use nalgebra::{Matrix2, Matrix6, RowVector6, Vector6};
+use nalgebra::{Matrix2, SMatrix};
 
-use super::motion_model::{BIAS, OFFSET, OMEGA, THETA, X, Y};
-use super::{EkfConfig, EkfStats, FusionMode, WheelIncrement, predict_mean, prediction_jacobians};
+use super::motion_model::{BIAS, OFFSET, OMEGA, SCALE, THETA, X, Y};
+use super::{
+    EkfConfig, EkfStats, FusionMode, STATE_DIM, StateMatrix, StateVector, WheelIncrement,
+    predict_mean, prediction_jacobians,
+};
 use crate::frames::{PlanarPose, wrap_angle};
 use crate::robot::RobotDescription;
 use crate::sensor::{ImuSample, Message, WheelState};
@@ -17,10 +20,11 @@ use crate::trajectory::StampedPose;
 pub struct EkfState {
     /// Time of the state, ns.
     pub stamp_ns: i64,
-    /// `(X, Y, θ, ω, b, o)`: m, m, rad, rad/s, rad/s, rad.
-    pub x: Vector6<f64>,
+    /// `(X, Y, θ, ω, b, o, k)`: m, m, rad, rad/s, rad/s, rad, 1 (k: ground distance
+    /// per encoder distance).
+    pub x: StateVector,
     /// Covariance of `x`.
-    pub p: Matrix6<f64>,
+    pub p: StateMatrix,
 }
 
 /// The parts of an IMU message the filter uses, each `None` when not finite.
@@ -43,7 +47,11 @@ struct ImuReading {
 /// * **Prediction** (paper Eqs. 5–6 with the exact arc): [`super::predict_mean`], with
 ///   `P' = F P Fᵀ + G Σᵤ Gᵀ + Q` ([`super::prediction_jacobians`]); each wheel's
 ///   distance Δ has variance `f²·|Δ|·1 m` ([`EkfConfig`]), and `Q` holds the random walks
-///   of b and o.
+///   of b, o and k (k's per metre of mean wheel travel `(|Δl| + |Δr|)/2`).
+/// * **Odometry scale** k starts at 1 with [`EkfConfig::odometry_scale_sigma`]. No
+///   update observes it directly: yaw and gyro see it through θ and ω in every turn
+///   (the wheels' `k·(Δr − Δl)/(2d)` against the IMU), and the cross-covariance built up
+///   since carries the correction into the position driven with the wrong scale.
 /// * **Updates** on the *predicted* state (DESIGN.md erratum of Eq. 9):
 ///   `x = x⁻ + K (z − h(x⁻))`, `K = P⁻Hᵀ(HP⁻Hᵀ + R)⁻¹`, `P = (I − KH)P⁻(I − KH)ᵀ + KRKᵀ`
 ///   (Joseph form of Eq. 10). IMU yaw: `h(x) = θ + o`, the innovation wrapped to
@@ -56,8 +64,8 @@ struct ImuReading {
 /// * **Gating.** An innovation ν with `ν²/S` above the sensor's χ² threshold is
 ///   rejected and counted; so is a NaN or infinite component (only that component).
 ///
-/// [`FusionMode::Odometry`] runs the prediction only: its poses equal
-/// [`crate::odometry::WheelOdometry`]'s bit for bit.
+/// [`FusionMode::Odometry`] runs the prediction only, with k held at exactly 1: its
+/// poses equal [`crate::odometry::WheelOdometry`]'s bit for bit.
 #[derive(Debug, Clone)]
 pub struct Ekf {
     config: EkfConfig,
@@ -238,22 +246,39 @@ impl Ekf {
         self.stats.wheels.accepted += 1;
         self.last_wheels = Some(*wheels);
         let start = self.config.start_pose;
-        let mut p = Matrix6::zeros();
+        let mut p = StateMatrix::zeros();
         p[(OMEGA, OMEGA)] = 1.0;
         if self.config.estimate_gyro_bias {
             p[(BIAS, BIAS)] = self.config.gyro_bias_sigma_rps.powi(2);
+        }
+        if self.estimates_scale() {
+            p[(SCALE, SCALE)] = self.config.odometry_scale_sigma.powi(2);
         }
         // The yaw offset's variance is set by the first yaw reading.
         self.roll_pitch_rad = (start.roll_rad, start.pitch_rad);
         self.state = Some(EkfState {
             stamp_ns: wheels.stamp_ns,
-            x: Vector6::new(start.x_m, start.y_m, start.yaw_rad, 0.0, 0.0, 0.0),
+            x: StateVector::from_column_slice(&[
+                start.x_m,
+                start.y_m,
+                start.yaw_rad,
+                0.0,
+                0.0,
+                0.0,
+                1.0,
+            ]),
             p,
         });
         self.emit();
     }
 
+    /// Whether k is a state (otherwise it stays at exactly 1 with zero variance).
+    fn estimates_scale(&self) -> bool {
+        self.config.estimate_odometry_scale && self.config.mode == FusionMode::Ekf
+    }
+
     fn predict(&mut self, increment: &WheelIncrement, stamp_ns: i64) {
+        let estimates_scale = self.estimates_scale();
         let Some(state) = self.state.as_mut() else {
             return;
         };
@@ -273,6 +298,10 @@ impl Ekf {
         if self.config.estimate_yaw_offset && self.yaw_offset_initialised {
             q[(OFFSET, OFFSET)] +=
                 self.config.yaw_offset_walk_rad_per_sqrt_s.powi(2) * increment.dt_s;
+        }
+        if estimates_scale {
+            let travel_m = 0.5 * (increment.left_m.abs() + increment.right_m.abs());
+            q[(SCALE, SCALE)] += self.config.odometry_scale_walk_per_sqrt_m.powi(2) * travel_m;
         }
         state.x = predict_mean(&state.x, increment, self.half_track_m);
         state.p = f * state.p * f.transpose() + q;
@@ -306,7 +335,7 @@ impl Ekf {
             self.yaw_offset_initialised = true;
             state.x[OFFSET] = offset;
             if self.config.estimate_yaw_offset {
-                for j in 0..6 {
+                for j in 0..STATE_DIM {
                     let c = -state.p[(THETA, j)];
                     state.p[(OFFSET, j)] = c;
                     state.p[(j, OFFSET)] = c;
@@ -317,7 +346,7 @@ impl Ekf {
             return;
         }
         let innovation = wrap_angle(imu_yaw_rad - (state.x[THETA] + state.x[OFFSET]));
-        let mut h = RowVector6::zeros();
+        let mut h = StateRow::zeros();
         h[THETA] = 1.0;
         h[OFFSET] = 1.0;
         if scalar_update(state, &h, innovation, variance, self.config.yaw_gate_chi2) {
@@ -333,7 +362,7 @@ impl Ekf {
             return;
         };
         let innovation = rate_rps - (state.x[OMEGA] + state.x[BIAS]);
-        let mut h = RowVector6::zeros();
+        let mut h = StateRow::zeros();
         h[OMEGA] = 1.0;
         h[BIAS] = 1.0;
         let variance = self.config.gyro_sigma_rps.powi(2);
@@ -368,11 +397,14 @@ impl Ekf {
     }
 }
 
+/// A measurement row `H` (1 × state).
+type StateRow = SMatrix<f64, 1, STATE_DIM>;
+
 /// One scalar measurement update on the predicted state; returns `false` (and leaves
 /// the state alone) when the innovation fails the Mahalanobis gate `ν²/S ≤ gate`.
 fn scalar_update(
     state: &mut EkfState,
-    h: &RowVector6<f64>,
+    h: &StateRow,
     innovation: f64,
     variance: f64,
     gate_chi2: f64,
@@ -385,7 +417,7 @@ fn scalar_update(
     let k = ph / s;
     state.x += k * innovation;
     state.x[THETA] = wrap_angle(state.x[THETA]);
-    let i_kh = Matrix6::identity() - k * h;
+    let i_kh = StateMatrix::identity() - k * h;
     state.p = i_kh * state.p * i_kh.transpose() + k * variance * k.transpose();
     true
 }

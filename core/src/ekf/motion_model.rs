@@ -1,23 +1,30 @@
 //! The prediction model: the state moved along the arc its wheels rolled.
 //!
-//! State `x = (X, Y, θ, ω, b, o)`: the planar pose of the paper's Eq. 5, the body yaw
-//! rate ω over the last wheel interval, the gyro's z bias b, and the offset o of the
-//! IMU's yaw zero from the world's x axis. The control is the pair of wheel distances
+//! State `x = (X, Y, θ, ω, b, o, k)`: the planar pose of the paper's Eq. 5, the body
+//! yaw rate ω over the last wheel interval, the gyro's z bias b, the offset o of the
+//! IMU's yaw zero from the world's x axis, and the odometry scale k (ground distance =
+//! k × encoder distance, both wheels). The control is the pair of encoder distances
 //! `u = (Δl, Δr)` over `Δt`:
 //!
 //! ```text
-//! Δs = (Δl + Δr)/2,  Δθ = (Δr − Δl)/(2d)
+//! Δs = k·(Δl + Δr)/2,  Δθ = k·(Δr − Δl)/(2d)
 //! X' = X + Δs·sinc(Δθ/2)·cos(θ + Δθ/2)     (exact arc, as odometry::integrate_arc)
 //! Y' = Y + Δs·sinc(Δθ/2)·sin(θ + Δθ/2)
 //! θ' = θ + Δθ
 //! ω' = Δθ/Δt                                (the wheels' rate replaces the old one)
-//! b' = b,  o' = o
+//! b' = b,  o' = o,  k' = k
 //! ```
 //!
 //! `P' = F P Fᵀ + G Σᵤ Gᵀ + Q` with `F = ∂x'/∂x`, `G = ∂x'/∂u` and `Q` the random walks
-//! of b and o.
+//! of b, o and k.
+//!
+//! Why k: slip and tyre radius make the encoders misread distance by a few per cent,
+//! in straights and turns alike, and no sensor sees distance directly. A turn does: the
+//! wheels' differential rotation `(Δr − Δl)/(2d)` against the IMU's yaw change (and ω
+//! against the gyro) measures k, and the cross-covariance `P_{X,k}`, `P_{Y,k}` built up
+//! along the straight before the turn carries the correction back into the position.
 
-use nalgebra::{Matrix6, Matrix6x2, Vector6};
+use nalgebra::{SMatrix, SVector};
 
 use crate::frames::PlanarPose;
 use crate::odometry::integrate_arc;
@@ -34,6 +41,17 @@ pub(crate) const OMEGA: usize = 3;
 pub(crate) const BIAS: usize = 4;
 /// Index of the IMU yaw offset.
 pub(crate) const OFFSET: usize = 5;
+/// Index of the odometry scale.
+pub(crate) const SCALE: usize = 6;
+
+/// Length of the state `(X, Y, θ, ω, b, o, k)`.
+pub const STATE_DIM: usize = 7;
+/// A state vector `(X, Y, θ, ω, b, o, k)`: m, m, rad, rad/s, rad/s, rad, 1.
+pub type StateVector = SVector<f64, STATE_DIM>;
+/// A state covariance (or the Jacobian `F`).
+pub type StateMatrix = SMatrix<f64, STATE_DIM, STATE_DIM>;
+/// The Jacobian `G` of the state by the wheel distances `(Δl, Δr)`.
+pub type ControlJacobian = SMatrix<f64, STATE_DIM, 2>;
 
 /// The distances the two wheels rolled over an interval.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -66,31 +84,32 @@ impl WheelIncrement {
     }
 }
 
-/// The predicted state `f(x, u)` for `x = (X, Y, θ, ω, b, o)` and wheel distances
+/// The predicted state `f(x, u)` for `x = (X, Y, θ, ω, b, o, k)` and encoder distances
 /// `u = (Δl, Δr)` over `Δt`:
 ///
 /// ```text
-/// Δs = (Δl + Δr)/2,  Δθ = (Δr − Δl)/(2d)
+/// Δs = k·(Δl + Δr)/2,  Δθ = k·(Δr − Δl)/(2d)
 /// X' = X + Δs·sinc(Δθ/2)·cos(θ + Δθ/2),  Y' = Y + Δs·sinc(Δθ/2)·sin(θ + Δθ/2)
-/// θ' = θ + Δθ,  ω' = Δθ/Δt,  b' = b,  o' = o
+/// θ' = θ + Δθ,  ω' = Δθ/Δt,  b' = b,  o' = o,  k' = k
 /// ```
 ///
-/// The pose part is bit-identical to
-/// [`integrate_arc`] with `(Δs, Δθ, 1)`, so the filter without updates reproduces
-/// [`crate::odometry::WheelOdometry`] exactly.
-pub fn predict_mean(
-    x: &Vector6<f64>,
-    increment: &WheelIncrement,
-    half_track_m: f64,
-) -> Vector6<f64> {
-    let (ds, dtheta) = increment.arc(half_track_m);
+/// With `k = 1` the pose part is bit-identical to [`integrate_arc`] with `(Δs, Δθ, 1)`,
+/// so the filter without updates reproduces [`crate::odometry::WheelOdometry`] exactly.
+pub fn predict_mean(x: &StateVector, increment: &WheelIncrement, half_track_m: f64) -> StateVector {
+    let (ds_encoder, dtheta_encoder) = increment.arc(half_track_m);
+    let (ds, dtheta) = (x[SCALE] * ds_encoder, x[SCALE] * dtheta_encoder);
     let pose = integrate_arc(&PlanarPose::new(x[X], x[Y], x[THETA]), ds, dtheta, 1.0);
     let omega = if increment.dt_s > 0.0 {
         dtheta / increment.dt_s
     } else {
         x[OMEGA]
     };
-    Vector6::new(pose.x_m, pose.y_m, pose.yaw_rad, omega, x[BIAS], x[OFFSET])
+    let mut out = *x;
+    out[X] = pose.x_m;
+    out[Y] = pose.y_m;
+    out[THETA] = pose.yaw_rad;
+    out[OMEGA] = omega;
+    out
 }
 
 /// `sin(h)/h` and its derivative.
@@ -103,26 +122,21 @@ fn sinc_and_derivative(h: f64) -> (f64, f64) {
     }
 }
 
-/// The Jacobians `F = ∂f/∂x` (6×6) and `G = ∂f/∂(Δl, Δr)` (6×2) at `(x, u)`.
+/// The Jacobians `F = ∂f/∂x` (7×7) and `G = ∂f/∂(Δl, Δr)` (7×2) at `(x, u)`.
 pub fn prediction_jacobians(
-    x: &Vector6<f64>,
+    x: &StateVector,
     increment: &WheelIncrement,
     half_track_m: f64,
-) -> (Matrix6<f64>, Matrix6x2<f64>) {
-    let (ds, dtheta) = increment.arc(half_track_m);
+) -> (StateMatrix, ControlJacobian) {
+    let k = x[SCALE];
+    let (ds_encoder, dtheta_encoder) = increment.arc(half_track_m);
+    let (ds, dtheta) = (k * ds_encoder, k * dtheta_encoder);
     let half = 0.5 * dtheta;
     let (sinc, dsinc) = sinc_and_derivative(half);
     let chord = ds * sinc;
     let (sin_h, cos_h) = (x[THETA] + half).sin_cos();
 
-    let mut f = Matrix6::identity();
-    f[(X, THETA)] = -chord * sin_h;
-    f[(Y, THETA)] = chord * cos_h;
-    if increment.dt_s > 0.0 {
-        f[(OMEGA, OMEGA)] = 0.0;
-    }
-
-    // ∂(X', Y', θ', ω')/∂(Δs, Δθ).
+    // ∂(X', Y')/∂(Δs, Δθ), at the scaled arc.
     let dchord_ddtheta = ds * dsinc * 0.5;
     let dx = [sinc * cos_h, dchord_ddtheta * cos_h - chord * sin_h * 0.5];
     let dy = [sinc * sin_h, dchord_ddtheta * sin_h + chord * cos_h * 0.5];
@@ -131,10 +145,23 @@ pub fn prediction_jacobians(
     } else {
         0.0
     };
+
+    let mut f = StateMatrix::identity();
+    f[(X, THETA)] = -chord * sin_h;
+    f[(Y, THETA)] = chord * cos_h;
+    if increment.dt_s > 0.0 {
+        f[(OMEGA, OMEGA)] = 0.0;
+    }
+    // ∂/∂k through (Δs, Δθ) = k·(Δs_enc, Δθ_enc).
+    f[(X, SCALE)] = dx[0] * ds_encoder + dx[1] * dtheta_encoder;
+    f[(Y, SCALE)] = dy[0] * ds_encoder + dy[1] * dtheta_encoder;
+    f[(THETA, SCALE)] = dtheta_encoder;
+    f[(OMEGA, SCALE)] = domega * dtheta_encoder;
+
     // ∂(Δs, Δθ)/∂(Δl, Δr).
-    let ds_du = [0.5, 0.5];
-    let dtheta_du = [-0.5 / half_track_m, 0.5 / half_track_m];
-    let mut g = Matrix6x2::zeros();
+    let ds_du = [0.5 * k, 0.5 * k];
+    let dtheta_du = [-0.5 * k / half_track_m, 0.5 * k / half_track_m];
+    let mut g = ControlJacobian::zeros();
     for j in 0..2 {
         g[(X, j)] = dx[0] * ds_du[j] + dx[1] * dtheta_du[j];
         g[(Y, j)] = dy[0] * ds_du[j] + dy[1] * dtheta_du[j];
@@ -151,23 +178,23 @@ mod tests {
     const D: f64 = 0.1;
 
     /// Central differences of `predict_mean` (wrapping θ differences).
-    fn numeric(x: &Vector6<f64>, u: &WheelIncrement) -> (Matrix6<f64>, Matrix6x2<f64>) {
+    fn numeric(x: &StateVector, u: &WheelIncrement) -> (StateMatrix, ControlJacobian) {
         let h = 1e-6;
-        let diff = |a: Vector6<f64>, b: Vector6<f64>| {
+        let diff = |a: StateVector, b: StateVector| {
             let mut d = a - b;
             d[THETA] = crate::frames::wrap_angle(d[THETA]);
             d / (2.0 * h)
         };
-        let mut f = Matrix6::zeros();
-        for i in 0..6 {
-            let mut e = Vector6::zeros();
+        let mut f = StateMatrix::zeros();
+        for i in 0..STATE_DIM {
+            let mut e = StateVector::zeros();
             e[i] = h;
             f.set_column(
                 i,
                 &diff(predict_mean(&(x + e), u, D), predict_mean(&(x - e), u, D)),
             );
         }
-        let mut g = Matrix6x2::zeros();
+        let mut g = ControlJacobian::zeros();
         for j in 0..2 {
             let shift = |s: f64| {
                 let mut v = *u;
@@ -183,33 +210,42 @@ mod tests {
         (f, g)
     }
 
+    /// Central differences of `predict_mean` at a scale of 1 and off 1 (the ∂/∂k column,
+    /// and G's factor k, are only exercised by the latter).
     #[test]
     fn jacobians_match_central_differences() {
-        let x = Vector6::new(1.0, -2.0, 2.5, 0.3, 0.01, -0.7);
-        for u in [
-            WheelIncrement {
-                left_m: 0.004,
-                right_m: 0.006,
-                dt_s: 0.02,
-            },
-            WheelIncrement {
-                left_m: 0.05,
-                right_m: 0.05,
-                dt_s: 0.1,
-            },
-            WheelIncrement {
-                left_m: -0.03,
-                right_m: 0.03,
-                dt_s: 0.05,
-            },
-            WheelIncrement {
-                left_m: 0.2,
-                right_m: -0.1,
-                dt_s: 0.5,
-            },
-        ] {
-            let (f, g) = prediction_jacobians(&x, &u, D);
-            let (fn_, gn) = numeric(&x, &u);
+        let states = [
+            StateVector::from_column_slice(&[1.0, -2.0, 2.5, 0.3, 0.01, -0.7, 1.0]),
+            StateVector::from_column_slice(&[1.0, -2.0, 2.5, 0.3, 0.01, -0.7, 0.93]),
+            StateVector::from_column_slice(&[-0.4, 3.0, -0.6, -0.1, 0.0, 2.0, 1.08]),
+        ];
+        for (x, u) in states.iter().flat_map(|x| {
+            [
+                WheelIncrement {
+                    left_m: 0.004,
+                    right_m: 0.006,
+                    dt_s: 0.02,
+                },
+                WheelIncrement {
+                    left_m: 0.05,
+                    right_m: 0.05,
+                    dt_s: 0.1,
+                },
+                WheelIncrement {
+                    left_m: -0.03,
+                    right_m: 0.03,
+                    dt_s: 0.05,
+                },
+                WheelIncrement {
+                    left_m: 0.2,
+                    right_m: -0.1,
+                    dt_s: 0.5,
+                },
+            ]
+            .map(|u| (x, u))
+        }) {
+            let (f, g) = prediction_jacobians(x, &u, D);
+            let (fn_, gn) = numeric(x, &u);
             assert!((f - fn_).abs().max() < 1e-8, "F {u:?}\n{f}\n{fn_}");
             assert!((g - gn).abs().max() < 1e-6, "G {u:?}\n{g}\n{gn}");
         }
@@ -217,7 +253,7 @@ mod tests {
 
     #[test]
     fn the_mean_is_the_odometry_arc() {
-        let x = Vector6::new(0.5, 0.25, -1.0, 0.0, 0.0, 0.0);
+        let x = StateVector::from_column_slice(&[0.5, 0.25, -1.0, 0.0, 0.0, 0.0, 1.0]);
         let u = WheelIncrement {
             left_m: 0.01,
             right_m: 0.02,
