@@ -150,6 +150,12 @@ impl SimConfig {
         if !(c.max_accel_mps2 > 0.0 && c.max_angular_accel_rps2 > 0.0) {
             return bad("controller.max_accel_mps2", "expected > 0");
         }
+        if !(c.imu_heading_time_constant_s.is_finite() && c.imu_heading_time_constant_s > 0.0) {
+            return bad("controller.imu_heading_time_constant_s", "expected > 0 s");
+        }
+        if !(c.imu_align_s.is_finite() && c.imu_align_s >= 0.0) {
+            return bad("controller.imu_align_s", "expected ≥ 0 s");
+        }
         Ok(())
     }
 }
@@ -268,6 +274,17 @@ pub struct ControllerConfig {
     pub position_tolerance_m: f64,
     /// A turn ends when less than this angle remains, rad.
     pub heading_tolerance_rad: f64,
+    /// Heading from the IMU (its yaw relative to its yaw at the start, smoothed with its
+    /// gyro by a complementary filter), distance from the wheels; see `controller.rs`.
+    /// Off: wheel odometry alone, so the encoders' left/right scale difference and
+    /// wheel slip turn the true path.
+    pub imu_heading: bool,
+    /// Time constant of that filter, s: faster changes follow the gyro, slower ones the
+    /// yaw readings (σ 0.5° each, smoothed to ≈ 1 mrad); the gyro bias leaves `b·τ`.
+    pub imu_heading_time_constant_s: f64,
+    /// The IMU's zero is the mean of `IMU heading − odometry heading` over this long
+    /// once the filter settled, s (a single reading would leave a constant bias of σ).
+    pub imu_align_s: f64,
 }
 
 impl Default for ControllerConfig {
@@ -279,6 +296,9 @@ impl Default for ControllerConfig {
             lateral_gain: 20.0,
             position_tolerance_m: 0.0005,
             heading_tolerance_rad: 0.001,
+            imu_heading: true,
+            imu_heading_time_constant_s: 0.25,
+            imu_align_s: 2.0,
         }
     }
 }

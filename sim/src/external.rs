@@ -10,7 +10,7 @@
 
 use scantwin_core::frames::PlanarPose;
 use scantwin_core::robot::RobotDescription;
-use scantwin_core::sensor::WheelState;
+use scantwin_core::sensor::{ImuSample, WheelState};
 use scantwin_scenes::Scene;
 
 use crate::Simulation;
@@ -60,12 +60,18 @@ impl PlanFollower {
         self.robot.drive.wheel_rates(v, w)
     }
 
+    /// Takes an IMU sample (for the heading, see [`ControllerConfig::imu_heading`]);
+    /// without any the follower steers on wheel odometry alone.
+    pub fn update_imu(&mut self, imu: &ImuSample) {
+        self.controller.update_imu(imu);
+    }
+
     /// Whether the plan is done (the robot then holds still).
     pub fn is_done(&self) -> bool {
         self.controller.is_done()
     }
 
-    /// The pose the follower believes in (odometry).
+    /// The pose the follower believes in (odometry, heading fused with the IMU's).
     pub fn odometry_pose(&self) -> PlanarPose {
         self.controller.odometry_pose()
     }

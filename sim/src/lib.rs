@@ -11,7 +11,7 @@
 //!                    │       │ wheel angles → shaft model (slip, scale) slip.rs
 //!                    │       ▼
 //!                    │    Encoders ──WheelState──▶ Controller ──(v, ω)──┘   encoders.rs,
-//!                    │       │        (own odometry, plan legs)             controller.rs
+//!                    │       │   (odometry + IMU heading, plan legs)        controller.rs
 //!                    │       │ TruthPose per step (interpolated per beam / sample)
 //!                    │       ├──▶ Imu ──ImuSample                            imu.rs
 //!                    └──▶ LidarScene (parry) ◀── Lidar ──LidarScan + BeamHits lidar.rs
@@ -20,8 +20,8 @@
 //! ```
 //!
 //! The robot really drives: the controller follows the scene's plan on the odometry of
-//! the encoder readings it publishes, so slip and scale errors move the true path away
-//! from the plan. Every beam is cast at its own instant from the pose interpolated
+//! the encoder readings it publishes (distance) and its IMU's yaw (heading), so slip,
+//! scale errors and yaw drift move the true path away from the plan. Every beam is cast at its own instant from the pose interpolated
 //! between the two truth poses around it, through the *true* mount (injected error);
 //! the recording's robot description keeps the nominal one. All randomness comes from
 //! the seed, one stream per source ([`SimConfig::without_noise`] switches it all off).

@@ -276,7 +276,9 @@ impl Simulation {
 
         self.imu_buffer.clear();
         self.imu.advance(&from.imu, &to.imu, &mut self.imu_buffer);
-        out.extend(self.imu_buffer.drain(..).map(Message::Imu));
+        out.extend(self.imu_buffer.iter().cloned().map(Message::Imu));
+        // The controller takes both sensors in stamp order (IMU first on a tie).
+        let mut imu_fed = 0;
         while self.encoders.next_stamp_ns() < to.truth.stamp_ns {
             let t = (self.encoders.next_stamp_ns() - from.truth.stamp_ns) as f64
                 / (to.truth.stamp_ns - from.truth.stamp_ns) as f64;
@@ -284,11 +286,22 @@ impl Simulation {
                 from.shaft_angles_rad[i] + (to.shaft_angles_rad[i] - from.shaft_angles_rad[i]) * t
             });
             let reading = self.encoders.read(shaft);
+            while let Some(sample) = self
+                .imu_buffer
+                .get(imu_fed)
+                .filter(|s| s.stamp_ns <= reading.stamp_ns)
+            {
+                self.controller.update_imu(sample);
+                imu_fed += 1;
+            }
             let (v, w) = self.controller.update(&reading);
             let (left, right) = self.config.robot.drive.wheel_rates(v, w);
             self.shaft_command_rps = [left, right];
             self.last_encoder = Some(reading);
             out.push(Message::Wheels(reading));
+        }
+        for sample in &self.imu_buffer[imu_fed..] {
+            self.controller.update_imu(sample);
         }
         self.lidar.advance(&from.truth, &to.truth, out);
         out.push(Message::TruthPose(to.truth));

@@ -1,14 +1,25 @@
 //! The controller closes the plan on its own odometry, and the true pose ends where the
 //! injected errors say it must.
 //!
-//! Expectation for the heading: each wheel truly rolls `(1 + e)/(1 + s)` times what its
-//! encoder says, so the true turn is `((1+e_r)·D_r − (1+e_l)·D_l) / ((1+s)·2d)` with
-//! `D` the signed encoder distances; the physics adds ≈ 0.4 mrad/m of drift.
+//! Expectation for the heading on wheel odometry alone (`imu_heading` off): each wheel
+//! truly rolls `(1 + e)/(1 + s)` times what its encoder says, so the true turn is
+//! `((1+e_r)·D_r − (1+e_l)·D_l) / ((1+s)·2d)` with `D` the signed encoder distances.
+//! With the IMU's heading (the default) the turns are the IMU's, whatever the wheels do.
+
+#![allow(clippy::expect_used)] // A missing scene is a test failure.
 
 mod common;
 
 use scantwin_core::frames::wrap_angle;
-use scantwin_sim::{SimConfig, SimSummary, SlipEvents};
+use scantwin_sim::{ControllerConfig, SimConfig, SimSummary, SlipEvents};
+
+/// The controller on wheel odometry alone (the model these tests predict from).
+fn odometry_heading() -> ControllerConfig {
+    ControllerConfig {
+        imu_heading: false,
+        ..ControllerConfig::default()
+    }
+}
 
 fn full_plan(config: &SimConfig) -> SimSummary {
     common::simulate(&common::example(), config).1
@@ -55,6 +66,7 @@ fn slip_and_scale_errors_turn_the_true_path_as_predicted() {
                 enabled: false,
                 ..Default::default()
             },
+            controller: odometry_heading(),
             ..SimConfig::default()
         };
         let summary = full_plan(&config);
@@ -74,6 +86,7 @@ fn slip_alone_shortens_every_turn_by_s_over_one_plus_s() {
     let slip = 0.1;
     let config = SimConfig {
         slip_fraction: slip,
+        controller: odometry_heading(),
         ..SimConfig::default()
     }
     .without_noise();
@@ -85,5 +98,37 @@ fn slip_alone_shortens_every_turn_by_s_over_one_plus_s() {
     assert!(
         (short - expected).abs() < 0.03,
         "short by {short}, expected {expected}"
+    );
+}
+
+#[test]
+fn with_the_imu_heading_slip_no_longer_shortens_the_turns() {
+    let config = SimConfig {
+        slip_fraction: 0.1,
+        ..SimConfig::default()
+    }
+    .without_noise();
+    let summary = full_plan(&config);
+    // (The believed pose ends ≈ 5 mm from the plan: on the circle the wheels' 10 %
+    // excess distance and the IMU's true turn disagree, and the cross-track term
+    // absorbs it.)
+    assert!(summary.plan_completed);
+    // On wheel odometry alone the 540° of turns come out 0.49 rad short (test above).
+    let error = wrap_angle(summary.true_end.yaw_rad - summary.planned_end.yaw_rad);
+    assert!(error.abs() < 0.005, "true yaw off the plan by {error} rad");
+}
+
+#[test]
+fn corridor_with_noise_holds_the_plan_line_on_the_imu_heading() {
+    // 56 m at 0.3 m/s, default noise, seed 0. On wheel odometry alone the 0.15 %
+    // left/right scale difference curved the true path ≈ 1 m after 16 m into a wall;
+    // with the IMU's heading only its yaw drift (0.05°/√s) is left.
+    let scene = scantwin_scenes::Scene::resolve("corridor").expect("built-in scene");
+    let summary = common::simulate(&scene, &SimConfig::default()).1;
+    assert!(summary.plan_completed, "{:?}", summary.true_end);
+    let lateral = summary.true_end.y_m - summary.planned_end.y_m;
+    assert!(
+        lateral.abs() < 0.2,
+        "true end {lateral} m off the plan line"
     );
 }
