@@ -29,6 +29,7 @@ pub mod density;
 pub mod ekf;
 pub mod frames;
 pub mod odometry;
+pub mod planes;
 pub mod recording;
 pub mod robot;
 pub mod sensor;
