@@ -5,7 +5,9 @@ use std::fmt;
 use crate::cli::Command;
 
 mod bench;
+mod emulate;
 mod map;
+mod record;
 mod scenes;
 mod simulate;
 
@@ -30,8 +32,8 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Calibrate(_) => Err(NotImplemented("calibrate").into()),
         Command::Map(args) => map::run(args),
         Command::Measure(_) => Err(NotImplemented("measure").into()),
-        Command::Record(_) => Err(NotImplemented("record").into()),
-        Command::Emulate(_) => Err(NotImplemented("emulate").into()),
+        Command::Record(args) => record::run(args),
+        Command::Emulate(args) => emulate::run(args),
         Command::Live(_) => Err(NotImplemented("live").into()),
         Command::Sweep(_) => Err(NotImplemented("sweep").into()),
         Command::Bench(args) => bench::run(args),

@@ -11,10 +11,16 @@
 //! `d_i` the range *as quantised on the wire* (¼ mm), the value the host corrects with.
 //! A packet carries its angles as a line, `FSA + k · (LSA − FSA)/(LSN − 1)` in 1/64°,
 //! while `u_i` bends with the range: packets are cut greedily so that every sample of a
-//! packet decodes within [`EncodeConfig::angle_tolerance_deg`] of `u_i` (samples with no
-//! return only need to stay within 0.4 of a bin of theirs). The first beam of a scan goes
-//! alone in the ring-start packet (CT bit 0 set, scan rate in 0.1 Hz in CT's upper
-//! bits), as the X4 sends it.
+//! packet decodes within a tolerance of `u_i` (samples with no return only need to stay
+//! within 0.4 of a bin of theirs). The tolerance starts at
+//! [`EncodeConfig::angle_tolerance_deg`] (1/128°) and doubles, up to a quarter of a bin,
+//! until the revolution fits the wire (95 % of `scan_time × baud / 10` bytes): range
+//! noise makes `c(d)` jitter from sample to sample (0.012° per cm at 1 m), and cutting
+//! at 1/128° would need ~3 samples a packet, twice what 128000 baud carries. Every
+//! sample still lands in its own bin, so the decoded scan has the simulator's beam
+//! angles exactly and its ranges within ¼ mm. The first beam of a scan goes alone in the
+//! ring-start packet (CT bit 0 set, scan rate in 0.1 Hz in CT's upper bits), as the X4
+//! sends it.
 //!
 //! A scan must turn the device's way (`s · angle_increment > 0`): the X4 measures in
 //! increasing device angle, so a scan measured the other way round has no encoding.
@@ -44,8 +50,8 @@ pub struct EncodeConfig {
     /// The correction the host applies ([`AngleCorrection::Triangulation`] for the X4).
     pub correction: AngleCorrection,
     /// Largest difference between a sample's decoded corrected angle and its beam
-    /// angle, degrees. The default, 1/128°, is half the wire's 1/64° step: with the
-    /// rounding of FSA and LSA the decoded angle stays within 1/64° of the beam.
+    /// angle that is tried first, degrees (1/128°: half the wire's step); doubled up to
+    /// a quarter of a bin while the revolution does not fit the wire.
     pub angle_tolerance_deg: f64,
 }
 
@@ -111,12 +117,32 @@ pub fn encode_scan(scan: &LidarScan, config: &EncodeConfig) -> Result<Vec<TimedP
     if n == 0 {
         return Ok(Vec::new());
     }
-    let s = config.scan.sense.sign();
-    if s * f64::from(scan.angle_increment_rad) <= 0.0 && n > 1 {
+    if config.scan.sense.sign() * f64::from(scan.angle_increment_rad) <= 0.0 && n > 1 {
         return Err(Error::Unencodable {
             reason: "the scan turns against the device's angle sense",
         });
     }
+    let bin_deg = 360.0 / config.scan.bins_per_rev.max(1) as f64;
+    let budget = f64::from(scan.scan_time_s) * f64::from(config.scan.baud) / 10.0 * 0.95;
+    let mut tolerance = config.angle_tolerance_deg;
+    loop {
+        let packets = cut(scan, config, tolerance)?;
+        let bytes: usize = packets.iter().map(|p| p.packet.wire_len()).sum();
+        if bytes as f64 <= budget || 2.0 * tolerance > 0.25 * bin_deg {
+            return Ok(packets);
+        }
+        tolerance *= 2.0;
+    }
+}
+
+/// The packets of `scan` with every return within `tolerance_deg` of its beam.
+fn cut(
+    scan: &LidarScan,
+    config: &EncodeConfig,
+    tolerance_deg: f64,
+) -> Result<Vec<TimedPacket>, Error> {
+    let n = scan.len();
+    let s = config.scan.sense.sign();
     let bin_deg = 360.0 / config.scan.bins_per_rev.max(1) as f64;
     let raws: Vec<RawSample> = (0..n).map(|i| distance_word(scan, i)).collect();
     // Device angle φ_i (unwrapped, increasing) and the uncorrected angle u_i to send.
@@ -130,7 +156,7 @@ pub fn encode_scan(scan: &LidarScan, config: &EncodeConfig) -> Result<Vec<TimedP
             let tolerance = if raws[i].distance == 0 {
                 0.4 * bin_deg
             } else {
-                config.angle_tolerance_deg
+                tolerance_deg
             };
             (phi - config.correction.correction_deg(d_mm), tolerance)
         })
@@ -227,6 +253,9 @@ pub struct EmulatorCounters {
     pub scans_sent: u64,
     /// Scans dropped (not scanning, motor off, or started before the scan command).
     pub scans_dropped: u64,
+    /// Scans dropped because the wire was still a revolution behind (the simulator
+    /// delivered faster than 128000 baud carries).
+    pub scans_overrun: u64,
     /// Packets sent.
     pub packets_sent: u64,
     /// Bytes sent.
@@ -337,6 +366,11 @@ impl X4Emulator {
             encode_scan(scan, &self.config.encode)?
         };
         let byte_ns = 1e10 / f64::from(self.config.encode.scan.baud.max(1));
+        let backlog_ns = self.wire_free_ns.saturating_sub(scan.stamp_ns);
+        if backlog_ns > (f64::from(scan.scan_time_s) * 1e9) as i64 {
+            self.counters.scans_overrun += 1;
+            return Ok(());
+        }
         for p in packets {
             let start = p.due_ns.max(self.wire_free_ns);
             let end = start + (p.packet.wire_len() as f64 * byte_ns).round() as i64;
@@ -485,19 +519,42 @@ mod tests {
     }
 
     #[test]
-    fn packets_fit_the_x4_baud_rate() {
+    fn packets_fit_the_x4_baud_rate_even_with_range_noise() {
         let config = EncodeConfig {
             scan: ScanConfig::for_lidar_spec(&LidarSpec::default()),
             ..Default::default()
         };
-        let packets = encode_scan(&sim_like_scan(0, wall), &config).unwrap();
-        let bytes: usize = packets.iter().map(|p| p.packet.wire_len()).sum();
-        // 7 revolutions a second must fit 12800 bytes a second.
-        assert!(
-            bytes * 7 < 12_800,
-            "{bytes} bytes in {} packets",
-            packets.len()
-        );
+        // 1 % range noise from a fixed LCG: the correction jitters sample to sample.
+        let mut state = 12345u64;
+        let mut noise = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 40) as f32 / (1u64 << 24) as f32 - 0.5
+        };
+        let noisy: Vec<f32> = (0..714)
+            .map(|i| wall(i) * (1.0 + 0.035 * noise()))
+            .collect();
+        let bin_deg = 360.0 / 714.0;
+        for scan in [sim_like_scan(0, wall), sim_like_scan(0, |i| noisy[i])] {
+            let packets = encode_scan(&scan, &config).unwrap();
+            let bytes: usize = packets.iter().map(|p| p.packet.wire_len()).sum();
+            // 7 revolutions a second must fit 12800 bytes a second.
+            assert!(
+                bytes * 7 < 12_800,
+                "{bytes} bytes in {} packets",
+                packets.len()
+            );
+            let mut k = 0;
+            for p in &packets {
+                for i in 0..p.packet.len() {
+                    let got = p.packet.sample_angle_deg(i, AngleCorrection::Triangulation);
+                    let want = (scan.beam_angle_rad(k).to_degrees() + 180.0).rem_euclid(360.0);
+                    assert!(diff_deg(got, want).abs() <= 0.4 * bin_deg, "beam {k}");
+                    k += 1;
+                }
+            }
+        }
     }
 
     #[test]

@@ -1,0 +1,102 @@
+//! The simulator's scans through the X4 emulator's encoder and the host's decode path
+//! (decoder, revolution assembler, converter), with no pty in between: every revolution
+//! comes back, beam for beam, within the wire's quantisation.
+
+use scantwin_core::sensor::{LidarScan, Message};
+use scantwin_hw::port::{Device, Event, Transmit};
+use scantwin_hw::x4::{
+    AssemblerConfig, EmulatorConfig, EncodeConfig, ScanConfig, X4Emulator, X4Host,
+};
+use scantwin_scenes::Scene;
+use scantwin_sim::{SimConfig, Simulation};
+
+#[test]
+fn simulated_lab_scans_survive_the_x4_wire() {
+    let scene = Scene::resolve("lab").unwrap();
+    let config = SimConfig {
+        duration_s: Some(2.0),
+        ..SimConfig::default()
+    };
+    let mut sim = Simulation::new(&scene, &config).unwrap();
+    let scan_config = ScanConfig::for_lidar_spec(&config.robot.lidar);
+    let mut emu = X4Emulator::new(EmulatorConfig {
+        encode: EncodeConfig {
+            scan: scan_config,
+            ..Default::default()
+        },
+        ..Default::default()
+    });
+    let mut host = X4Host::new(scan_config, AssemblerConfig::default());
+    host.on_connect(0);
+    let mut sent: Vec<LidarScan> = Vec::new();
+    let mut got: Vec<LidarScan> = Vec::new();
+    let mut messages = Vec::new();
+    let mut bytes = Vec::new();
+    let mut now = 0i64;
+    let mut running = true;
+    while running || emu.poll_timeout().is_some() {
+        if running {
+            running = sim.step(&mut messages).unwrap();
+        }
+        for m in messages.drain(..) {
+            if let Message::Scan(s) = m {
+                if emu.is_scanning() {
+                    sent.push(s.clone());
+                }
+                emu.push_scan(&s).unwrap();
+            }
+        }
+        // Wall time follows one revolution behind the simulation, as in `emulate`.
+        now = if running {
+            (sim.time_s() * 1e9) as i64 - 200_000_000
+        } else {
+            now + 1_000_000
+        };
+        while let Some(Transmit::Bytes(b)) = host.poll_transmit() {
+            emu.handle_bytes(now, &b);
+        }
+        if host.poll_timeout().is_some_and(|t| t <= now) {
+            host.handle_timeout(now);
+        }
+        emu.poll_transmit(now, &mut bytes);
+        host.handle_bytes(now, &bytes);
+        bytes.clear();
+        while let Some(e) = host.poll_event() {
+            if let Event::Message(Message::Scan(s)) = e {
+                got.push(s);
+            }
+        }
+    }
+    let c = emu.counters();
+    println!(
+        "{} scans sent, {} decoded, {} packets, {} bytes",
+        sent.len(),
+        got.len(),
+        c.packets_sent,
+        c.bytes_sent
+    );
+    assert_eq!(c.scans_overrun, 0);
+    assert!(c.bytes_sent * 7 < 12_800 * c.scans_sent, "{c:?}");
+    assert!(
+        got.len() + 1 >= sent.len() && sent.len() >= 10,
+        "{} of {}",
+        got.len(),
+        sent.len()
+    );
+    let mut max_range_m: f32 = 0.0;
+    for (a, b) in sent.iter().zip(&got) {
+        assert_eq!(a.len(), b.len());
+        assert_eq!(
+            (a.angle_min_rad, a.angle_increment_rad),
+            (b.angle_min_rad, b.angle_increment_rad)
+        );
+        for (ra, rb) in a.ranges_m.iter().zip(&b.ranges_m) {
+            assert_eq!(ra.is_nan(), rb.is_nan());
+            if !ra.is_nan() {
+                max_range_m = max_range_m.max((ra - rb).abs());
+            }
+        }
+    }
+    println!("max range difference {max_range_m} m");
+    assert!(max_range_m <= 0.000_125);
+}
