@@ -30,6 +30,10 @@ fn map_noiseless(scene: &str, duration_s: f64) -> MapReport {
         first.translation.y,
         first.rotation.euler_angles().2,
     );
+    // The odometry scale state (core 7d6ba15) is left out: it is unobservable on the
+    // lab's first straight and wanders by ≈ 1.5·10⁻³ there (6 mm after 4 m), which would
+    // score core's estimator, not the simulator's sensors.
+    mapper_config.ekf.estimate_odometry_scale = false;
     let mut mapper = Mapper::new(&config.robot, mapper_config);
     let mut points = 0_usize;
     for message in messages {
