@@ -317,7 +317,7 @@ fn emit(
 /// there so clouds and trajectories compare with the scene's truth. Only the frame's
 /// origin comes from it; the estimator never sees truth. `None` for real recordings,
 /// whose map frame starts at the origin.
-fn first_true_pose(recording: &Path) -> anyhow::Result<Option<PlanarPose>> {
+pub(crate) fn first_true_pose(recording: &Path) -> anyhow::Result<Option<PlanarPose>> {
     let reader = RecordingReader::open(recording)?;
     if reader.truth().is_none() {
         return Ok(None);

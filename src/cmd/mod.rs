@@ -5,8 +5,10 @@ use std::fmt;
 use crate::cli::Command;
 
 mod bench;
+mod calibrate;
+mod demo;
 mod emulate;
-mod map;
+pub(crate) mod map;
 mod record;
 mod scenes;
 mod simulate;
@@ -27,9 +29,9 @@ impl std::error::Error for NotImplemented {}
 pub fn run(command: Command) -> anyhow::Result<()> {
     match command {
         Command::Scenes => scenes::run(),
-        Command::Demo(_) => Err(NotImplemented("demo").into()),
+        Command::Demo(args) => demo::run(args),
         Command::Simulate(args) => simulate::run(args),
-        Command::Calibrate(_) => Err(NotImplemented("calibrate").into()),
+        Command::Calibrate(args) => calibrate::run(args),
         Command::Map(args) => map::run(args),
         Command::Measure(_) => Err(NotImplemented("measure").into()),
         Command::Record(args) => record::run(args),
