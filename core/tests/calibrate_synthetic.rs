@@ -146,24 +146,42 @@ fn explore() {
             gamma_rad: -0.05,
         },
     ];
-    for truth in sets {
-        for seed in [2, 5, 6] {
-            for start in [MountAngles::default()] {
-                let beams = drive(circle_duration(), circle_pose, truth, 0.01, seed);
-                let config = CalibrationConfig {
-                    initial: start,
-                    ..Default::default()
-                };
+    let variants: Vec<(&str, f64, CalibrationConfig)> = vec![
+        ("default", 0.01, CalibrationConfig::default()),
+        (
+            "nonoise-gate4",
+            0.0,
+            CalibrationConfig {
+                min_gate: 0.04,
+                ..Default::default()
+            },
+        ),
+        (
+            "lowcos",
+            0.01,
+            CalibrationConfig {
+                min_incidence_cos: 0.1,
+                ..Default::default()
+            },
+        ),
+    ];
+    for (name, noise, config) in &variants {
+        for truth in sets {
+            let mut errs = vec![];
+            for seed in 1..=8 {
+                if *noise == 0.0 && seed > 1 {
+                    break;
+                }
+                let beams = drive(circle_duration(), circle_pose, truth, *noise, seed);
                 let t = std::time::Instant::now();
-                let r = calibrate_mount(&beams, LEVER, &config).unwrap();
+                let r = calibrate_mount(&beams, LEVER, config).unwrap();
                 let e = [
                     r.alpha_rad - truth.alpha_rad,
                     r.beta_rad - truth.beta_rad,
                     r.gamma_rad - truth.gamma_rad,
                 ];
                 println!(
-                    "seed {seed} start {:?}: err mrad {:.3} {:.3} {:.3} sigma mrad {:.3} {:.3} {:.3} formal {:.3} {:.3} {:.3} it {} n {} {:?}",
-                    start.alpha_rad,
+                    "{name} seed {seed}: err mrad {:.3} {:.3} {:.3} sigma {:.3} {:.3} {:.3} formal {:.3} {:.3} {:.3} it {} n {} {:?}",
                     e[0] * 1e3,
                     e[1] * 1e3,
                     e[2] * 1e3,
@@ -177,19 +195,29 @@ fn explore() {
                     r.correspondences,
                     t.elapsed()
                 );
-                for h in &r.history {
-                    print!(
-                        "[{:.2} {:.2} {:.2} {:.1} {} {}] ",
-                        (h.angles_rad[0] - truth.alpha_rad) * 1e3,
-                        (h.angles_rad[1] - truth.beta_rad) * 1e3,
-                        (h.angles_rad[2] - truth.gamma_rad) * 1e3,
-                        h.rmse_m * 1e3,
-                        h.planes,
-                        h.correspondences
-                    );
-                }
-                println!();
+                errs.push(e);
             }
+            let n = errs.len() as f64;
+            let mean: Vec<f64> = (0..3)
+                .map(|k| errs.iter().map(|e| e[k]).sum::<f64>() / n)
+                .collect();
+            let sd: Vec<f64> = (0..3)
+                .map(|k| {
+                    (errs.iter().map(|e| (e[k] - mean[k]).powi(2)).sum::<f64>()
+                        / (n - 1.0).max(1.0))
+                    .sqrt()
+                })
+                .collect();
+            println!(
+                "{name} truth {:?}: mean {:.3} {:.3} {:.3} sd {:.3} {:.3} {:.3}",
+                truth.alpha_rad,
+                mean[0] * 1e3,
+                mean[1] * 1e3,
+                mean[2] * 1e3,
+                sd[0] * 1e3,
+                sd[1] * 1e3,
+                sd[2] * 1e3
+            );
         }
     }
 }

@@ -5,13 +5,16 @@ use levenberg_marquardt::LeastSquaresProblem;
 use nalgebra::{DMatrix, DVector, Dyn, Matrix3, Matrix6, Owned, Vector3, Vector6};
 
 use super::PosedBeam;
-use super::residual::{LocalPlane, PointOnPlane};
+use super::residual::{LocalPlane, MountFrame, PointOnPlane};
 use super::segment::{Assigned, WorldPlane};
 use crate::frames::MountAngles;
 
 /// Weighted least squares over `x = (α, β, γ, a₀, b₀, d₀, a₁, …)`; residual `i` is
-/// `√w_i · r_i`.
+/// `√w_i · e_i`, with `e_i` the range-space form (`range_space`, the unbiased one) or the
+/// point-to-plane distance.
 pub(crate) struct JointProblem<'a> {
+    /// Range-space residuals `ρ − ρ̂` instead of distances.
+    pub(crate) range_space: bool,
     pub(crate) beams: &'a [PosedBeam],
     pub(crate) assigned: &'a [Assigned],
     /// One weight per assigned beam.
@@ -39,6 +42,7 @@ impl<'a> JointProblem<'a> {
             x[3 + 3 * s + 2] = p.offset_m;
         }
         Self {
+            range_space: true,
             beams,
             assigned,
             weights,
@@ -79,25 +83,36 @@ impl<'a> JointProblem<'a> {
             .iter()
             .map(|a| {
                 let p = &planes[a.plane];
-                self.term(a)
-                    .residual(&rotation, &self.lever, &p.normal, p.offset_m)
+                let term = self.term(a);
+                if self.range_space {
+                    term.range_residual(&rotation, &self.lever, &p.normal, p.offset_m)
+                } else {
+                    term.residual(&rotation, &self.lever, &p.normal, p.offset_m)
+                }
             })
             .collect()
     }
 
     /// Unweighted Jacobian rows: the 3 angle entries and the 3 of the beam's plane.
     pub(crate) fn raw_rows(&self) -> Vec<[f64; 6]> {
-        let angles = self.angles();
+        let frame = MountFrame::new(&self.angles());
         self.assigned
             .iter()
             .map(|a| {
                 let s = a.plane;
-                self.term(a).jacobian(
-                    &angles,
-                    &self.lever,
-                    &self.local[s],
-                    [self.x[3 + 3 * s], self.x[3 + 3 * s + 1]],
-                )
+                let ab = [self.x[3 + 3 * s], self.x[3 + 3 * s + 1]];
+                let term = self.term(a);
+                if self.range_space {
+                    term.range_jacobian_with(
+                        &frame,
+                        &self.lever,
+                        &self.local[s],
+                        ab,
+                        self.x[3 + 3 * s + 2],
+                    )
+                } else {
+                    term.jacobian_with(&frame, &self.lever, &self.local[s], ab)
+                }
             })
             .collect()
     }
@@ -262,6 +277,60 @@ impl Information {
     }
 }
 
+/// Gauss–Newton steps on `problem`'s own cost from its parameters, solved through the
+/// planes' block structure (the angles by the Schur complement, then each plane), a step
+/// halved until the cost does not grow. Returns whether the last step was accepted.
+pub(crate) fn polish(problem: &mut JointProblem<'_>, steps: usize) -> bool {
+    let cost = |p: &JointProblem<'_>| {
+        p.raw_residuals()
+            .iter()
+            .zip(p.weights)
+            .map(|(e, w)| w * e * e)
+            .sum::<f64>()
+    };
+    let mut current = cost(problem);
+    for _ in 0..steps {
+        let totals = Information::new(problem, 1, |_| 0).totals();
+        let (s, g) = reduce(&totals, 1);
+        let Some(cholesky) = s.cholesky() else {
+            return false;
+        };
+        let d_angles = -cholesky.solve(&g);
+        let mut dx = DVector::zeros(problem.x.len());
+        dx.fixed_rows_mut::<3>(0).copy_from(&d_angles);
+        for (k, block) in totals.iter().enumerate() {
+            let b = block.normal.fixed_view::<3, 3>(0, 3).into_owned();
+            let c = block.normal.fixed_view::<3, 3>(3, 3).into_owned();
+            if let Some(c_inv) = c.try_inverse() {
+                let gs = block.gradient.fixed_rows::<3>(3).into_owned();
+                dx.fixed_rows_mut::<3>(3 + 3 * k)
+                    .copy_from(&(-c_inv * (gs + b.transpose() * d_angles)));
+            }
+        }
+        let x0 = problem.x.clone();
+        let mut step = 1.0;
+        let mut accepted = false;
+        for _ in 0..6 {
+            problem.x = &x0 + step * &dx;
+            let c = cost(problem);
+            if c <= current {
+                current = c;
+                accepted = true;
+                break;
+            }
+            step *= 0.5;
+        }
+        if !accepted {
+            problem.x = x0;
+            return false;
+        }
+        if d_angles.amax() < 1e-10 {
+            break;
+        }
+    }
+    true
+}
+
 /// Entries of `z = (R e_y, R e_z, 1)`: a beam's point `p_L = (0, p_y, p_z)` only sees the
 /// rotation through its last two columns.
 const Z: usize = 7;
@@ -308,13 +377,13 @@ fn z_and_derivatives(angles: &MountAngles) -> ([f64; Z], [[f64; Z]; 3]) {
 }
 
 impl CompressedProblem {
-    /// Gathers the statistics of `problem` (its beams, assignment, weights) and starts
-    /// at its parameters.
-    pub(crate) fn new(problem: &JointProblem<'_>) -> Self {
+    /// Gathers the statistics of `problem` (its beams and assignment) under the
+    /// point-to-plane `weights` and starts at its parameters.
+    pub(crate) fn new(problem: &JointProblem<'_>, weights: &[f64]) -> Self {
         let planes = problem.local.len();
         let mut q = vec![DMatrix::<f64>::zeros(XI, XI); planes];
         let mut g = [0.0; XI];
-        for (a, w) in problem.assigned.iter().zip(problem.weights) {
+        for (a, w) in problem.assigned.iter().zip(weights) {
             let beam = &problem.beams[a.beam];
             let rot = beam
                 .world_from_base
@@ -479,7 +548,8 @@ mod tests {
             assigned.push(Assigned {
                 beam: i as usize,
                 plane: (i % 2) as usize,
-                scale_m: 1.0,
+                range_m: 2.0,
+                cos: 1.0,
             });
             weights.push(0.5 + 0.01 * i as f64);
         }
@@ -502,7 +572,8 @@ mod tests {
         let lever = Vector3::new(0.15, 0.0, 0.3);
         let angles = MountAngles::from_array([-0.0058, 0.0126, 0.0355]);
         let mut joint = JointProblem::new(&beams, &assigned, &weights, lever, angles, &planes);
-        let mut compressed = CompressedProblem::new(&joint);
+        joint.range_space = false;
+        let mut compressed = CompressedProblem::new(&joint, &weights);
         let x = DVector::from_vec(vec![0.02, -0.01, 0.05, 0.01, -0.02, 0.4, -0.03, 0.01, -1.9]);
         joint.set_params(&x);
         compressed.set_params(&x);
@@ -530,7 +601,7 @@ mod tests {
         let lever = Vector3::new(0.15, 0.0, 0.3);
         let angles = MountAngles::from_array([0.03, -0.02, 0.04]);
         let joint = JointProblem::new(&beams, &assigned, &weights, lever, angles, &planes);
-        let mut problem = CompressedProblem::new(&joint);
+        let mut problem = CompressedProblem::new(&joint, &weights);
         let x0 = DVector::from_vec(vec![0.02, -0.01, 0.05, 0.01, -0.02, 0.4, -0.03, 0.01, -1.9]);
         problem.set_params(&x0);
         let j = problem.jacobian().unwrap();

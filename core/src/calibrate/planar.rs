@@ -5,7 +5,7 @@
 use levenberg_marquardt::LevenbergMarquardt;
 use nalgebra::{Matrix3, Vector3};
 
-use super::joint::{CompressedProblem, Information, JointProblem, reduce};
+use super::joint::{CompressedProblem, Information, JointProblem, polish, reduce};
 use super::rng::SplitMix64;
 use super::segment::{AssignSettings, Assigned, RansacSettings, WorldPlane, assign, ransac};
 use super::solve::{ANGLE_NAMES, median, subsample, verdict};
@@ -39,9 +39,9 @@ fn segment(
     ransac(&points, &settings, rng)
 }
 
-/// The assignment at `angles` with Huber weights on the residuals standardised by the
-/// noise model: `u = r / (ρ̂ · max(|n·b|, floor))` is the relative range error, whose
-/// robust scale `s` sets both the Huber threshold and the next gate.
+/// The assignment at `angles` with Huber weights on the range residuals standardised by
+/// the noise model (a fraction of the range): `u = (ρ − ρ̂) / ρ̂`, whose robust scale `s`
+/// sets both the Huber threshold and the next gate; the weights are `huber(u) / ρ̂²`.
 struct Association {
     assigned: Vec<Assigned>,
     weights: Vec<f64>,
@@ -61,7 +61,6 @@ fn associate(
     let settings = AssignSettings {
         gate,
         min_incidence_cos: config.min_incidence_cos,
-        incidence_floor: config.incidence_floor,
     };
     let assigned = assign(beams, &rotation, lever, planes, &settings);
     if assigned.len() < config.min_correspondences {
@@ -76,7 +75,7 @@ fn associate(
     let standardised: Vec<f64> = residuals
         .iter()
         .zip(&assigned)
-        .map(|(r, a)| r / a.scale_m)
+        .map(|(r, a)| r / a.range_m)
         .collect();
     let relative_sigma =
         (1.4826 * median(standardised.iter().map(|u| u.abs()).collect())).max(1e-12);
@@ -90,7 +89,7 @@ fn associate(
             } else {
                 threshold / u.abs()
             };
-            huber / (a.scale_m * a.scale_m)
+            huber / (a.range_m * a.range_m)
         })
         .collect();
     let n = residuals.len() as f64;
@@ -106,7 +105,7 @@ fn associate(
         rmse_m: (residuals.iter().map(|r| r * r).sum::<f64>() / n).sqrt(),
         robust_sigma_m: 1.4826 * median(residuals.iter().map(|r| r.abs()).collect()),
         correspondences: assigned.len(),
-        max_distance_m: gate * median(assigned.iter().map(|a| a.scale_m).collect()),
+        max_distance_m: gate * median(assigned.iter().map(|a| a.range_m).collect()),
         planes: planes.len(),
     };
     Ok(Association {
@@ -184,10 +183,19 @@ pub(super) fn calibrate_planes(
             angles,
             &planes,
         );
-        // The same cost, compressed to its sufficient statistics.
+        // LM on the point-to-plane form, compressed to its sufficient statistics (the
+        // weights turned to distances by the incidence at the assignment), does the
+        // bulk; Gauss–Newton on the range form then removes its O(σ²) bias.
+        let distance_weights: Vec<f64> = association
+            .weights
+            .iter()
+            .zip(&association.assigned)
+            .map(|(w, a)| w / (a.cos * a.cos))
+            .collect();
         let (compressed, report) =
-            LevenbergMarquardt::new().minimize(CompressedProblem::new(&problem));
+            LevenbergMarquardt::new().minimize(CompressedProblem::new(&problem, &distance_weights));
         compressed.write_into(&mut problem);
+        let polished = polish(&mut problem, config.polish_steps);
         let solved = problem.angles();
         let change = solved
             .to_array()
@@ -203,7 +211,8 @@ pub(super) fn calibrate_planes(
             planes = segment(&fit, angles, lever, threshold, config, &mut rng);
         }
         gate = (config.gate_sigmas * association.relative_sigma).clamp(config.min_gate, gate);
-        converged = report.termination.was_successful() && change < config.angle_tolerance_rad;
+        converged = (report.termination.was_successful() || polished)
+            && change < config.angle_tolerance_rad;
         iteration += 1;
     };
 

@@ -63,6 +63,43 @@ impl PointPair {
     }
 }
 
+/// The mount rotation and its derivatives at given angles, computed once for many beams.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct MountFrame {
+    pub(crate) rotation: Matrix3<f64>,
+    /// `∂R/∂α = [e_z]× R`, `∂R/∂β = Rz [e_y]× Ry Rx`, `∂R/∂γ = R [e_x]×`.
+    pub(crate) derivatives: [Matrix3<f64>; 3],
+}
+
+impl MountFrame {
+    pub(crate) fn new(angles: &MountAngles) -> Self {
+        use nalgebra::Rotation3;
+        let rz = Rotation3::from_axis_angle(&Vector3::z_axis(), angles.alpha_rad).into_inner();
+        let ry = Rotation3::from_axis_angle(&Vector3::y_axis(), angles.beta_rad).into_inner();
+        let rx = Rotation3::from_axis_angle(&Vector3::x_axis(), angles.gamma_rad).into_inner();
+        let rotation = rz * ry * rx;
+        Self {
+            rotation,
+            derivatives: [
+                Vector3::<f64>::z().cross_matrix() * rotation,
+                rz * Vector3::<f64>::y().cross_matrix() * ry * rx,
+                rotation * Vector3::<f64>::x().cross_matrix(),
+            ],
+        }
+    }
+
+    /// `∂p_W/∂(α, β, γ)` of `beam`, as [`PosedBeam::jacobian`].
+    fn beam_jacobian(&self, beam: &PosedBeam) -> Matrix3<f64> {
+        let a = beam
+            .world_from_base
+            .rotation
+            .to_rotation_matrix()
+            .into_inner();
+        let p = beam.point_in_lidar.coords;
+        a * Matrix3::from_columns(&self.derivatives.map(|d| d * p))
+    }
+}
+
 /// A plane `n·p = d` with a local two-parameter update of its normal,
 /// `n(a, b) = normalize(n₀ + a t₁ + b t₂)`, `t₁, t₂` unit and orthogonal to `n₀`: a
 /// minimal parametrisation around the current normal, free of the singularities of
@@ -145,10 +182,19 @@ impl PointOnPlane {
         plane: &LocalPlane,
         ab: [f64; 2],
     ) -> [f64; 6] {
-        let rotation: Matrix3<f64> = *angles.rotation().matrix();
-        let p = self.beam.point_in_world(&rotation, lever_arm).coords;
+        self.jacobian_with(&MountFrame::new(angles), lever_arm, plane, ab)
+    }
+
+    pub(crate) fn jacobian_with(
+        &self,
+        frame: &MountFrame,
+        lever_arm: &Vector3<f64>,
+        plane: &LocalPlane,
+        ab: [f64; 2],
+    ) -> [f64; 6] {
+        let p = self.beam.point_in_world(&frame.rotation, lever_arm).coords;
         let n = plane.normal(ab[0], ab[1]);
-        let angle_row = n.transpose() * self.beam.jacobian(angles);
+        let angle_row = n.transpose() * frame.beam_jacobian(&self.beam);
         let [dn_a, dn_b] = plane.normal_derivatives(ab[0], ab[1]);
         [
             angle_row[0],
@@ -158,6 +204,70 @@ impl PointOnPlane {
             dn_b.dot(&p),
             -1.0,
         ]
+    }
+
+    /// The world direction of the beam, `b = A R p_L / |p_L|`.
+    fn direction(&self, rotation: &Matrix3<f64>) -> Vector3<f64> {
+        let p = self.beam.point_in_lidar.coords;
+        self.beam.world_from_base.rotation * (rotation * (p / p.norm()))
+    }
+
+    /// The same constraint in range space, `e = r / (n · b) = ρ − ρ̂`, with `ρ̂` the range
+    /// at which the beam's ray meets the plane, m.
+    ///
+    /// The noise of a range finder is additive in `ρ`, so `e` carries it unchanged,
+    /// while `r` carries it scaled by `n · b`, which depends on the parameters: the
+    /// expected cost `Σ w r²` then holds a term `σ² ρ² (n · b)²` whose gradient biases
+    /// the angles by O(σ²) (an errors-in-variables bias). `Σ w e²` has none.
+    pub fn range_residual(
+        &self,
+        rotation: &Matrix3<f64>,
+        lever_arm: &Vector3<f64>,
+        normal: &Vector3<f64>,
+        offset_m: f64,
+    ) -> f64 {
+        self.residual(rotation, lever_arm, normal, offset_m) / normal.dot(&self.direction(rotation))
+    }
+
+    /// `∂e/∂(α, β, γ, a, b, d) = (∂r − e ∂(n · b)) / (n · b)`, with
+    /// `∂(n · b)/∂(α, β, γ) = nᵀ J_beam / ρ` (the origin does not move with the angles),
+    /// `∂(n · b)/∂(a, b) = ∂n/∂(a, b) · b` and `∂(n · b)/∂d = 0`.
+    pub fn range_jacobian(
+        &self,
+        angles: &MountAngles,
+        lever_arm: &Vector3<f64>,
+        plane: &LocalPlane,
+        ab: [f64; 2],
+        offset_m: f64,
+    ) -> [f64; 6] {
+        self.range_jacobian_with(&MountFrame::new(angles), lever_arm, plane, ab, offset_m)
+    }
+
+    pub(crate) fn range_jacobian_with(
+        &self,
+        frame: &MountFrame,
+        lever_arm: &Vector3<f64>,
+        plane: &LocalPlane,
+        ab: [f64; 2],
+        offset_m: f64,
+    ) -> [f64; 6] {
+        let rotation = frame.rotation;
+        let n = plane.normal(ab[0], ab[1]);
+        let b = self.direction(&rotation);
+        let nb = n.dot(&b);
+        let rho = self.beam.point_in_lidar.coords.norm();
+        let e = self.residual(&rotation, lever_arm, &n, offset_m) / nb;
+        let dr = self.jacobian_with(frame, lever_arm, plane, ab);
+        let [dn_a, dn_b] = plane.normal_derivatives(ab[0], ab[1]);
+        let dnb = [
+            dr[0] / rho,
+            dr[1] / rho,
+            dr[2] / rho,
+            dn_a.dot(&b),
+            dn_b.dot(&b),
+            0.0,
+        ];
+        std::array::from_fn(|k| (dr[k] - e * dnb[k]) / nb)
     }
 }
 
@@ -259,6 +369,44 @@ mod tests {
             minus[k] -= h;
             let d = (r(plus) - r(minus)) / (2.0 * h);
             assert!((j[k] - d).abs() < 1e-8, "{k}: {} vs {d}", j[k]);
+        }
+    }
+
+    #[test]
+    fn range_form_is_the_range_gap_and_its_jacobian_matches_central_differences() {
+        let (a, _) = beams();
+        let cost = PointOnPlane { beam: a, plane: 0 };
+        let lever = Vector3::new(0.15, 0.0, 0.3);
+        let plane = LocalPlane::new(&Vector3::new(0.2, 0.9, -0.3));
+        let x0 = [-0.0058, 0.0126, 0.0355, 0.02, -0.03, 1.7];
+        let e = |x: [f64; 6]| {
+            let angles = MountAngles::from_array([x[0], x[1], x[2]]);
+            let n = plane.normal(x[3], x[4]);
+            cost.range_residual(angles.rotation().matrix(), &lever, &n, x[5])
+        };
+        // e = ρ − ρ̂: moving the point by δ along its ray changes e by δ.
+        let mut longer = cost;
+        longer.beam.point_in_lidar *= 1.0 + 0.01 / a.point_in_lidar.coords.norm();
+        let (angles, n) = (
+            MountAngles::from_array([x0[0], x0[1], x0[2]]),
+            plane.normal(x0[3], x0[4]),
+        );
+        let r = angles.rotation();
+        let gap = longer.range_residual(r.matrix(), &lever, &n, x0[5])
+            - cost.range_residual(r.matrix(), &lever, &n, x0[5]);
+        assert!((gap - 0.01).abs() < 1e-12, "{gap}");
+        let j = cost.range_jacobian(&angles, &lever, &plane, [x0[3], x0[4]], x0[5]);
+        let h = 1e-6;
+        for k in 0..6 {
+            let (mut plus, mut minus) = (x0, x0);
+            plus[k] += h;
+            minus[k] -= h;
+            let d = (e(plus) - e(minus)) / (2.0 * h);
+            assert!(
+                (j[k] - d).abs() < 1e-7 * d.abs().max(1.0),
+                "{k}: {} vs {d}",
+                j[k]
+            );
         }
     }
 

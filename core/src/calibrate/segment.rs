@@ -158,9 +158,11 @@ pub(crate) struct Assigned {
     pub(crate) beam: usize,
     /// Index into the planes.
     pub(crate) plane: usize,
-    /// The residual's scale for unit relative range noise:
-    /// `ρ̂ · max(|n · b|, incidence_floor)`, m.
-    pub(crate) scale_m: f64,
+    /// The predicted range `ρ̂` (the ray cut with the plane) at the assignment, m: the
+    /// scale of the range noise (a fraction of the range).
+    pub(crate) range_m: f64,
+    /// `|n · b|` at the assignment (cosine of the incidence).
+    pub(crate) cos: f64,
 }
 
 /// Settings of [`assign`].
@@ -170,8 +172,6 @@ pub(crate) struct AssignSettings {
     pub(crate) gate: f64,
     /// Drop rays that meet their plane at a smaller |cos(incidence)|.
     pub(crate) min_incidence_cos: f64,
-    /// Floor of |cos(incidence)| in the noise scale.
-    pub(crate) incidence_floor: f64,
 }
 
 /// Assigns each beam to the plane its ray hits (see the module's notes).
@@ -218,7 +218,8 @@ pub(crate) fn assign(
             (!ambiguous && cos >= settings.min_incidence_cos).then_some(Assigned {
                 beam: index,
                 plane: best,
-                scale_m: rho_hat * cos.max(settings.incidence_floor),
+                range_m: rho_hat,
+                cos,
             })
         })
         .collect()
@@ -281,7 +282,6 @@ mod tests {
         let settings = AssignSettings {
             gate: 0.1,
             min_incidence_cos: 0.2,
-            incidence_floor: 0.3,
         };
         let beams = [
             beam(2.19, 0.0),                          // inside the window

@@ -82,8 +82,8 @@ pub struct CalibrationConfig {
     pub gate_sigmas: f64,
     /// Planes: rays meeting their plane at a smaller |cos(incidence)| are not used.
     pub min_incidence_cos: f64,
-    /// Planes: floor of |cos(incidence)| in the noise model `σ_r ∝ ρ̂ |cos|`.
-    pub incidence_floor: f64,
+    /// Planes: most Gauss–Newton steps on the range form after each LM solve.
+    pub polish_steps: usize,
     /// Planes: re-run RANSAC after a solve that moved an angle more than this, rad.
     pub resegment_above_rad: f64,
 }
@@ -94,7 +94,7 @@ impl Default for CalibrationConfig {
             cost: CostKind::Planes,
             initial: MountAngles::default(),
             max_iterations: 20,
-            angle_tolerance_rad: 1e-7,
+            angle_tolerance_rad: 5e-6,
             patches_per_view: 8_000,
             patch_points: 30,
             patch_radius_m: 0.15,
@@ -118,8 +118,8 @@ impl Default for CalibrationConfig {
             min_gate: 0.01,
             gate_sigmas: 4.0,
             min_incidence_cos: 0.2,
-            incidence_floor: 0.3,
             resegment_above_rad: 1e-3,
+            polish_steps: 2,
         }
     }
 }
