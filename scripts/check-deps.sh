@@ -10,13 +10,13 @@ forbid() { # forbid PACKAGE CRATE...
   local package=$1
   shift
   local tree
-  tree=$(cargo tree -p "$package" -e normal --prefix none --format '{p}' 2>/dev/null | awk '{print $1}' | sort -u)
+  tree=$(cargo tree -p "$package" -e normal --prefix none --format '{p}' 2>/dev/null | awk '{print $1 "@" substr($2, 2)}' | sort -u)
   for crate in "$@"; do
-    if grep -qx "$crate" <<<"$tree"; then
-      echo "dependency rule broken: $package depends on $crate (normal dependencies)" >&2
-      cargo tree -p "$package" -e normal -i "$crate" >&2 || true
+    for spec in $(grep "^$crate@" <<<"$tree"); do
+      echo "dependency rule broken: $package depends on $spec (normal dependencies):" >&2
+      cargo tree -p "$package" -e normal -i "$spec" >&2 || true
       status=1
-    fi
+    done
   done
 }
 

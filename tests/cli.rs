@@ -54,3 +54,38 @@ fn unknown_scene_is_one_line_error() {
     assert!(err.contains("no_such_scene"), "{err}");
     assert!(!dir.path().join("sim").exists(), "output written on error");
 }
+
+#[test]
+fn unimplemented_subcommands_exit_2_and_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("results.csv");
+    let cloud = dir.path().join("live.ply");
+    for args in [
+        vec![
+            "sweep",
+            "--scene",
+            "lab",
+            "--param",
+            "slip=0,0.1",
+            "--out",
+            csv.to_str().unwrap(),
+        ],
+        vec![
+            "live",
+            "--lidar",
+            "/dev/null",
+            "--out",
+            cloud.to_str().unwrap(),
+        ],
+    ] {
+        let out = scantwin().args(&args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {out:?}");
+        let err = String::from_utf8(out.stderr).unwrap();
+        assert!(err.contains("not implemented yet"), "{err}");
+    }
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        0,
+        "files written"
+    );
+}
