@@ -75,7 +75,6 @@ fn simulated_lab_scans_survive_the_x4_wire() {
         c.packets_sent,
         c.bytes_sent
     );
-    assert_eq!(c.scans_overrun, 0);
     assert!(c.bytes_sent * 7 < 12_800 * c.scans_sent, "{c:?}");
     assert!(
         got.len() + 1 >= sent.len() && sent.len() >= 10,

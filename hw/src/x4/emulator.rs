@@ -27,10 +27,12 @@
 //!
 //! # Time
 //! A packet can be sent once its last sample is measured: its *due* time is that beam's
-//! stamp. [`X4Emulator`] then lets it leave as a UART would, back to back at
-//! [`ScanConfig::baud`] (10 bits a byte), so the whole packet is out at
-//! `max(due, end of the previous packet) + wire time`, which is what the host's
-//! time model ([`ScanConfig::sample_time_ns`]) undoes.
+//! stamp. [`X4Emulator`] lets the whole packet out one wire time later
+//! (`wire_len · 10 / baud`), which is what the host's time model
+//! ([`ScanConfig::sample_time_ns`]) undoes. Queueing behind the previous packet is not
+//! modelled: the encoder keeps a revolution under 95 % of the wire's capacity, and at
+//! that load a real UART's queue, carried over the ring start, would shift the start of
+//! each revolution later than its end (measured: the fitted sample period 4 % short).
 
 use std::collections::VecDeque;
 
@@ -253,9 +255,6 @@ pub struct EmulatorCounters {
     pub scans_sent: u64,
     /// Scans dropped (not scanning, motor off, or started before the scan command).
     pub scans_dropped: u64,
-    /// Scans dropped because the wire was still a revolution behind (the simulator
-    /// delivered faster than 128000 baud carries).
-    pub scans_overrun: u64,
     /// Packets sent.
     pub packets_sent: u64,
     /// Bytes sent.
@@ -276,8 +275,6 @@ pub struct X4Emulator {
     replies: Vec<u8>,
     /// Packets waiting for their wire end time.
     queue: VecDeque<(i64, ScanPacket)>,
-    /// When the wire is free again.
-    wire_free_ns: i64,
     counters: EmulatorCounters,
 }
 
@@ -291,7 +288,6 @@ impl X4Emulator {
             motor_on: true,
             replies: Vec::new(),
             queue: VecDeque::new(),
-            wire_free_ns: i64::MIN,
             counters: EmulatorCounters::default(),
         }
     }
@@ -366,15 +362,8 @@ impl X4Emulator {
             encode_scan(scan, &self.config.encode)?
         };
         let byte_ns = 1e10 / f64::from(self.config.encode.scan.baud.max(1));
-        let backlog_ns = self.wire_free_ns.saturating_sub(scan.stamp_ns);
-        if backlog_ns > (f64::from(scan.scan_time_s) * 1e9) as i64 {
-            self.counters.scans_overrun += 1;
-            return Ok(());
-        }
         for p in packets {
-            let start = p.due_ns.max(self.wire_free_ns);
-            let end = start + (p.packet.wire_len() as f64 * byte_ns).round() as i64;
-            self.wire_free_ns = end;
+            let end = p.due_ns + (p.packet.wire_len() as f64 * byte_ns).round() as i64;
             self.queue.push_back((end, p.packet));
         }
         self.counters.scans_sent += 1;
@@ -492,6 +481,8 @@ mod tests {
                 a.stamp_ns,
                 b.stamp_ns
             );
+            let period = f64::from(b.time_increment_s) / f64::from(a.time_increment_s);
+            assert!((period - 1.0).abs() < 1e-4, "{period}");
         }
     }
 

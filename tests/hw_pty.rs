@@ -1,0 +1,330 @@
+//! `scantwin emulate` → ptys → `scantwin record` through the real serial drivers, in
+//! real time: the recording matches the simulation within the X4's quantisation, the
+//! robot obeys the base board's commands, an unplugged lidar is reported and comes back,
+//! and a killed `record` leaves a readable file. Each test takes a few seconds of wall
+//! time; they run one at a time (a lock here, the `serial` group in nextest) so that the
+//! real-time simulations do not starve each other.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use scantwin_core::recording::RecordingReader;
+use scantwin_core::sensor::{LidarScan, Message};
+use scantwin_scenes::Scene;
+use scantwin_sim::{SimConfig, Simulation};
+
+static SERIAL: Mutex<()> = Mutex::new(());
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_scantwin")
+}
+
+/// Starts `scantwin emulate` and waits until its links exist.
+fn emulate(scene: &str, links: &[(&str, &Path)]) -> Child {
+    let mut cmd = Command::new(bin());
+    cmd.args(["emulate", "--scene", scene]);
+    for (flag, path) in links {
+        cmd.arg(flag).arg(path);
+    }
+    let child = cmd
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("emulate starts");
+    let t0 = Instant::now();
+    while !links.iter().all(|(_, p)| p.exists()) {
+        assert!(t0.elapsed() < Duration::from_secs(20), "no pty links");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child
+}
+
+fn record(args: &[&str]) -> Command {
+    let mut cmd = Command::new(bin());
+    cmd.arg("record").args(args);
+    cmd
+}
+
+fn stop(mut child: Child) {
+    let _ = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    let _ = child.wait();
+}
+
+fn read(path: &Path) -> (Vec<Message>, bool) {
+    let mut reader = RecordingReader::open(path).expect("recording opens");
+    let messages: Vec<Message> = reader.by_ref().map(|m| m.expect("message reads")).collect();
+    (messages, reader.truncated())
+}
+
+fn scans(messages: &[Message]) -> Vec<&LidarScan> {
+    messages
+        .iter()
+        .filter_map(|m| match m {
+            Message::Scan(s) => Some(s),
+            _ => None,
+        })
+        .collect()
+}
+
+fn tempdir() -> tempfile::TempDir {
+    tempfile::tempdir().expect("temp dir")
+}
+
+fn output_text(out: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
+}
+
+/// The simulation `emulate` runs without a base pty: the scene's plan, default config.
+fn simulated_scans(scene: &str, seconds: f64) -> Vec<LidarScan> {
+    let scene = Scene::resolve(scene).unwrap();
+    let config = SimConfig {
+        duration_s: Some(seconds),
+        ..SimConfig::default()
+    };
+    let mut sim = Simulation::new(&scene, &config).unwrap();
+    let mut out = Vec::new();
+    let mut messages = Vec::new();
+    while sim.step(&mut messages).unwrap() {
+        for m in messages.drain(..) {
+            if let Message::Scan(s) = m {
+                out.push(s);
+            }
+        }
+    }
+    out
+}
+
+/// Largest range difference over beams valid in both, and how many beams disagree on
+/// having a return.
+fn compare(a: &LidarScan, b: &LidarScan) -> (f32, usize) {
+    let mut worst: f32 = 0.0;
+    let mut mismatched = 0;
+    for (ra, rb) in a.ranges_m.iter().zip(&b.ranges_m) {
+        match (ra.is_nan(), rb.is_nan()) {
+            (false, false) => worst = worst.max((ra - rb).abs()),
+            (true, true) => {}
+            _ => mismatched += 1,
+        }
+    }
+    (worst, mismatched)
+}
+
+#[test]
+fn emulated_lidar_and_imu_record_as_the_simulation_made_them() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempdir();
+    let (lidar, imu) = (dir.path().join("lidar"), dir.path().join("imu"));
+    let out = dir.path().join("rec.mcap");
+    let emu = emulate("lab", &[("--lidar-pty", &lidar), ("--imu-pty", &imu)]);
+    let result = record(&[
+        "--lidar",
+        lidar.to_str().unwrap(),
+        "--imu",
+        imu.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--duration",
+        "3",
+    ])
+    .output()
+    .unwrap();
+    stop(emu);
+    assert!(result.status.success(), "{}", output_text(&result));
+    let (messages, truncated) = read(&out);
+    assert!(!truncated);
+    let recorded = scans(&messages);
+    let imu_samples = messages
+        .iter()
+        .filter(|m| matches!(m, Message::Imu(_)))
+        .count();
+    // 3 s at 7 Hz and 100 Hz.
+    assert!(recorded.len() >= 18, "{} scans", recorded.len());
+    assert!(
+        (270..=310).contains(&imu_samples),
+        "{imu_samples} IMU samples"
+    );
+
+    let simulated = simulated_scans("lab", 10.0);
+    // The first recorded revolution is one of the simulated ones; the rest follow.
+    let first = simulated
+        .iter()
+        .position(|s| {
+            let (worst, mismatched) = compare(s, recorded[0]);
+            worst < 0.001 && mismatched == 0
+        })
+        .expect("the first recorded scan is a simulated one");
+    let mut max_range_m: f32 = 0.0;
+    let mut max_period_error: f32 = 0.0;
+    let mut offsets_ns = Vec::new();
+    for (k, scan) in recorded.iter().enumerate() {
+        let sim = &simulated[first + k];
+        assert_eq!(scan.len(), sim.len(), "revolution {k}");
+        assert_eq!(scan.angle_min_rad, sim.angle_min_rad);
+        assert_eq!(scan.angle_increment_rad, sim.angle_increment_rad);
+        let (worst, mismatched) = compare(scan, sim);
+        assert_eq!(mismatched, 0, "revolution {k}");
+        max_range_m = max_range_m.max(worst);
+        // Beam times: the sample period and the stamps, recovered from arrival times.
+        let period_error = (scan.time_increment_s / sim.time_increment_s - 1.0).abs();
+        max_period_error = max_period_error.max(period_error);
+        offsets_ns.push(scan.stamp_ns - sim.stamp_ns);
+    }
+    let mean_offset = offsets_ns.iter().sum::<i64>() / offsets_ns.len() as i64;
+    let max_jitter_ns = offsets_ns
+        .iter()
+        .map(|o| (o - mean_offset).abs())
+        .max()
+        .unwrap();
+    println!(
+        "sample period within {:.2} %, scan stamps within {:.2} ms of a constant offset",
+        max_period_error * 100.0,
+        max_jitter_ns as f64 * 1e-6
+    );
+    // Arrival jitter on a loaded machine (load 8 on 2 cores here): 2.8 %, 1.9 ms.
+    assert!(max_period_error < 0.05, "{max_period_error}");
+    assert!(max_jitter_ns < 5_000_000, "{offsets_ns:?}");
+    println!(
+        "{} revolutions matched simulated ones {}..; max range difference {max_range_m} m",
+        recorded.len(),
+        first
+    );
+    assert!(max_range_m <= 0.000_125, "{max_range_m}");
+}
+
+#[test]
+fn record_drive_moves_the_emulated_robot_along_the_plan() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempdir();
+    let (lidar, base) = (dir.path().join("lidar"), dir.path().join("base"));
+    let out = dir.path().join("rec.mcap");
+    let emu = emulate("lab", &[("--lidar-pty", &lidar), ("--base-pty", &base)]);
+    let result = record(&[
+        "--lidar",
+        lidar.to_str().unwrap(),
+        "--base",
+        base.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--duration",
+        "4",
+        "--drive",
+        "lab",
+    ])
+    .output()
+    .unwrap();
+    stop(emu);
+    assert!(result.status.success(), "{}", output_text(&result));
+    let (messages, _) = read(&out);
+    let wheels: Vec<_> = messages
+        .iter()
+        .filter_map(|m| match m {
+            Message::Wheels(w) => Some(*w),
+            _ => None,
+        })
+        .collect();
+    assert!(wheels.len() >= 180, "{} wheel readings", wheels.len());
+    let last = wheels.last().unwrap();
+    // The lab's plan starts straight at 0.2 m/s (0.4 m/s² ramp): ≈ 0.7 m in 4 s.
+    let distance_m = 0.035 * (last.left_angle_rad + last.right_angle_rad) / 2.0;
+    println!("drove {distance_m:.3} m in 4 s");
+    assert!((0.5..0.85).contains(&distance_m), "{distance_m} m");
+    assert!((last.left_angle_rad - last.right_angle_rad).abs() < 0.2);
+    assert!(scans(&messages).len() >= 24);
+}
+
+#[test]
+fn an_unplugged_lidar_is_reported_and_recorded_again_when_it_returns() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempdir();
+    let lidar = dir.path().join("lidar");
+    let out = dir.path().join("rec.mcap");
+    let emu = emulate("corridor", &[("--lidar-pty", &lidar)]);
+    let rec = record(&[
+        "--lidar",
+        lidar.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--duration",
+        "7",
+    ])
+    .stdout(Stdio::piped())
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
+    std::thread::sleep(Duration::from_secs(2));
+    // Unplug: the emulator dies, its pty closes, the host sees a hang-up.
+    let mut emu = emu;
+    emu.kill().unwrap();
+    emu.wait().unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    let emu = emulate("corridor", &[("--lidar-pty", &lidar)]);
+    let result = rec.wait_with_output().unwrap();
+    stop(emu);
+    let text = output_text(&result);
+    assert!(result.status.success(), "{text}");
+    assert!(text.contains("lost"), "{text}");
+    assert!(text.contains("1 disconnects"), "{text}");
+    let (messages, truncated) = read(&out);
+    assert!(!truncated);
+    let recorded = scans(&messages);
+    let gaps: Vec<i64> = recorded
+        .windows(2)
+        .map(|w| w[1].stamp_ns - w[0].stamp_ns)
+        .collect();
+    let (at, longest) = gaps
+        .iter()
+        .enumerate()
+        .max_by_key(|(_, g)| **g)
+        .map(|(i, g)| (i, *g))
+        .unwrap();
+    println!(
+        "{} scans, {} before and {} after a gap of {:.2} s",
+        recorded.len(),
+        at + 1,
+        recorded.len() - at - 1,
+        longest as f64 * 1e-9
+    );
+    assert!(longest > 1_000_000_000, "no gap: {gaps:?}");
+    assert!(at + 1 >= 8, "{} scans before the unplug", at + 1);
+    assert!(
+        recorded.len() - at - 1 >= 8,
+        "too few scans after the replug"
+    );
+}
+
+#[test]
+fn a_killed_record_leaves_a_recording_readable_to_its_last_chunk() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempdir();
+    let lidar = dir.path().join("lidar");
+    let out: PathBuf = dir.path().join("rec.mcap");
+    let emu = emulate("corridor", &[("--lidar-pty", &lidar)]);
+    let mut rec = record(&[
+        "--lidar",
+        lidar.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ])
+    .stdout(Stdio::null())
+    .stderr(Stdio::null())
+    .spawn()
+    .unwrap();
+    std::thread::sleep(Duration::from_millis(3500));
+    rec.kill().unwrap();
+    rec.wait().unwrap();
+    stop(emu);
+    let (messages, truncated) = read(&out);
+    assert!(truncated, "a killed recording has no footer");
+    let n = scans(&messages).len();
+    println!("{n} scans readable after SIGKILL at 3.5 s");
+    // At most about the last second is lost.
+    assert!(n >= 12, "{n} scans");
+}
