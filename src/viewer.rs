@@ -2,16 +2,14 @@
 //! cloud coloured by height, and the scans over time. Behind the default `viewer`
 //! feature; without it, `--rrd` is refused with a one-line error.
 
-use std::path::Path;
-
 #[cfg(feature = "viewer")]
 pub use enabled::write_map_rrd;
 
 #[cfg(not(feature = "viewer"))]
 pub fn write_map_rrd(
-    path: &Path,
-    _recording: &Path,
-    _cloud: &Path,
+    path: &std::path::Path,
+    _recording: &std::path::Path,
+    _cloud: &std::path::Path,
     _estimated: &[scantwin_core::trajectory::StampedPose],
 ) -> anyhow::Result<()> {
     anyhow::bail!(
