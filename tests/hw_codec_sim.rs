@@ -2,6 +2,8 @@
 //! (decoder, revolution assembler, converter), with no pty in between: every revolution
 //! comes back, beam for beam, within the wire's quantisation.
 
+#![allow(clippy::unwrap_used)]
+
 use scantwin_core::sensor::{LidarScan, Message};
 use scantwin_hw::port::{Device, Event, Transmit};
 use scantwin_hw::x4::{

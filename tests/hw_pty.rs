@@ -5,6 +5,11 @@
 //! time; they run one at a time (a lock here, the `serial` group in nextest) so that the
 //! real-time simulations do not starve each other.
 
+// Helpers outside #[test] functions: a panic is the failure report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+// Real-time tests wait for the emulator and pace the unplug on the wall clock.
+#![allow(clippy::disallowed_methods)]
+
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::Mutex;
@@ -293,11 +298,9 @@ fn an_unplugged_lidar_is_reported_and_recorded_again_when_it_returns() {
         longest as f64 * 1e-9
     );
     assert!(longest > 1_000_000_000, "no gap: {gaps:?}");
-    assert!(at + 1 >= 8, "{} scans before the unplug", at + 1);
-    assert!(
-        recorded.len() - at - 1 >= 8,
-        "too few scans after the replug"
-    );
+    assert!(at >= 7, "{} scans before the unplug", at + 1);
+    let after = recorded.len() - at - 1;
+    assert!(after >= 8, "{after} scans after the replug");
 }
 
 #[test]
@@ -327,4 +330,23 @@ fn a_killed_record_leaves_a_recording_readable_to_its_last_chunk() {
     println!("{n} scans readable after SIGKILL at 3.5 s");
     // At most about the last second is lost.
     assert!(n >= 12, "{n} scans");
+}
+
+#[test]
+fn record_refuses_a_missing_port_in_one_line_and_writes_nothing() {
+    let dir = tempdir();
+    let out = dir.path().join("rec.mcap");
+    let result = record(&[
+        "--lidar",
+        "/dev/no_such_lidar",
+        "--out",
+        out.to_str().unwrap(),
+    ])
+    .output()
+    .unwrap();
+    assert_eq!(result.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&result.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("--lidar /dev/no_such_lidar"), "{err}");
+    assert!(!out.exists());
 }
