@@ -350,3 +350,37 @@ fn record_refuses_a_missing_port_in_one_line_and_writes_nothing() {
     assert!(err.contains("--lidar /dev/no_such_lidar"), "{err}");
     assert!(!out.exists());
 }
+
+#[test]
+fn an_interrupted_record_stops_the_devices_and_finishes_its_recording() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempdir();
+    let (lidar, base) = (dir.path().join("lidar"), dir.path().join("base"));
+    let out = dir.path().join("rec.mcap");
+    let emu = emulate("lab", &[("--lidar-pty", &lidar), ("--base-pty", &base)]);
+    let rec = record(&[
+        "--lidar",
+        lidar.to_str().unwrap(),
+        "--base",
+        base.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--drive",
+        "lab",
+    ])
+    .stdout(Stdio::piped())
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
+    std::thread::sleep(Duration::from_millis(2500));
+    let _ = Command::new("kill")
+        .args(["-INT", &rec.id().to_string()])
+        .status();
+    let result = rec.wait_with_output().unwrap();
+    stop(emu);
+    assert!(result.status.success(), "{}", output_text(&result));
+    let (messages, truncated) = read(&out);
+    assert!(!truncated, "SIGINT finishes the recording");
+    assert!(scans(&messages).len() >= 12);
+    assert!(output_text(&result).contains("interrupted"));
+}
