@@ -1,6 +1,7 @@
 //! Helpers shared by the end-to-end tests: run the binary, read its JSON reports.
 
-#![allow(dead_code)]
+// Helpers panic on purpose, like the tests that call them; not every test uses all.
+#![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
