@@ -62,14 +62,24 @@ impl Default for SimConfig {
     }
 }
 
+/// The σ an exact (noise-off) IMU declares: small, but not zero, so a filter's
+/// covariances stay invertible.
+const EXACT_IMU_SIGMA: f64 = 1e-6;
+
 impl SimConfig {
     /// The same configuration with every random error switched off: exact lidar ranges
     /// (still quantised), no dropout, exact IMU, encoders without scale error (still
     /// quantised), no slip bursts. Injected mount error and slip fraction stay.
+    ///
+    /// The robot description then states the IMU's figures as what they are, exact to
+    /// a micro-radian, so an estimator that reads them trusts the IMU accordingly.
     pub fn without_noise(mut self) -> Self {
         self.lidar.enabled = false;
         self.lidar.dropout = false;
         self.imu.enabled = false;
+        self.robot.imu.roll_pitch_sigma_rad = EXACT_IMU_SIGMA;
+        self.robot.imu.yaw_sigma_rad = EXACT_IMU_SIGMA;
+        self.robot.imu.gyro_sigma_rps = EXACT_IMU_SIGMA;
         self.encoder.enabled = false;
         self.slip_events.enabled = false;
         self
