@@ -590,7 +590,7 @@ mod tests {
         let gd = joint.jacobian().unwrap().transpose() * joint.residuals().unwrap();
         let gp = compressed.jacobian().unwrap().transpose() * compressed.residuals().unwrap();
         assert!(
-            (gd - &gp).norm() < 1e-8 * gp.norm().max(1.0),
+            (&gd - &gp).norm() < 1e-8 * gp.norm().max(1.0),
             "{gd} vs {gp}"
         );
     }
