@@ -1,6 +1,9 @@
 //! The command-line contract: subcommands exist, unimplemented ones say so with exit
 //! code 2 and write nothing, bad arguments fail with one line.
 
+// A test crate: its helpers panic on purpose, like the tests that call them.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::process::Command;
 
 fn scantwin() -> Command {

@@ -1,6 +1,9 @@
 //! `simulate` → `map` end to end against the simulation's ground truth, and `map` on
 //! bad input.
 
+// A test crate: its helpers panic on purpose, like the tests that call them.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 mod common;
 
 use common::{json, run_err, run_ok, s};

@@ -1,6 +1,9 @@
 //! `scantwin simulate` end to end: the files it writes, its argument handling, and a
 //! simulated recording read by the Python interop reader (mcap + mcap-ros2-support).
 
+// A test crate: its helpers panic on purpose, like the tests that call them.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 mod common;
 
 use common::{float, json, run_err, run_ok, run_reader, s};
