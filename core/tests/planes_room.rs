@@ -113,8 +113,13 @@ fn room_dimensions_and_spread_match_the_synthetic_truth() {
                 dimension.name,
                 spread.iqr()
             );
-            assert_eq!(spread.count, inliers[0] + inliers[1]);
-            assert_eq!(dimension.first_to_second.count, inliers[0]);
+            // The inliers within 3 rms of their own plane: 99.7 % of Gaussian noise.
+            let all = inliers[0] + inliers[1];
+            assert!(
+                spread.count <= all && spread.count * 100 >= all * 99,
+                "{spread:?}"
+            );
+            assert!(dimension.first_to_second.count <= inliers[0]);
             assert!(spread.min <= spread.whisker_low && spread.whisker_low <= spread.q1);
             assert!(spread.q3 <= spread.whisker_high && spread.whisker_high <= spread.max);
             assert_eq!(spread.median, dimension.distance_m);
@@ -204,4 +209,56 @@ fn fixed_iterations_draw_exactly_that_many_hypotheses() {
     // The largest face wins: floor or ceiling.
     let (name, _, _) = face_of(&fit, &room);
     assert!(["floor", "ceiling"].contains(name), "{name}");
+}
+
+/// What broke: with the faces meeting at the room's edges, a plane's 5 cm band held a
+/// strip of every adjacent face not yet extracted, all on the room's side; the
+/// least-squares refit moved floor and ceiling inward and L3 came out short. The σ-clipped refits and
+/// distance samples keep only the points within 3 rms of a plane.
+#[test]
+fn junction_strips_do_not_bias_the_room_dimensions() {
+    let sigma = 0.003;
+    let density = 1000.0;
+    let threshold = 0.05;
+    let room = room_with_margin(sigma, density, 15, 0.0);
+    let set = PointSet::from_points(&room.points).unwrap();
+    let mut config = room_config(sigma);
+    config.extraction.ransac.threshold_m = threshold;
+    let truth = room_truth();
+    let measure = |refits| {
+        let mut config = config;
+        config.extraction.ransac.refits = refits;
+        measure_room(&set, &config, Some(&truth)).unwrap()
+    };
+    let clipped = measure(3);
+    let [lx, ly, lz] = ROOM;
+    let perimeters = [2.0 * (ly + lz), 2.0 * (lx + lz), 2.0 * (lx + ly)];
+    for (dimension, perimeter) in clipped.dimensions.iter().zip(perimeters) {
+        let n_min = clipped
+            .planes
+            .iter()
+            .filter(|p| dimension.planes.contains(&p.name))
+            .map(|p| p.inliers)
+            .min()
+            .unwrap();
+        // What clipping leaves: the adjacent strips within the final band b ≈ 3 rms
+        // (≤ 4 σ): density · perimeter · b points at b/2 on average, per plane.
+        let band = 4.0 * sigma;
+        let strips_m = 2.0 * density * perimeter * band * band / 2.0 / n_min as f64;
+        let bound = distance_bound_m(sigma, n_min) + strips_m;
+        let error = dimension.error_m.unwrap();
+        assert!(
+            error.abs() <= bound,
+            "{}: {error:.2e} > {bound:.2e}",
+            dimension.name
+        );
+    }
+    // Without the clipping (one refit on the whole band) the strips show where they
+    // are: the floor, extracted first, takes the bottom strip of every wall (32.4 m of
+    // edge × 5 cm × 1000 /m² = 1620 points 2.5 cm up among 61 600: +0.66 mm), the
+    // ceiling likewise: up to 1.3 mm short (0.8 mm here: the distance samples are
+    // still clipped at 3 rms of the biased planes).
+    let unclipped = measure(1);
+    let l3 = unclipped.dimensions[2].error_m.unwrap();
+    assert!(l3 < -5e-4, "L3 error without clipping: {l3:.2e}");
 }

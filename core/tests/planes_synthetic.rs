@@ -165,11 +165,14 @@ fn pair_distance_of_two_parallel_patches_is_their_separation() {
     let distance = pair_distance(&set, &fits[0], &fits[1]).unwrap();
     let n_min = fits[0].inliers.len().min(fits[1].inliers.len());
     assert!((distance.distance_m - 1.75).abs() <= distance_bound_m(sigma, n_min));
+    // The samples are the inliers within 3 rms of their own plane: 99.7 % of Gaussian
+    // noise.
+    let inliers = fits[0].inliers.len() + fits[1].inliers.len();
+    assert!(distance.spread.count <= inliers && distance.spread.count * 100 >= inliers * 99);
     assert_eq!(
         distance.spread.count,
-        fits[0].inliers.len() + fits[1].inliers.len()
+        distance.first_to_second.count + distance.second_to_first.count
     );
-    assert_eq!(distance.first_to_second.count, fits[0].inliers.len());
 }
 
 #[test]

@@ -41,7 +41,9 @@ pub use plane::Plane;
 pub use plane_class::PlaneClass;
 pub use plane_pair::{PairDistance, opposite_pairs, pair_distance};
 pub use point_set::PointSet;
-pub use ransac::{HYPOTHESES_PER_PASS, Iterations, PlaneFit, RansacConfig, segment_plane};
+pub use ransac::{
+    HYPOTHESES_PER_PASS, Iterations, PlaneFit, REFIT_CLIP_RMS, RansacConfig, segment_plane,
+};
 pub use room_measurement::{
     MeasureConfig, MeasuredDimension, MeasuredPlane, Measurement, PointCounts, RoomTruth,
     measure_room,

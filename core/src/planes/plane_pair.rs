@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{PlaneFit, PointSet, Spread};
+use super::{PlaneFit, PointSet, REFIT_CLIP_RMS, Spread};
 
 /// Pairs `[i, j]` (`i < j`, in index order) of `planes` that face each other across
 /// `centroid_m`: with both normals turned toward the centroid
@@ -36,12 +36,14 @@ pub fn opposite_pairs(
 /// distances of `first`'s inliers to `second`'s plane (`first_to_second`) and of
 /// `second`'s inliers to `first`'s plane (`second_to_first`), each signed so that its
 /// median is positive. `distance_m` and `spread` pool both directions (the symmetric
-/// combination: neither plane is the reference); `distance_m` is the pooled median,
-/// robust against points of adjacent surfaces within the inlier threshold.
+/// combination: neither plane is the reference); `distance_m` is the pooled median.
 ///
-/// The spread is that of inliers, so it is truncated near the RANSAC threshold on each
-/// side: it shows the scatter of the points the planes were fitted to (the paper's
-/// Fig. 12B), not the raw sensor noise.
+/// Only the inliers within [`REFIT_CLIP_RMS`] rms of their own plane count (the points
+/// the final refit saw, σ-clipped): the strips of adjacent perpendicular surfaces that
+/// fall inside the RANSAC band at a room's edges lie on one side of the plane and would
+/// pull the median. The spread is therefore that of the surface points, truncated at
+/// about 3 rms (and at the threshold): the scatter of the points the planes were fitted
+/// to (the paper's Fig. 12B), not the raw sensor noise.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PairDistance {
     /// The pooled median distance, m.
@@ -71,14 +73,19 @@ pub fn pair_distance(set: &PointSet, first: &PlaneFit, second: &PlaneFit) -> Opt
     })
 }
 
-/// Signed distances of `from`'s inliers to `to`'s plane, flipped if their median is
-/// negative.
+/// Signed distances to `to`'s plane of `from`'s inliers within
+/// [`REFIT_CLIP_RMS`]` · rms` of `from`'s own plane, flipped if their median is negative.
 fn distances(set: &PointSet, from: &PlaneFit, to: &PlaneFit) -> Vec<f64> {
-    let plane = to.plane.relative_to(set.origin_m());
+    let origin = set.origin_m();
+    let own = from.plane.relative_to(origin);
+    let band = REFIT_CLIP_RMS * from.rms_m;
+    let plane = to.plane.relative_to(origin);
     let mut out: Vec<f64> = from
         .inliers
         .iter()
-        .map(|&i| plane.signed_distance_m(set.local_point(i)))
+        .map(|&i| set.local_point(i))
+        .filter(|&p| own.signed_distance_m(p).abs() <= band)
+        .map(|p| plane.signed_distance_m(p))
         .collect();
     let negative = out.iter().filter(|d| **d < 0.0).count();
     if 2 * negative > out.len() {

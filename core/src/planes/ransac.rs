@@ -73,15 +73,20 @@ pub struct RansacConfig {
     pub threshold_m: f64,
     /// How many hypotheses to draw.
     pub iterations: Iterations,
-    /// Least-squares refits of the winning plane, each on the inliers of the previous
-    /// plane (0 keeps the three-point plane).
+    /// Least-squares refits of the winning plane (0 keeps the three-point plane). The
+    /// first fits the hypothesis's inliers; each further one fits the points within
+    /// `min(threshold, 3 · rms)` of the previous plane ([`REFIT_CLIP_RMS`], σ-clipping),
+    /// so the strips of adjacent perpendicular surfaces that fall inside the threshold
+    /// band at a room's edges do not shift the plane (with a 5 cm band on a 4 m room
+    /// they moved each wall by about 1 mm). The reported inliers are all points within
+    /// the threshold of the final plane.
     pub refits: usize,
     /// Seed of the sample stream: the same seed and points give the same planes.
     pub seed: u64,
 }
 
 impl Default for RansacConfig {
-    /// 2 cm threshold, adaptive iterations at confidence 0.999 capped at 5000, two
+    /// 2 cm threshold, adaptive iterations at confidence 0.999 capped at 5000, three
     /// refits, seed 0.
     fn default() -> Self {
         Self {
@@ -90,7 +95,7 @@ impl Default for RansacConfig {
                 confidence: 0.999,
                 max_iterations: 5000,
             },
-            refits: 2,
+            refits: 3,
             seed: 0,
         }
     }
@@ -139,7 +144,7 @@ pub struct PlaneFit {
 /// The best plane of `set` by RANSAC: `config.iterations` hypotheses, each the plane
 /// through three distinct points drawn from the seeded stream and scored by its inlier
 /// count over all points (ties: the first drawn wins); then `config.refits`
-/// least-squares refits on the inliers. The normal points toward the centroid of `set`.
+/// least-squares refits on the inliers, σ-clipped ([`RansacConfig::refits`]). The normal points toward the centroid of `set`.
 ///
 /// Errors: [`PlaneError::TooFewPoints`] below three points,
 /// [`PlaneError::NoPlane`] when every sample was degenerate (collinear),
@@ -238,8 +243,12 @@ pub(crate) fn best_hypothesis(
     best
 }
 
-/// Refits `plane` by least squares on its inliers `config.refits` times and orients it
-/// toward `toward`.
+/// Points farther than this many rms distances from a refitted plane are left out of
+/// the next refit (but stay inliers).
+pub const REFIT_CLIP_RMS: f64 = 3.0;
+
+/// Refits `plane` by least squares `config.refits` times (see [`RansacConfig::refits`])
+/// and orients it toward `toward`.
 pub(crate) fn refine(
     set: &PointSet,
     plane: &Plane,
@@ -250,8 +259,9 @@ pub(crate) fn refine(
     let threshold = config.threshold_m as f32;
     let mut plane = *plane;
     let mut inliers = inlier_indices(set, &local_plane(set, &plane), threshold);
+    let mut fitted_on = inliers.clone();
     for _ in 0..config.refits {
-        let Some(fit) = fit_least_squares(set, &inliers) else {
+        let Some(fit) = fit_least_squares(set, &fitted_on) else {
             break;
         };
         let refitted = inlier_indices(set, &local_plane(set, &fit.plane), threshold);
@@ -260,15 +270,17 @@ pub(crate) fn refine(
         }
         plane = fit.plane;
         inliers = refitted;
+        let band = (REFIT_CLIP_RMS * rms_m(set, &plane, &inliers)).min(config.threshold_m);
+        fitted_on = inlier_indices(set, &local_plane(set, &plane), band as f32);
+        if fitted_on.len() < 3 {
+            fitted_on.clone_from(&inliers);
+        }
     }
     let plane = plane.facing(toward);
-    let local = plane.relative_to(set.origin_m());
     let count = inliers.len().max(1) as f64;
-    let mut squares = 0.0;
     let mut sum = [0.0; 3];
     for &i in &inliers {
         let p = set.local_point(i);
-        squares += local.signed_distance_m(p).powi(2);
         for k in 0..3 {
             sum[k] += p[k];
         }
@@ -277,11 +289,21 @@ pub(crate) fn refine(
     PlaneFit {
         plane,
         centroid_m: [0, 1, 2].map(|k| origin[k] + sum[k] / count),
-        rms_m: (squares / count).sqrt(),
+        rms_m: rms_m(set, &plane, &inliers),
         inliers,
         iterations: hypothesis.iterations,
         hypothesis_inliers: hypothesis.inliers,
     }
+}
+
+/// Root-mean-square distance of the points `indices` of `set` to `plane`, m.
+fn rms_m(set: &PointSet, plane: &Plane, indices: &[usize]) -> f64 {
+    let local = plane.relative_to(set.origin_m());
+    let squares: f64 = indices
+        .iter()
+        .map(|&i| local.signed_distance_m(set.local_point(i)).powi(2))
+        .sum();
+    (squares / indices.len().max(1) as f64).sqrt()
 }
 
 /// Three distinct indices below `n` (`n ≥ 3`), by rejection.

@@ -35,7 +35,7 @@ impl Default for MeasureConfig {
     /// 2 cm voxels; outliers beyond 2 σ of the mean distance to 20 neighbours; RANSAC
     /// with a 5 cm threshold (the X4's range noise is about 1 % of range, 3–5 cm at the
     /// walls of a lab; a 2 cm band would cut each wall into several parallel slabs),
-    /// adaptive at confidence 0.999 capped at 5000, two refits, seed 0; planes of at
+    /// adaptive at confidence 0.999 capped at 5000, three refits, seed 0; planes of at
     /// least 500 points, at most 20; 10° for the classes, the pairing and the truth
     /// normals; 0.25 m for the truth offsets.
     fn default() -> Self {

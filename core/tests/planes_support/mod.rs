@@ -112,7 +112,7 @@ pub fn assert_recovered(fit: &Plane, patch: &Patch, sigma: f64, n: usize, what: 
 }
 
 /// The room of the lab scene (10.33 × 5.85 × 2.35 m) sampled at `density` points per m²,
-/// each face inset by `margin` from its edges (so no face has points within the inlier
+/// each face inset by 10 cm from its edges (so no face has points within the inlier
 /// threshold of another), plus a 2 × 0.6 m worktop at 0.9 m.
 pub struct Room {
     pub faces: Vec<(&'static str, Patch, usize)>,
@@ -123,7 +123,11 @@ pub struct Room {
 pub const ROOM: [f64; 3] = [10.33, 5.85, 2.35];
 
 pub fn room(sigma: f64, density: f64, seed: u64) -> Room {
-    let margin = 0.1;
+    room_with_margin(sigma, density, seed, 0.1)
+}
+
+/// [`room`] with the faces inset by `margin` (0: they meet at the edges).
+pub fn room_with_margin(sigma: f64, density: f64, seed: u64, margin: f64) -> Room {
     let [lx, ly, lz] = ROOM;
     let (x, y, z) = ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]);
     let inset = |a: f64, b: f64| [a - 2.0 * margin, b - 2.0 * margin];
