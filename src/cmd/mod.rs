@@ -9,6 +9,7 @@ mod calibrate;
 mod demo;
 mod emulate;
 pub(crate) mod map;
+mod measure;
 mod record;
 mod scenes;
 mod simulate;
@@ -33,7 +34,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Simulate(args) => simulate::run(args),
         Command::Calibrate(args) => calibrate::run(args),
         Command::Map(args) => map::run(args),
-        Command::Measure(_) => Err(NotImplemented("measure").into()),
+        Command::Measure(args) => measure::run(args),
         Command::Record(args) => record::run(args),
         Command::Emulate(args) => emulate::run(args),
         Command::Live(_) => Err(NotImplemented("live").into()),
