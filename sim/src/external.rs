@@ -81,3 +81,59 @@ impl PlanFollower {
         self.nominal_s
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::SimConfig;
+
+    #[test]
+    fn an_external_command_drives_the_robot_instead_of_the_plan() {
+        let scene = Scene::resolve("corridor").expect("built-in scene");
+        let config = SimConfig {
+            duration_s: Some(1.0),
+            ..SimConfig::default().without_noise()
+        };
+        let mut sim = Simulation::new(&scene, &config).expect("simulation");
+        let start = sim.summary().true_end;
+        // Backwards at 0.1 m/s: the corridor's plan would go forward at 0.3 m/s.
+        let rate = -0.1 / config.robot.drive.wheel_radius_m;
+        sim.set_wheel_command(rate, rate);
+        let mut out = Vec::new();
+        while sim.step(&mut out).expect("step") {
+            out.clear();
+        }
+        let end = sim.summary().true_end;
+        let (dx, dy) = (end.x_m - start.x_m, end.y_m - start.y_m);
+        let (s, c) = start.yaw_rad.sin_cos();
+        let along = dx * c + dy * s;
+        assert!(
+            (along + 0.1).abs() < 0.01,
+            "moved {along} m along the heading"
+        );
+        assert!((-dx * s + dy * c).abs() < 0.005);
+    }
+
+    #[test]
+    fn the_plan_follower_drives_an_ideal_robot_along_the_plan() {
+        let scene = Scene::resolve("calibration").expect("built-in scene");
+        let robot = RobotDescription::default();
+        let mut follower = PlanFollower::new(&scene, &robot, ControllerConfig::default());
+        let (mut left, mut right) = (0.0, 0.0);
+        let mut t_ns = 0;
+        while !follower.is_done() && t_ns < 200_000_000_000 {
+            let (l, r) = follower.update(&WheelState {
+                stamp_ns: t_ns,
+                left_angle_rad: left,
+                right_angle_rad: right,
+                ..Default::default()
+            });
+            left += l * 0.02;
+            right += r * 0.02;
+            t_ns += 20_000_000;
+        }
+        assert!(follower.is_done());
+        let t_s = t_ns as f64 * 1e-9;
+        assert!(t_s < 1.5 * follower.nominal_duration_s() + 2.0, "{t_s} s");
+    }
+}
