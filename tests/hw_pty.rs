@@ -16,7 +16,7 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use scantwin_core::recording::RecordingReader;
-use scantwin_core::sensor::{LidarScan, Message};
+use scantwin_core::sensor::{ImuSample, LidarScan, Message};
 use scantwin_scenes::Scene;
 use scantwin_sim::{SimConfig, Simulation};
 
@@ -88,23 +88,25 @@ fn output_text(out: &Output) -> String {
 }
 
 /// The simulation `emulate` runs without a base pty: the scene's plan, default config.
-fn simulated_scans(scene: &str, seconds: f64) -> Vec<LidarScan> {
+fn simulated(scene: &str, seconds: f64) -> (Vec<LidarScan>, Vec<ImuSample>) {
     let scene = Scene::resolve(scene).unwrap();
     let config = SimConfig {
         duration_s: Some(seconds),
         ..SimConfig::default()
     };
     let mut sim = Simulation::new(&scene, &config).unwrap();
-    let mut out = Vec::new();
+    let (mut scans, mut imu) = (Vec::new(), Vec::new());
     let mut messages = Vec::new();
     while sim.step(&mut messages).unwrap() {
         for m in messages.drain(..) {
-            if let Message::Scan(s) = m {
-                out.push(s);
+            match m {
+                Message::Scan(s) => scans.push(s),
+                Message::Imu(i) => imu.push(i),
+                _ => {}
             }
         }
     }
-    out
+    (scans, imu)
 }
 
 /// Largest range difference over beams valid in both, and how many beams disagree on
@@ -146,10 +148,14 @@ fn emulated_lidar_and_imu_record_as_the_simulation_made_them() {
     let (messages, truncated) = read(&out);
     assert!(!truncated);
     let recorded = scans(&messages);
-    let imu_samples = messages
+    let recorded_imu: Vec<&ImuSample> = messages
         .iter()
-        .filter(|m| matches!(m, Message::Imu(_)))
-        .count();
+        .filter_map(|m| match m {
+            Message::Imu(i) => Some(i),
+            _ => None,
+        })
+        .collect();
+    let imu_samples = recorded_imu.len();
     // 3 s at 7 Hz and 100 Hz.
     assert!(recorded.len() >= 18, "{} scans", recorded.len());
     assert!(
@@ -157,7 +163,7 @@ fn emulated_lidar_and_imu_record_as_the_simulation_made_them() {
         "{imu_samples} IMU samples"
     );
 
-    let simulated = simulated_scans("lab", 10.0);
+    let (simulated, simulated_imu) = simulated("lab", 10.0);
     // The first recorded revolution is one of the simulated ones; the rest follow.
     let first = simulated
         .iter()
@@ -196,6 +202,34 @@ fn emulated_lidar_and_imu_record_as_the_simulation_made_them() {
     // Arrival jitter on a loaded machine (load 8 on 2 cores here): 2.8 %, 1.9 ms.
     assert!(max_period_error < 0.05, "{max_period_error}");
     assert!(max_jitter_ns < 5_000_000, "{offsets_ns:?}");
+
+    // The IMU frames carry the simulated samples (f32 on the wire), and their stamps
+    // have the scans' clock offset: the devices stay aligned through the twin.
+    let same = |a: &ImuSample, b: &ImuSample| {
+        (a.linear_acceleration_mps2 - b.linear_acceleration_mps2).norm() < 1e-4
+            && (a.angular_velocity_rps - b.angular_velocity_rps).norm() < 1e-5
+    };
+    let j0 = simulated_imu
+        .iter()
+        .position(|s| same(s, recorded_imu[0]))
+        .expect("the first recorded IMU sample is a simulated one");
+    let mut imu_offsets: Vec<i64> = recorded_imu
+        .iter()
+        .enumerate()
+        .map(|(k, r)| {
+            let s = &simulated_imu[j0 + k];
+            assert!(same(s, r), "IMU sample {k}");
+            assert!(s.orientation.angle_to(&r.orientation) < 1e-5);
+            r.stamp_ns - s.stamp_ns
+        })
+        .collect();
+    imu_offsets.sort_unstable();
+    let imu_offset = imu_offsets[imu_offsets.len() / 2];
+    let skew_ms = (imu_offset - mean_offset) as f64 * 1e-6;
+    println!(
+        "{imu_samples} IMU samples matched; IMU stamps {skew_ms:+.2} ms from the scans' offset"
+    );
+    assert!(skew_ms.abs() < 3.0, "{skew_ms} ms");
     println!(
         "{} revolutions matched simulated ones {}..; max range difference {max_range_m} m",
         recorded.len(),
