@@ -389,3 +389,79 @@ fn serve<L: Link, D: Device>(
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::base::{BaseConfig, BaseHost};
+    use std::collections::VecDeque;
+    use std::sync::Mutex;
+
+    /// A scripted link: each read gives the next chunk, then end of file (an unplug).
+    struct Scripted {
+        chunks: VecDeque<Vec<u8>>,
+        written: Arc<Mutex<Vec<u8>>>,
+    }
+
+    impl Read for Scripted {
+        fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+            match self.chunks.pop_front() {
+                Some(c) => {
+                    buf[..c.len()].copy_from_slice(&c);
+                    Ok(c.len())
+                }
+                None => Ok(0),
+            }
+        }
+    }
+
+    impl Write for Scripted {
+        fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+            self.written.lock().unwrap().extend_from_slice(buf);
+            Ok(buf.len())
+        }
+        fn flush(&mut self) -> io::Result<()> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn an_eof_is_an_unplug_and_the_driver_connects_again() {
+        let written = Arc::new(Mutex::new(Vec::new()));
+        let log = Arc::clone(&written);
+        let mut opened = 0;
+        let connector = move || {
+            opened += 1;
+            if opened > 2 {
+                return Err(io::Error::new(io::ErrorKind::NotFound, "gone"));
+            }
+            Ok(NoModemLines(Scripted {
+                chunks: VecDeque::from([b"10 20\r\n".to_vec()]),
+                written: Arc::clone(&log),
+            }))
+        };
+        let (tx, rx) = mpsc::channel();
+        let host = BaseHost::new(BaseConfig::default(), 20_000_000);
+        let driver = spawn("base", "fake".into(), connector, host, Clock::start(), tx).unwrap();
+        let mut events = Vec::new();
+        while events.len() < 7 {
+            let r = rx.recv_timeout(Duration::from_secs(5)).unwrap();
+            events.push(r.event);
+        }
+        driver.stop();
+        assert_eq!(events[0], Event::Connected);
+        assert!(matches!(events[1], Event::Message(Message::Wheels(_))));
+        assert!(
+            matches!(&events[2], Event::Disconnected { reason } if reason.contains("end of file"))
+        );
+        assert_eq!(events[3], Event::Connected);
+        assert!(matches!(events[4], Event::Message(Message::Wheels(_))));
+        assert!(matches!(&events[5], Event::Disconnected { .. }));
+        assert!(
+            matches!(&events[6], Event::ConnectFailed { .. }),
+            "{events:?}"
+        );
+        // The host polled the encoders on both connections.
+        assert!(written.lock().unwrap().starts_with(b"e\r"));
+    }
+}
