@@ -7,8 +7,9 @@
 //! the simulator only once complete while the X4 sends each packet as soon as its last
 //! sample is measured; every byte still leaves at its own device time. With a base-board
 //! pty the simulated robot obeys the `m l r` commands arriving there (so wheel commands
-//! act one revolution late, ≈ 0.14 s) and stays still until the first; without one it
-//! follows the scene's plan, as in `simulate`.
+//! act a revolution and the margin late, ≈ 0.19 s) and stays still until the first;
+//! without one it follows the scene's plan, as in `simulate`. SIGINT or SIGTERM stop it
+//! and remove the links.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
