@@ -186,7 +186,7 @@ impl ScanConfig {
                 ((k - k_first) as f64, t.saturating_sub(t0) as f64)
             })
             .collect();
-        let (a, b) = fit_line(&pts, 1e9 / self.sample_rate_hz);
+        let (a, b) = fit_lower_line(&pts, 1e9 / self.sample_rate_hz);
 
         let mut ranges_m = vec![f32::NAN; len];
         let has_intensity = rev.layout != super::SampleLayout::Plain;
@@ -220,6 +220,28 @@ impl ScanConfig {
             intensities,
         }
     }
+}
+
+/// The time line of a revolution: a least-squares line, refitted (up to three times) on
+/// the points not later than it, as long as at least half remain. Delivery delays (a
+/// loaded host, a USB adapter's latency timer) only ever make a packet late, so the
+/// earliest arrivals carry the timing; on exact times the first fit is kept.
+fn fit_lower_line(pts: &[(f64, f64)], default_slope: f64) -> (f64, f64) {
+    /// Residuals within this are on the line (ns).
+    const ON_LINE_NS: f64 = 1_000.0;
+    let (mut a, mut b) = fit_line(pts, default_slope);
+    for _ in 0..3 {
+        let early: Vec<(f64, f64)> = pts
+            .iter()
+            .copied()
+            .filter(|&(x, y)| y - (a + b * x) <= ON_LINE_NS)
+            .collect();
+        if early.len() == pts.len() || 2 * early.len() < pts.len() {
+            break;
+        }
+        (a, b) = fit_line(&early, default_slope);
+    }
+    (a, b)
 }
 
 /// Least-squares line through `pts` (x, y): `(intercept, slope)`; with fewer than two
@@ -331,6 +353,28 @@ mod tests {
         let far = ScanConfig::default().to_lidar_scan(&rev);
         assert_eq!(far.stamp_ns - epoch, near.stamp_ns);
         assert_eq!(far.time_increment_s, near.time_increment_s);
+    }
+
+    #[test]
+    fn late_packets_do_not_bend_the_time_line() {
+        let exact =
+            ScanConfig::default().to_lidar_scan(&revolution(|_| 2000.0, AngleCorrection::None));
+        let mut rev = revolution(|_| 2000.0, AngleCorrection::None);
+        // A third of the packets arrive 3 ms late (a busy host), late in the turn.
+        for s in rev
+            .samples
+            .iter_mut()
+            .filter(|s| s.angle_deg > 200.0 && s.angle_deg < 320.0)
+        {
+            s.received_ns += 3_000_000;
+        }
+        let scan = ScanConfig::default().to_lidar_scan(&rev);
+        assert!(
+            (scan.stamp_ns - exact.stamp_ns).abs() < 2,
+            "{}",
+            scan.stamp_ns
+        );
+        assert!((scan.time_increment_s / exact.time_increment_s - 1.0).abs() < 1e-6);
     }
 
     #[test]
