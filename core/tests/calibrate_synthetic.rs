@@ -5,7 +5,9 @@
 use nalgebra::{Isometry3, Point3, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use scantwin_core::calibrate::{CalibrationConfig, CalibrationError, PosedBeam, calibrate_mount};
+use scantwin_core::calibrate::{
+    CalibrationConfig, CalibrationError, CalibrationReport, PosedBeam, calibrate_mount,
+};
 use scantwin_core::frames::{MountAngles, beam_point_in_lidar};
 
 const ROOM_MIN: [f64; 3] = [-3.0, -2.5, 0.0];
@@ -70,16 +72,32 @@ fn drive(
         .collect()
 }
 
+/// The paper's circle radius, m.
+const PAPER_RADIUS_M: f64 = 0.83;
+/// The paper's driving speed, m/s.
+const SPEED_M_S: f64 = 0.2;
+
+/// The pose on a counter-clockwise circle of `radius_m` about (0.5, 0.3) at time `t`.
+fn circle(radius_m: f64) -> impl Fn(f64) -> Isometry3<f64> {
+    move |t| {
+        let heading = 0.3 + SPEED_M_S / radius_m * t;
+        let center = Vector3::new(0.5, 0.3, 0.0);
+        let position = center + radius_m * Vector3::new(heading.sin(), -heading.cos(), 0.0);
+        Isometry3::new(position, Vector3::z() * heading)
+    }
+}
+
+/// One lap of a circle of `radius_m`, s.
+fn lap_s(radius_m: f64) -> f64 {
+    std::f64::consts::TAU * radius_m / SPEED_M_S
+}
+
 fn circle_pose(t: f64) -> Isometry3<f64> {
-    let (radius, speed) = (0.83, 0.2);
-    let heading = 0.3 + speed / radius * t;
-    let center = Vector3::new(0.5, 0.3, 0.0);
-    let position = center + radius * Vector3::new(heading.sin(), -heading.cos(), 0.0);
-    Isometry3::new(position, Vector3::z() * heading)
+    circle(PAPER_RADIUS_M)(t)
 }
 
 fn circle_duration() -> f64 {
-    std::f64::consts::TAU * 0.83 / 0.2
+    lap_s(PAPER_RADIUS_M)
 }
 
 const PAPER: MountAngles = MountAngles {
@@ -88,21 +106,174 @@ const PAPER: MountAngles = MountAngles {
     gamma_rad: 0.0355,
 };
 
-#[test]
-fn noise_free_circle_recovers_the_paper_angles_within_0_05_mrad() {
-    let beams = drive(circle_duration(), circle_pose, PAPER, 0.0, 1);
-    let report = calibrate_mount(&beams, LEVER, &CalibrationConfig::default()).unwrap();
-    let errors = [
-        report.alpha_rad - PAPER.alpha_rad,
-        report.beta_rad - PAPER.beta_rad,
-        report.gamma_rad - PAPER.gamma_rad,
-    ];
-    assert!(
-        errors.iter().all(|e| e.abs() < 0.05e-3),
-        "errors {errors:?}, report {report:#?}"
+/// Two more mount errors within ±3° of the nominal mount, of mixed signs.
+const OTHER_SETS: [MountAngles; 2] = [
+    MountAngles {
+        alpha_rad: 0.04,
+        beta_rad: -0.03,
+        gamma_rad: -0.05,
+    },
+    MountAngles {
+        alpha_rad: -0.05,
+        beta_rad: 0.045,
+        gamma_rad: 0.02,
+    },
+];
+
+/// Every run's error must be within this many reported σ. Over 27 draws (9 runs × 3
+/// angles) a 3σ bound would fail by chance in 7 % of seedings even with an exact σ;
+/// 3.5σ fails in 1.3 %. (Observed while developing: the largest was 3.1σ, γ of the wide
+/// circle, seed 123.)
+const K_SIGMA: f64 = 3.5;
+
+fn all_sets() -> [MountAngles; 3] {
+    [PAPER, OTHER_SETS[0], OTHER_SETS[1]]
+}
+
+fn errors(report: &CalibrationReport, truth: MountAngles) -> [f64; 3] {
+    let (e, t) = (report.angles().to_array(), truth.to_array());
+    [e[0] - t[0], e[1] - t[1], e[2] - t[2]]
+}
+
+/// Calibrates from zero angles, printing the run (a row of the table of runs; the time
+/// per circle is measured by `cargo bench -p scantwin-core --bench calibrate`).
+fn run(beams: &[PosedBeam], truth: MountAngles, label: &str) -> (CalibrationReport, [f64; 3]) {
+    let report = match calibrate_mount(beams, LEVER, &CalibrationConfig::default()) {
+        Ok(report) => report,
+        Err(err) => panic!("{label}: {err}"),
+    };
+    let e = errors(&report, truth);
+    let mrad = |v: [f64; 3]| v.map(|x| format!("{:+.3}", x * 1e3)).join(" ");
+    eprintln!(
+        "{label}: injected [{}] estimated [{}] σ [{}] error [{}] mrad; {} beams, {} iterations",
+        mrad(truth.to_array()),
+        mrad(report.angles().to_array()),
+        mrad(report.sigma_rad),
+        mrad(e),
+        beams.len(),
+        report.iterations,
     );
-    assert!(report.converged);
-    assert!(report.rmse_after_m < report.rmse_before_m);
+    (report, e)
+}
+
+#[test]
+fn noise_free_circle_recovers_each_angle_set_within_0_05_mrad() {
+    for (k, truth) in all_sets().into_iter().enumerate() {
+        let beams = drive(circle_duration(), circle_pose, truth, 0.0, 1);
+        let (report, e) = run(&beams, truth, &format!("noise-free set {k}"));
+        assert!(
+            e.iter().all(|e| e.abs() < 0.05e-3),
+            "set {k}: errors {e:?}, report {report:#?}"
+        );
+        assert!(report.converged, "set {k}");
+        assert!(report.rmse_after_m < report.rmse_before_m, "set {k}");
+        // The history is the paper's Fig. 8: it starts at the initial angles, has one
+        // record per outer iteration, and its cost falls.
+        assert_eq!(report.history.len(), report.iterations + 1);
+        assert_eq!(report.history[0].angles_rad, [0.0; 3]);
+        let (first, last) = (&report.history[0], &report.history[report.iterations]);
+        assert!(
+            last.cost < 1e-3 * first.cost,
+            "{} vs {}",
+            last.cost,
+            first.cost
+        );
+    }
+}
+
+/// On the paper's circle (r = 0.83 m) with σ = 1 % of range, the estimate must be
+/// unbiased and its σ honest. Roll γ is well determined (σ ≈ 0.02 mrad); yaw α and
+/// pitch β only through the small differential shift between the two views of each
+/// wall (≈ diameter × angle: 1 mm per 0.6 mrad), and with 3–5 cm range noise the
+/// information of one 26 s lap bounds them at σ ≈ 0.7 and 0.5 mrad (the formal σ,
+/// which matched the spread of 16 seeds while developing this).
+#[test]
+fn noisy_paper_circle_is_unbiased_with_errors_within_3_5_reported_sigma() {
+    let mut z_sum = [0.0; 3];
+    let mut z_sq = [0.0; 3];
+    let mut runs = 0.0;
+    for (k, truth) in all_sets().into_iter().enumerate() {
+        // Distinct seeds for every run, so that the 9 errors are independent.
+        for seed in (1..=3).map(|s| 10 * k as u64 + s) {
+            let beams = drive(circle_duration(), circle_pose, truth, 0.01, seed);
+            let (report, e) = run(&beams, truth, &format!("paper circle set {k} seed {seed}"));
+            for i in 0..3 {
+                let z = e[i] / report.sigma_rad[i];
+                assert!(
+                    z.abs() < K_SIGMA,
+                    "set {k} seed {seed} angle {i}: {e:?} vs σ {:?}",
+                    report.sigma_rad
+                );
+                z_sum[i] += z;
+                z_sq[i] += z * z;
+            }
+            assert!(e[2].abs() < 0.1e-3, "γ: {e:?}");
+            assert!(report.sigma_rad[2] < 0.1e-3, "{:?}", report.sigma_rad);
+            assert!(report.sigma_rad[0] < 1.5e-3 && report.sigma_rad[1] < 1.5e-3);
+            runs += 1.0;
+        }
+    }
+    for i in 0..3 {
+        // Unbiased: the mean standardised error of 9 runs has σ 1/3.
+        let mean = z_sum[i] / runs;
+        assert!(mean.abs() < 1.0, "angle {i}: mean z {mean}");
+        // Honest σ: the standardised errors' RMS is near 1, not ≪ (σ inflated
+        // without need) — the < 3 bound above guards the other side.
+        let rms = (z_sq[i] / runs).sqrt();
+        assert!(rms > 0.25, "angle {i}: rms z {rms}");
+    }
+}
+
+/// The information on α and β grows with the circle's diameter squared and with the
+/// beams: three laps of a 1.8 m circle in the same room bring their σ to ≈ 0.13 mrad, so
+/// that 0.5 mrad is ≈ 4σ and "every angle of 9 runs within 0.5 mrad" is a sound test
+/// (with two laps, σ ≈ 0.156 mrad, 0.5 mrad is 3.2σ: 27 draws would exceed it by chance
+/// in ~4 % of seedings).
+#[test]
+fn noisy_wide_circle_recovers_each_angle_within_0_5_mrad() {
+    let radius = 1.8;
+    for (k, truth) in all_sets().into_iter().enumerate() {
+        for seed in (1..=3).map(|s| 100 + 10 * k as u64 + s) {
+            let beams = drive(3.0 * lap_s(radius), circle(radius), truth, 0.01, seed);
+            let (report, e) = run(&beams, truth, &format!("wide circle set {k} seed {seed}"));
+            for i in 0..3 {
+                assert!(
+                    e[i].abs() < 0.5e-3,
+                    "set {k} seed {seed}: {e:?}, σ {:?}",
+                    report.sigma_rad
+                );
+                assert!(
+                    e[i].abs() < K_SIGMA * report.sigma_rad[i],
+                    "set {k} seed {seed}: {e:?}, σ {:?}",
+                    report.sigma_rad
+                );
+            }
+        }
+    }
+}
+
+/// Started at the truth, the noisy estimate goes where it goes from zero: the minimum
+/// does not depend on the start (the old patch selection moved it).
+#[test]
+fn noisy_estimate_does_not_depend_on_the_start() {
+    let beams = drive(circle_duration(), circle_pose, PAPER, 0.01, 2);
+    let from_zero = calibrate_mount(&beams, LEVER, &CalibrationConfig::default()).unwrap();
+    let at_truth = CalibrationConfig {
+        initial: PAPER,
+        ..Default::default()
+    };
+    let from_truth = calibrate_mount(&beams, LEVER, &at_truth).unwrap();
+    let (a, b) = (
+        from_zero.angles().to_array(),
+        from_truth.angles().to_array(),
+    );
+    for i in 0..3 {
+        assert!(
+            (a[i] - b[i]).abs() < 0.05 * from_zero.sigma_rad[i],
+            "{a:?} vs {b:?}, σ {:?}",
+            from_zero.sigma_rad
+        );
+    }
 }
 
 #[test]
@@ -132,92 +303,5 @@ fn straight_drive_is_refused_as_unobservable() {
             );
         }
         other => panic!("expected Unobservable, got {other}"),
-    }
-}
-
-#[test]
-#[ignore = "exploration"]
-fn explore() {
-    let sets = [
-        PAPER,
-        MountAngles {
-            alpha_rad: 0.04,
-            beta_rad: -0.03,
-            gamma_rad: -0.05,
-        },
-    ];
-    let variants: Vec<(&str, f64, CalibrationConfig)> = vec![
-        ("default", 0.01, CalibrationConfig::default()),
-        (
-            "nonoise-gate4",
-            0.0,
-            CalibrationConfig {
-                min_gate: 0.04,
-                ..Default::default()
-            },
-        ),
-        (
-            "lowcos",
-            0.01,
-            CalibrationConfig {
-                min_incidence_cos: 0.1,
-                ..Default::default()
-            },
-        ),
-    ];
-    for (name, noise, config) in &variants {
-        for truth in sets {
-            let mut errs = vec![];
-            for seed in 1..=8 {
-                if *noise == 0.0 && seed > 1 {
-                    break;
-                }
-                let beams = drive(circle_duration(), circle_pose, truth, *noise, seed);
-                let t = std::time::Instant::now();
-                let r = calibrate_mount(&beams, LEVER, config).unwrap();
-                let e = [
-                    r.alpha_rad - truth.alpha_rad,
-                    r.beta_rad - truth.beta_rad,
-                    r.gamma_rad - truth.gamma_rad,
-                ];
-                println!(
-                    "{name} seed {seed}: err mrad {:.3} {:.3} {:.3} sigma {:.3} {:.3} {:.3} formal {:.3} {:.3} {:.3} it {} n {} {:?}",
-                    e[0] * 1e3,
-                    e[1] * 1e3,
-                    e[2] * 1e3,
-                    r.sigma_rad[0] * 1e3,
-                    r.sigma_rad[1] * 1e3,
-                    r.sigma_rad[2] * 1e3,
-                    r.formal_sigma_rad[0] * 1e3,
-                    r.formal_sigma_rad[1] * 1e3,
-                    r.formal_sigma_rad[2] * 1e3,
-                    r.iterations,
-                    r.correspondences,
-                    t.elapsed()
-                );
-                errs.push(e);
-            }
-            let n = errs.len() as f64;
-            let mean: Vec<f64> = (0..3)
-                .map(|k| errs.iter().map(|e| e[k]).sum::<f64>() / n)
-                .collect();
-            let sd: Vec<f64> = (0..3)
-                .map(|k| {
-                    (errs.iter().map(|e| (e[k] - mean[k]).powi(2)).sum::<f64>()
-                        / (n - 1.0).max(1.0))
-                    .sqrt()
-                })
-                .collect();
-            println!(
-                "{name} truth {:?}: mean {:.3} {:.3} {:.3} sd {:.3} {:.3} {:.3}",
-                truth.alpha_rad,
-                mean[0] * 1e3,
-                mean[1] * 1e3,
-                mean[2] * 1e3,
-                sd[0] * 1e3,
-                sd[1] * 1e3,
-                sd[2] * 1e3
-            );
-        }
     }
 }

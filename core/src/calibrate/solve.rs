@@ -106,7 +106,7 @@ impl Default for CalibrationConfig {
             sigma_limit_rad: 2e-3,
             min_correspondences: 200,
             max_condition: 1e6,
-            max_fit_beams: 200_000,
+            max_fit_beams: 1_000_000,
             ransac_points: 20_000,
             ransac_hypotheses: 300,
             ransac_threshold_m: 0.12,
