@@ -216,28 +216,27 @@ pub const BACKOFF_MAX: Duration = Duration::from_secs(2);
 
 /// A running driver: its thread, its stop flag and its input channel.
 #[derive(Debug)]
-pub struct Driver<I> {
+pub struct Driver<D: Device> {
     stop: Arc<AtomicBool>,
-    input: Sender<I>,
-    thread: Option<JoinHandle<()>>,
+    input: Sender<D::Input>,
+    thread: Option<JoinHandle<D>>,
 }
 
-impl<I> Driver<I> {
+impl<D: Device> Driver<D> {
     /// Sends input to the device (ignored once the driver has ended).
-    pub fn send(&self, input: I) {
+    pub fn send(&self, input: D::Input) {
         let _ = self.input.send(input);
     }
 
-    /// Asks the driver to stop (it sends the device's goodbye first) and waits for it.
-    pub fn stop(mut self) {
+    /// Asks the driver to stop (it sends the device's goodbye first), waits for it and
+    /// hands back the device state machine (for its counters); `None` if it panicked.
+    pub fn stop(mut self) -> Option<D> {
         self.stop.store(true, Ordering::SeqCst);
-        if let Some(thread) = self.thread.take() {
-            let _ = thread.join();
-        }
+        self.thread.take().and_then(|t| t.join().ok())
     }
 }
 
-impl<I> Drop for Driver<I> {
+impl<D: Device> Drop for Driver<D> {
     fn drop(&mut self) {
         self.stop.store(true, Ordering::SeqCst);
         if let Some(thread) = self.thread.take() {
@@ -255,7 +254,7 @@ pub fn spawn<C: Connect, D: Device>(
     mut device: D,
     clock: Clock,
     reports: Sender<Report>,
-) -> io::Result<Driver<D::Input>> {
+) -> io::Result<Driver<D>> {
     let stop = Arc::new(AtomicBool::new(false));
     let (input, inputs) = mpsc::channel();
     let flag = Arc::clone(&stop);
@@ -280,7 +279,7 @@ pub fn spawn<C: Connect, D: Device>(
                         let end = serve(&mut link, &mut device, &clock, &flag, &inputs, &send);
                         drop(link);
                         match end {
-                            End::Stopped => return,
+                            End::Stopped => return device,
                             End::Lost(reason) => send(Event::Disconnected { reason }),
                         }
                     }
@@ -300,6 +299,7 @@ pub fn spawn<C: Connect, D: Device>(
                 }
                 backoff = (backoff * 2).min(BACKOFF_MAX);
             }
+            device
         })?;
     Ok(Driver {
         stop,

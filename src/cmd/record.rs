@@ -100,7 +100,7 @@ pub fn run(args: RecordArgs) -> anyhow::Result<()> {
         ),
         None => None,
     };
-    let board: Option<Driver<(f64, f64)>> = match &args.base {
+    let board: Option<Driver<base::BaseHost>> = match &args.base {
         Some(path) => Some(
             base::spawn_driver(
                 path,
@@ -131,7 +131,7 @@ pub fn run(args: RecordArgs) -> anyhow::Result<()> {
                   writer: &mut RecordingWriter,
                   tally: &mut Tally,
                   follower: &mut Option<PlanFollower>,
-                  board: Option<&Driver<(f64, f64)>>|
+                  board: Option<&Driver<base::BaseHost>>|
      -> anyhow::Result<bool> {
         let Report {
             device,
@@ -211,12 +211,27 @@ pub fn run(args: RecordArgs) -> anyhow::Result<()> {
     }
 
     // Motors first, then the lidar; then whatever the drivers still had.
-    if let Some(b) = board {
-        b.stop();
+    let mut devices = Vec::new();
+    if let Some(c) = board.and_then(Driver::stop).map(|h| h.counters()) {
+        devices.push(format!(
+            "base: {} readings, {} unanswered, {} motor commands, {} connections",
+            c.readings, c.unanswered, c.motor_commands, c.connections
+        ));
     }
-    lidar.stop();
-    if let Some(i) = imu {
-        i.stop();
+    if let Some(c) = lidar.stop().map(|h| h.counters()) {
+        devices.insert(
+            0,
+            format!(
+                "lidar: {} revolutions ({} all-zero), {} decode errors, health reply missing {}×, {} connections",
+                c.revolutions, c.all_zero_revolutions, c.decode_errors, c.health_missing, c.connections
+            ),
+        );
+    }
+    if let Some(c) = imu.and_then(Driver::stop).map(|h| h.counters()) {
+        devices.push(format!(
+            "imu: {} samples, {} decode errors, {} connections",
+            c.samples, c.decode_errors, c.connections
+        ));
     }
     let mut no_follower = None;
     while let Ok(report) = inbox.try_recv() {
@@ -236,6 +251,9 @@ pub fn run(args: RecordArgs) -> anyhow::Result<()> {
         tally.disconnects.len(),
         tally.warnings
     );
+    for line in &devices {
+        println!("  {line}");
+    }
     for (device, reason) in &tally.disconnects {
         println!("  {device} was lost: {reason}");
     }

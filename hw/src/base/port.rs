@@ -16,7 +16,7 @@ pub fn spawn_driver(
     poll_interval_ns: i64,
     clock: Clock,
     reports: Sender<Report>,
-) -> io::Result<Driver<(f64, f64)>> {
+) -> io::Result<Driver<BaseHost>> {
     let connector = SerialConnector {
         path: path.to_owned(),
         baud: config.baud,

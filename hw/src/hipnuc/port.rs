@@ -14,7 +14,7 @@ pub fn spawn_driver(
     baud: u32,
     clock: Clock,
     reports: Sender<Report>,
-) -> io::Result<Driver<()>> {
+) -> io::Result<Driver<ImuHost>> {
     let connector = SerialConnector {
         path: path.to_owned(),
         baud,

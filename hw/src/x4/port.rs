@@ -13,7 +13,7 @@ pub fn spawn_driver(
     scan: ScanConfig,
     clock: Clock,
     reports: Sender<Report>,
-) -> io::Result<Driver<()>> {
+) -> io::Result<Driver<X4Host>> {
     let connector = SerialConnector {
         path: path.to_owned(),
         baud: scan.baud,
