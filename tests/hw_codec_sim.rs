@@ -7,7 +7,8 @@
 use scantwin_core::sensor::{LidarScan, Message};
 use scantwin_hw::port::{Device, Event, Transmit};
 use scantwin_hw::x4::{
-    AssemblerConfig, EmulatorConfig, EncodeConfig, ScanConfig, X4Emulator, X4Host,
+    AngleCorrection, AssemblerConfig, EmulatorConfig, EncodeConfig, ScanConfig, X4Emulator, X4Host,
+    encode_scan,
 };
 use scantwin_scenes::Scene;
 use scantwin_sim::{SimConfig, Simulation};
@@ -100,4 +101,33 @@ fn simulated_lab_scans_survive_the_x4_wire() {
     }
     println!("max range difference {max_range_m} m");
     assert!(max_range_m <= 0.000_125);
+
+    // On the wire: how far each sample's decoded angle is from its beam.
+    let encode = EncodeConfig {
+        scan: scan_config,
+        ..Default::default()
+    };
+    let bin_deg = 360.0 / scan_config.bins_per_rev as f64;
+    let (mut worst_deg, mut within_64th, mut returns) = (0.0_f64, 0, 0);
+    for scan in &sent {
+        let mut k = 0;
+        for p in encode_scan(scan, &encode).unwrap() {
+            for i in 0..p.packet.len() {
+                if scan.is_valid(k) {
+                    let got = p.packet.sample_angle_deg(i, AngleCorrection::Triangulation);
+                    let want = scan_config.device_angle_deg(scan.beam_angle_rad(k));
+                    let e = ((got - want + 180.0).rem_euclid(360.0) - 180.0).abs();
+                    worst_deg = worst_deg.max(e);
+                    within_64th += usize::from(e <= 1.0 / 64.0);
+                    returns += 1;
+                }
+                k += 1;
+            }
+        }
+    }
+    println!(
+        "sample angles: worst {worst_deg:.4}°, {:.1} % within 1/64°",
+        100.0 * within_64th as f64 / returns as f64
+    );
+    assert!(worst_deg <= 0.25 * bin_deg + 1e-9, "{worst_deg}");
 }

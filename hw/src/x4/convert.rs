@@ -123,6 +123,20 @@ impl ScanConfig {
         self.zero_offset_rad + self.sense.sign() * device_angle_deg.to_radians()
     }
 
+    /// Device angle φ in [0°, 360°) of a scan angle θ in L (the inverse of
+    /// [`ScanConfig::scan_angle_rad`]).
+    ///
+    /// ```
+    /// use scantwin_hw::x4::ScanConfig;
+    /// let c = ScanConfig::default();
+    /// assert!((c.device_angle_deg(c.scan_angle_rad(30.0)) - 30.0).abs() < 1e-12);
+    /// ```
+    pub fn device_angle_deg(&self, scan_angle_rad: f64) -> f64 {
+        (self.sense.sign() * (scan_angle_rad - self.zero_offset_rad))
+            .to_degrees()
+            .rem_euclid(360.0)
+    }
+
     /// Estimated time a sample was measured, ns (see the module docs).
     pub fn sample_time_ns(
         &self,

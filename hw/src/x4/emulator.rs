@@ -148,9 +148,7 @@ fn cut(
     let bin_deg = 360.0 / config.scan.bins_per_rev.max(1) as f64;
     let raws: Vec<RawSample> = (0..n).map(|i| distance_word(scan, i)).collect();
     // Device angle φ_i (unwrapped, increasing) and the uncorrected angle u_i to send.
-    let phi0 = (s * (scan.beam_angle_rad(0) - config.scan.zero_offset_rad))
-        .to_degrees()
-        .rem_euclid(360.0);
+    let phi0 = config.scan.device_angle_deg(scan.beam_angle_rad(0));
     let wanted: Vec<(f64, f64)> = (0..n)
         .map(|i| {
             let phi = phi0 + (s * (scan.beam_angle_rad(i) - scan.beam_angle_rad(0))).to_degrees();
