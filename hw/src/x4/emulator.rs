@@ -91,8 +91,9 @@ fn diff_deg(a: f64, b: f64) -> f64 {
     if w > 180.0 { w - 360.0 } else { w }
 }
 
-/// Cuts `scan` into X4 packets (see the module docs). The packets decode, through the
-/// host's assembler and `config.scan`, to the scan's beams within 1/64° and ¼ mm.
+/// Cuts `scan` into X4 packets (see the module docs). Through the host's assembler and
+/// `config.scan` they decode to the scan itself: every sample in its own bin (within
+/// 1/128° of its beam where the wire allows, a quarter bin at most), ranges within ¼ mm.
 ///
 /// ```
 /// use scantwin_core::sensor::LidarScan;
