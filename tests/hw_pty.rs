@@ -243,11 +243,22 @@ fn record_drive_moves_the_emulated_robot_along_the_plan() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempdir();
     let (lidar, base) = (dir.path().join("lidar"), dir.path().join("base"));
+    let imu = dir.path().join("imu");
     let out = dir.path().join("rec.mcap");
-    let emu = emulate("lab", &[("--lidar-pty", &lidar), ("--base-pty", &base)]);
+    let emu = emulate(
+        "lab",
+        &[
+            ("--lidar-pty", &lidar),
+            ("--imu-pty", &imu),
+            ("--base-pty", &base),
+        ],
+    );
+    // The follower holds its heading with the IMU, as the simulated robot does.
     let result = record(&[
         "--lidar",
         lidar.to_str().unwrap(),
+        "--imu",
+        imu.to_str().unwrap(),
         "--base",
         base.to_str().unwrap(),
         "--out",

@@ -5,8 +5,8 @@
 //! as it comes and closes a chunk at least every second of wall time, so a killed
 //! `record` leaves a file readable up to its last second. `--drive` follows a scene's
 //! plan on the base board with the simulator's own plan follower, fed with the measured
-//! odometry. SIGINT or SIGTERM stops cleanly: the motors are stopped, the lidar is
-//! stopped, the recording is finished.
+//! odometry and, with an IMU, its heading. SIGINT or SIGTERM stops cleanly: the motors
+//! are stopped, the lidar is stopped, the recording is finished.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -145,10 +145,10 @@ pub fn run(args: RecordArgs) -> anyhow::Result<()> {
                     return Ok(false);
                 }
                 writer.write(&message)?;
-                if let (Message::Wheels(wheels), Some(f), Some(b)) =
-                    (&message, follower.as_mut(), board)
-                {
-                    b.send(f.update(wheels));
+                match (&message, follower.as_mut(), board) {
+                    (Message::Wheels(wheels), Some(f), Some(b)) => b.send(f.update(wheels)),
+                    (Message::Imu(imu), Some(f), _) => f.update_imu(imu),
+                    _ => {}
                 }
                 return Ok(true);
             }
