@@ -14,7 +14,8 @@ use scantwin_sim::SimConfig;
 
 use crate::cli::{DemoArgs, Fusion};
 use crate::cmd::map::{MapSummary, map_recording};
-use crate::cmd::{calibrate, simulate};
+use crate::cmd::{calibrate, measure, simulate};
+use scantwin_core::planes::Measurement;
 
 /// The paper's calibrated angles, injected as the true mount error (rad).
 pub const PAPER_MOUNT: MountAngles = MountAngles {
@@ -66,7 +67,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     let lab_summary = simulate::simulate_into(&lab, &config(2), &out.join("lab"))?;
     let lab_recording = out.join("lab/recording.mcap");
 
-    println!("4/4 mapping the lab …");
+    println!("4/4 mapping the lab and measuring the room …");
     let mut maps = Vec::new();
     for (label, file, mount, fusion) in [
         (
@@ -96,10 +97,19 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         });
     }
 
+    let truth_path = out.join("lab/truth.json");
+    let mut measured = Vec::new();
+    for run in &maps[1..] {
+        let report = run.cloud.with_extension("measure.json");
+        let (_, measurement) = measure::measure_into(&run.cloud, Some(&truth_path), &report)?;
+        measured.push((run.label, measurement));
+    }
+
     let report = report_markdown(
         &calibration,
         &lab_summary.truth,
         &maps,
+        &measured,
         started.elapsed().as_secs_f64(),
     );
     let report_path = out.join("report.md");
@@ -113,6 +123,7 @@ fn report_markdown(
     calibration: &scantwin_core::calibrate::CalibrationReport,
     lab_truth: &scantwin_core::truth::SimulationTruth,
     maps: &[MapRun],
+    measured: &[(&str, Measurement)],
     wall_s: f64,
 ) -> String {
     let mut md = String::new();
@@ -189,23 +200,37 @@ fn report_markdown(
             .collect::<Vec<_>>()
             .join(", ")
     );
-    let _ = writeln!(md, "## Room dimensions (truth and the paper)\n");
-    let _ = writeln!(
-        md,
-        "| dimension | truth here (m) | paper measured (m) | paper actual (m) |"
-    );
-    let _ = writeln!(md, "| --- | --- | --- | --- |");
-    for (name, measured, actual) in PAPER_MEASURED {
+    let _ = writeln!(md, "## Room dimensions (the paper's Table 3)\n");
+    let mut header = "| dimension | truth (m) |".to_owned();
+    for (label, _) in measured {
+        let _ = write!(header, " {label} (m) | error (mm) |");
+    }
+    let _ = writeln!(md, "{header} paper measured (m) | paper actual (m) |");
+    let _ = writeln!(md, "|{}", " --- |".repeat(4 + 2 * measured.len()));
+    for (name, paper_measured, paper_actual) in PAPER_MEASURED {
         let truth = lab_truth
             .dimensions
             .iter()
             .find(|d| d.name == name)
             .map(|d| d.distance_m);
-        let _ = writeln!(
-            md,
-            "| {name} | {} | {measured:.3} | {actual:.3} |",
-            fmt(truth)
-        );
+        let mut row = format!("| {name} | {} |", fmt(truth));
+        for (_, measurement) in measured {
+            let value = measurement
+                .dimensions
+                .iter()
+                .find(|d| d.name == name)
+                .map(|d| d.distance_m);
+            let error = value
+                .zip(truth)
+                .map(|(v, t)| format!("{:+.1}", (v - t) * 1e3));
+            let _ = write!(
+                row,
+                " {} | {} |",
+                fmt(value),
+                error.unwrap_or_else(|| "–".to_owned())
+            );
+        }
+        let _ = writeln!(md, "{row} {paper_measured:.3} | {paper_actual:.3} |");
     }
     md
 }
