@@ -1,6 +1,8 @@
 //! Mount calibration on synthetic drives through an analytic box room: exact poses,
 //! exact ray casts, optional 1 % range noise. Isolates the calibration from the
-//! simulator and the estimator.
+//! simulator and the estimator. The poses are exact, so most runs trust them
+//! ([`exact_poses`]); the last test corrupts them as an estimator would and checks the
+//! trajectory correction.
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use rand::SeedableRng;
@@ -135,10 +137,19 @@ fn errors(report: &CalibrationReport, truth: MountAngles) -> [f64; 3] {
     [e[0] - t[0], e[1] - t[1], e[2] - t[2]]
 }
 
+/// The calibration for exactly posed beams: no trajectory correction (it would only
+/// spend information on a trajectory that is already right).
+fn exact_poses() -> CalibrationConfig {
+    CalibrationConfig {
+        trajectory_knot_s: None,
+        ..Default::default()
+    }
+}
+
 /// Calibrates from zero angles, printing the run (a row of the table of runs; the time
 /// per circle is measured by `cargo bench -p scantwin-core --bench calibrate`).
 fn run(beams: &[PosedBeam], truth: MountAngles, label: &str) -> (CalibrationReport, [f64; 3]) {
-    let report = match calibrate_mount(beams, LEVER, &CalibrationConfig::default()) {
+    let report = match calibrate_mount(beams, LEVER, &exact_poses()) {
         Ok(report) => report,
         Err(err) => panic!("{label}: {err}"),
     };
@@ -257,10 +268,10 @@ fn noisy_wide_circle_recovers_each_angle_within_0_5_mrad() {
 #[test]
 fn noisy_estimate_does_not_depend_on_the_start() {
     let beams = drive(circle_duration(), circle_pose, PAPER, 0.01, 2);
-    let from_zero = calibrate_mount(&beams, LEVER, &CalibrationConfig::default()).unwrap();
+    let from_zero = calibrate_mount(&beams, LEVER, &exact_poses()).unwrap();
     let at_truth = CalibrationConfig {
         initial: PAPER,
-        ..Default::default()
+        ..exact_poses()
     };
     let from_truth = calibrate_mount(&beams, LEVER, &at_truth).unwrap();
     let (a, b) = (
@@ -304,4 +315,90 @@ fn straight_drive_is_refused_as_unobservable() {
         }
         other => panic!("expected Unobservable, got {other}"),
     }
+}
+
+/// The estimated trajectory of `truth`'s circle as a filter would give it: the heading
+/// off by `h(t)` (a few mrad, rising over the first seconds as a gyro bias is learnt,
+/// then wandering) and the distances 2 % long at first, settling to 0.5 %; the positions
+/// dead-reckoned along that heading, as a differential-drive base moves.
+fn drifting(
+    truth: impl Fn(f64) -> Isometry3<f64>,
+    duration_s: f64,
+) -> impl Fn(f64) -> Isometry3<f64> {
+    let heading_error = |t: f64| 6e-3 * (1.0 - (-t / 2.0).exp()) + 2e-3 * (t / 7.0).sin();
+    let scale_error = |t: f64| 0.005 + 0.015 * (-t / 5.0).exp();
+    let dt = 1e-3;
+    let steps = (duration_s / dt).ceil() as usize + 2;
+    let mut table = Vec::with_capacity(steps);
+    let mut p = truth(0.0).translation.vector;
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        let pose = truth(t);
+        let yaw = pose.rotation.euler_angles().2 + heading_error(t);
+        table.push(Isometry3::new(p, Vector3::z() * yaw));
+        let step = truth(t + dt).translation.vector - pose.translation.vector;
+        let mid = truth(t + dt / 2.0).rotation.euler_angles().2 + heading_error(t + dt / 2.0);
+        let along = Vector3::new(mid.cos(), mid.sin(), 0.0);
+        p += (1.0 + scale_error(t)) * step.norm() * along;
+    }
+    move |t: f64| {
+        let k = ((t / dt) as usize).min(table.len() - 2);
+        let f = t / dt - k as f64;
+        table[k].lerp_slerp(&table[k + 1], f)
+    }
+}
+
+/// Beams cast from the true circle, posed by the drifting estimate.
+fn drifting_drive(seed: u64) -> Vec<PosedBeam> {
+    let duration = circle_duration();
+    let cast = drive(duration, circle_pose, PAPER, 0.01, seed);
+    let estimate = drifting(circle_pose, duration);
+    cast.into_iter()
+        .map(|b| PosedBeam {
+            world_from_base: estimate(b.stamp_ns as f64 * 1e-9),
+            ..b
+        })
+        .collect()
+}
+
+/// A heading a few mrad off and distances a few per cent long bias the fixed-trajectory
+/// estimate far outside its σ; solved with the trajectory correction, every angle is
+/// back within 3 reported σ (and the correction found is the one injected).
+#[test]
+fn trajectory_correction_removes_the_bias_of_a_drifting_estimate() {
+    let beams = drifting_drive(7);
+    let fixed = calibrate_mount(&beams, LEVER, &exact_poses()).unwrap();
+    let corrected = calibrate_mount(&beams, LEVER, &CalibrationConfig::default()).unwrap();
+    let (ef, ec) = (errors(&fixed, PAPER), errors(&corrected, PAPER));
+    let mrad = |v: [f64; 3]| v.map(|x| format!("{:+.3}", x * 1e3)).join(" ");
+    eprintln!(
+        "drifting estimate: fixed error [{}] σ [{}]; corrected error [{}] σ [{}] mrad",
+        mrad(ef),
+        mrad(fixed.sigma_rad),
+        mrad(ec),
+        mrad(corrected.sigma_rad)
+    );
+    assert!(
+        (0..3).any(|k| ef[k].abs() > 5.0 * fixed.sigma_rad[k]),
+        "the drift should bias the fixed-trajectory estimate: {ef:?} σ {:?}",
+        fixed.sigma_rad
+    );
+    for k in 0..3 {
+        assert!(
+            ec[k].abs() < 3.0 * corrected.sigma_rad[k],
+            "angle {k}: error {} vs σ {}",
+            ec[k],
+            corrected.sigma_rad[k]
+        );
+    }
+    let correction = corrected.trajectory.expect("the correction is reported");
+    // The heading correction undoes the injected error (up to the constant gauge, which
+    // the first knot pins): after the first seconds it is about −6 mrad ± the wander.
+    let late: Vec<f64> = correction.heading_rad[2..].to_vec();
+    let mean = late.iter().sum::<f64>() / late.len() as f64;
+    assert!(
+        (-9e-3..-3e-3).contains(&mean),
+        "{:?}",
+        correction.heading_rad
+    );
 }

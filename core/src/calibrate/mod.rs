@@ -11,8 +11,18 @@
 //! carries one beam's range noise, zero-mean. The costs between the two views
 //! (patch-to-plane, and the paper's point pairs) remain for comparison. Every fit
 //! reports σ of each angle and whether the drive determines it.
+//!
+//! The estimated trajectory is not exact: its heading drifts by mrad and its distances
+//! carry the odometry's scale error, which on a circle bias the angles by as much as the
+//! mount error itself. So the planar cost, once converged on the trajectory as given,
+//! solves a low-order correction of the trajectory with the angles (`drift`: heading and
+//! distance scale piecewise linear in time, the path dead-reckoned along the heading, as
+//! a differential-drive base moves); its σ then include what the trajectory's freedom
+//! costs. `CalibrationConfig::trajectory_knot_s = None` trusts the trajectory as given.
 
 mod correspond;
+mod drift;
+mod drift_solve;
 mod error;
 mod joint;
 mod planar;
@@ -26,6 +36,6 @@ mod solve;
 
 pub use error::CalibrationError;
 pub use posed_beam::{PosedBeam, View};
-pub use report::{CalibrationReport, IterationRecord, Observability};
+pub use report::{CalibrationReport, IterationRecord, Observability, TrajectoryCorrection};
 pub use residual::{LocalPlane, PointOnPlane, PointPair, PointToPlane};
 pub use solve::{CalibrationConfig, CostKind, calibrate_mount};

@@ -5,11 +5,16 @@
 use levenberg_marquardt::LevenbergMarquardt;
 use nalgebra::{Matrix3, Vector3};
 
+use super::drift::TrajectoryBasis;
+use super::drift_solve::{DriftPrior, DriftProblem};
 use super::joint::{CompressedProblem, Information, JointProblem, polish, reduce};
 use super::rng::SplitMix64;
 use super::segment::{AssignSettings, Assigned, RansacSettings, WorldPlane, assign, ransac};
 use super::solve::{ANGLE_NAMES, median, subsample, verdict};
-use super::{CalibrationConfig, CalibrationError, CalibrationReport, IterationRecord, PosedBeam};
+use super::{
+    CalibrationConfig, CalibrationError, CalibrationReport, IterationRecord, Observability,
+    PosedBeam, TrajectoryCorrection,
+};
 use crate::frames::MountAngles;
 
 /// Planes with fewer residuals than this are left out of σ (their parameters would be
@@ -216,6 +221,27 @@ pub(super) fn calibrate_planes(
         iteration += 1;
     };
 
+    let basis = config
+        .trajectory_knot_s
+        .and_then(|spacing| TrajectoryBasis::new(&fit, spacing));
+    if let Some(basis) = basis {
+        return refine_with_trajectory(
+            &fit,
+            lever,
+            config,
+            &basis,
+            Solved {
+                angles,
+                planes,
+                association,
+                gate,
+                history,
+                iteration,
+                converged,
+            },
+        );
+    }
+
     // Uncertainty at the estimate, with the final association and weights.
     let problem = JointProblem::new(
         &fit,
@@ -265,6 +291,184 @@ pub(super) fn calibrate_planes(
         converged,
         cost: config.cost,
         observability,
+        trajectory: None,
+    })
+}
+
+/// Where the fixed-trajectory loop left off.
+struct Solved {
+    angles: MountAngles,
+    planes: Vec<WorldPlane>,
+    association: Association,
+    gate: f64,
+    history: Vec<IterationRecord>,
+    iteration: usize,
+    converged: bool,
+}
+
+/// The angles, the trajectory correction and the planes solved jointly from the
+/// fixed-trajectory estimate, re-associating with the corrected poses each round; σ from
+/// the joint information with the planes and the correction eliminated, and the
+/// jackknife over time blocks on the same system.
+fn refine_with_trajectory(
+    fit: &[PosedBeam],
+    lever: &Vector3<f64>,
+    config: &CalibrationConfig,
+    basis: &TrajectoryBasis,
+    start: Solved,
+) -> Result<CalibrationReport, CalibrationError> {
+    let Solved {
+        mut angles,
+        mut planes,
+        mut association,
+        gate,
+        mut history,
+        mut iteration,
+        converged: fixed_converged,
+    } = start;
+    let prior = DriftPrior {
+        scale_sigma: config.trajectory_scale_sigma,
+        scale_step_sigma: config.scale_walk_per_sqrt_s * basis.spacing_s.sqrt(),
+        step_sigma_rad: config.heading_walk_rad_per_sqrt_s * basis.spacing_s.sqrt(),
+    };
+    let mut q = vec![0.0; basis.parameters()];
+    let mut converged = false;
+    for _ in 0..config.trajectory_rounds.max(1) {
+        let mut problem = DriftProblem::new(
+            fit,
+            basis,
+            &association.assigned,
+            &association.weights,
+            *lever,
+            angles,
+            &q,
+            &planes,
+            prior,
+        );
+        let solved = problem.solve(config.trajectory_steps, config.angle_tolerance_rad);
+        let change = problem
+            .angles()
+            .to_array()
+            .iter()
+            .zip(angles.to_array())
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        angles = problem.angles();
+        q = problem.q();
+        planes = problem.planes();
+        let corrected = DriftProblem::corrected(basis, fit, &q);
+        association = associate(&corrected, angles, lever, &planes, gate, config)?;
+        iteration += 1;
+        history.push(IterationRecord {
+            iteration,
+            ..association.record.clone()
+        });
+        converged = solved && change < config.angle_tolerance_rad;
+        if converged {
+            break;
+        }
+    }
+
+    let problem = DriftProblem::new(
+        fit,
+        basis,
+        &association.assigned,
+        &association.weights,
+        *lever,
+        angles,
+        &q,
+        &planes,
+        prior,
+    );
+    let stamps: Vec<i64> = association
+        .assigned
+        .iter()
+        .map(|a| fit[a.beam].stamp_ns)
+        .collect();
+    let t0 = stamps.iter().copied().min().unwrap_or(0);
+    let t1 = stamps.iter().copied().max().unwrap_or(0);
+    let blocks = config.jackknife_blocks.max(1);
+    let span = (t1 - t0).max(1) as f64;
+    let normal = problem.normal(blocks, |i| {
+        (((stamps[i] - t0) as f64 / span * blocks as f64) as usize).min(blocks - 1)
+    });
+    let s2 = problem.variance();
+    let (information, _) = problem.reduce(&normal.totals(), MIN_PLANE_RESIDUALS);
+    let unobservable = |sigma_rad: f64| CalibrationError::Unobservable {
+        angle: ANGLE_NAMES[0],
+        sigma_rad,
+        limit_rad: config.sigma_limit_rad,
+        condition: f64::INFINITY,
+    };
+    let inverse = information
+        .clone()
+        .try_inverse()
+        .ok_or_else(|| unobservable(f64::INFINITY))?;
+    let angle_block: Matrix3<f64> = inverse.fixed_view::<3, 3>(0, 0).into_owned();
+    let marginal = angle_block
+        .try_inverse()
+        .ok_or_else(|| unobservable(f64::INFINITY))?;
+    let observability: Observability = verdict(&marginal, s2, config.sigma_limit_rad)?;
+    let formal_sigma_rad = [0, 1, 2].map(|k| (s2 * angle_block[(k, k)]).max(0.0).sqrt());
+    let jackknife_sigma_rad = drift_jackknife(&problem, &normal);
+    let sigma_rad = [0, 1, 2].map(|k| formal_sigma_rad[k].max(jackknife_sigma_rad[k]));
+
+    let rmse_before_m = history.first().map_or(f64::NAN, |r| r.rmse_m);
+    let rmse_after_m = history.last().map_or(f64::NAN, |r| r.rmse_m);
+    Ok(CalibrationReport {
+        alpha_rad: angles.alpha_rad,
+        beta_rad: angles.beta_rad,
+        gamma_rad: angles.gamma_rad,
+        sigma_rad,
+        formal_sigma_rad,
+        jackknife_sigma_rad,
+        iterations: iteration,
+        correspondences: association.assigned.len(),
+        history,
+        rmse_before_m,
+        rmse_after_m,
+        converged: converged && fixed_converged,
+        cost: config.cost,
+        observability,
+        trajectory: Some(TrajectoryCorrection {
+            knot_spacing_s: basis.spacing_s,
+            scale: basis.knot_scales(&q),
+            heading_rad: basis.knot_headings(&q),
+        }),
+    })
+}
+
+/// The delete-one-time-block jackknife of [`jackknife`] on the system with the
+/// trajectory correction: each block's re-fit is one Gauss–Newton step of the globals.
+fn drift_jackknife(
+    problem: &DriftProblem<'_>,
+    normal: &super::drift_solve::DriftNormal,
+) -> [f64; 3] {
+    let blocks = normal.blocks();
+    if blocks < 2 {
+        return [f64::NAN; 3];
+    }
+    let estimates: Vec<Vector3<f64>> = (0..blocks)
+        .filter_map(|b| {
+            let (s, g) = problem.reduce(&normal.without(b), MIN_PLANE_RESIDUALS);
+            s.cholesky().map(|c| {
+                let step = -c.solve(&g);
+                Vector3::new(step[0], step[1], step[2])
+            })
+        })
+        .collect();
+    let n = estimates.len() as f64;
+    if estimates.len() < 2 {
+        return [f64::NAN; 3];
+    }
+    let mean = estimates.iter().sum::<Vector3<f64>>() / n;
+    [0, 1, 2].map(|k| {
+        ((n - 1.0) / n
+            * estimates
+                .iter()
+                .map(|e| (e[k] - mean[k]).powi(2))
+                .sum::<f64>())
+        .sqrt()
     })
 }
 

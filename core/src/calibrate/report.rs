@@ -73,6 +73,22 @@ pub struct CalibrationReport {
     pub cost: CostKind,
     /// The normal matrix's verdict.
     pub observability: Observability,
+    /// The trajectory correction solved with the angles (planar cost), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trajectory: Option<TrajectoryCorrection>,
+}
+
+/// The correction of the estimated trajectory solved with the mount: a heading
+/// correction piecewise linear in time and a distance scale (see `calibrate` docs).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrajectoryCorrection {
+    /// Time between the heading knots, s.
+    pub knot_spacing_s: f64,
+    /// Distance scale correction at each knot: corrected distances are `(1 + s)` times
+    /// the estimate's.
+    pub scale: Vec<f64>,
+    /// Heading correction at each knot, rad (0 at the first: the gauge).
+    pub heading_rad: Vec<f64>,
 }
 
 impl CalibrationReport {

@@ -269,6 +269,32 @@ impl PointOnPlane {
         ];
         std::array::from_fn(|k| (dr[k] - e * dnb[k]) / nb)
     }
+
+    /// `∂e/∂(x, y, θ)` of the range-space residual under a change of the base pose: a
+    /// shift of the base in the world's x and y, and a turn `θ` of the base about the
+    /// world's z through its own origin. A shift moves the point, not the ray's
+    /// direction: `∂r = n_x, n_y`; a turn moves both: `∂p = e_z × (p − c)`,
+    /// `∂b = e_z × b`, with `c` the base's origin.
+    pub fn range_pose_jacobian(
+        &self,
+        rotation: &Matrix3<f64>,
+        lever_arm: &Vector3<f64>,
+        normal: &Vector3<f64>,
+        offset_m: f64,
+    ) -> [f64; 3] {
+        let p = self.beam.point_in_world(rotation, lever_arm).coords;
+        let b = self.direction(rotation);
+        let nb = normal.dot(&b);
+        let e = (normal.dot(&p) - offset_m) / nb;
+        let arm = p - self.beam.world_from_base.translation.vector;
+        let dp_turn = Vector3::z().cross(&arm);
+        let db_turn = Vector3::z().cross(&b);
+        [
+            normal.x / nb,
+            normal.y / nb,
+            (normal.dot(&dp_turn) - e * normal.dot(&db_turn)) / nb,
+        ]
+    }
 }
 
 #[cfg(test)]
@@ -407,6 +433,39 @@ mod tests {
                 "{k}: {} vs {d}",
                 j[k]
             );
+        }
+    }
+
+    #[test]
+    fn range_pose_jacobian_matches_central_differences() {
+        let lever = Vector3::new(0.15, 0.0, 0.3);
+        let angles = MountAngles::from_array([-0.0058, 0.0126, 0.0355]);
+        let rotation = *angles.rotation().matrix();
+        let (n, d) = (Vector3::new(0.2, 0.9, -0.3).normalize(), 1.7);
+        let (a, b) = beams();
+        for beam in [a, b] {
+            let cost = PointOnPlane { beam, plane: 0 };
+            let moved = |pose: [f64; 3]| {
+                let mut term = cost;
+                let w = &mut term.beam.world_from_base;
+                w.translation.vector += Vector3::new(pose[0], pose[1], 0.0);
+                w.rotation = nalgebra::UnitQuaternion::from_axis_angle(&Vector3::z_axis(), pose[2])
+                    * w.rotation;
+                term.range_residual(&rotation, &lever, &n, d)
+            };
+            let j = cost.range_pose_jacobian(&rotation, &lever, &n, d);
+            let h = 1e-6;
+            for k in 0..3 {
+                let (mut plus, mut minus) = ([0.0; 3], [0.0; 3]);
+                plus[k] = h;
+                minus[k] = -h;
+                let numeric = (moved(plus) - moved(minus)) / (2.0 * h);
+                assert!(
+                    (j[k] - numeric).abs() < 1e-7 * numeric.abs().max(1.0),
+                    "{k}: {} vs {numeric}",
+                    j[k]
+                );
+            }
         }
     }
 

@@ -86,6 +86,20 @@ pub struct CalibrationConfig {
     pub polish_steps: usize,
     /// Planes: re-run RANSAC after a solve that moved an angle more than this, rad.
     pub resegment_above_rad: f64,
+    /// Planes: solve a correction of the trajectory with the angles (heading knots this
+    /// far apart, s, and a distance scale); `None` trusts the trajectory as given.
+    pub trajectory_knot_s: Option<f64>,
+    /// Planes: prior σ of the heading correction's random walk, rad/√s (weak: it keeps
+    /// the correction regular, the lidar determines it).
+    pub heading_walk_rad_per_sqrt_s: f64,
+    /// Planes: prior σ of the distance scale correction at the start.
+    pub trajectory_scale_sigma: f64,
+    /// Planes: prior σ of the scale correction's random walk, 1/√s.
+    pub scale_walk_per_sqrt_s: f64,
+    /// Planes: rounds of (joint solve, re-association) with the correction.
+    pub trajectory_rounds: usize,
+    /// Planes: most LM steps of one joint solve with the correction.
+    pub trajectory_steps: usize,
 }
 
 impl Default for CalibrationConfig {
@@ -120,6 +134,12 @@ impl Default for CalibrationConfig {
             min_incidence_cos: 0.2,
             resegment_above_rad: 1e-3,
             polish_steps: 2,
+            trajectory_knot_s: Some(4.0),
+            heading_walk_rad_per_sqrt_s: 0.005,
+            trajectory_scale_sigma: 0.05,
+            scale_walk_per_sqrt_s: 0.01,
+            trajectory_rounds: 4,
+            trajectory_steps: 20,
         }
     }
 }
@@ -227,6 +247,7 @@ pub fn calibrate_mount(
         converged,
         cost: config.cost,
         observability,
+        trajectory: None,
     })
 }
 

@@ -1,0 +1,407 @@
+//! The planar-constraint problem with the trajectory correction of [`super::drift`]:
+//! the mount angles, the correction `q = (s, δ₁ … δ_{K−1})` and the planes, solved
+//! jointly by Levenberg–Marquardt on the normal equations reduced to the globals
+//! (angles and `q`) by eliminating each plane (its block is 3×3: every residual sees
+//! one plane), with weak priors on the correction that only keep it regular.
+
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+
+use super::PosedBeam;
+use super::drift::{Step, TrajectoryBasis};
+use super::residual::{LocalPlane, MountFrame, PointOnPlane};
+use super::segment::{Assigned, WorldPlane};
+use crate::frames::MountAngles;
+
+/// The weak priors on the correction, as σ.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct DriftPrior {
+    /// σ of the distance scale at the first knot.
+    pub(crate) scale_sigma: f64,
+    /// σ of the scale's change between neighbouring knots.
+    pub(crate) scale_step_sigma: f64,
+    /// σ of the heading change between neighbouring knots, rad.
+    pub(crate) step_sigma_rad: f64,
+}
+
+/// One plane's share of the normal equations over `(globals, plane)`.
+#[derive(Debug, Clone)]
+pub(crate) struct PlaneNormal {
+    gg: DMatrix<f64>,
+    gp: DMatrix<f64>,
+    pp: Matrix3<f64>,
+    grad_g: DVector<f64>,
+    grad_p: Vector3<f64>,
+    pub(crate) count: usize,
+}
+
+impl PlaneNormal {
+    fn zeros(globals: usize) -> Self {
+        Self {
+            gg: DMatrix::zeros(globals, globals),
+            gp: DMatrix::zeros(globals, 3),
+            pp: Matrix3::zeros(),
+            grad_g: DVector::zeros(globals),
+            grad_p: Vector3::zeros(),
+            count: 0,
+        }
+    }
+
+    fn add(&mut self, other: &Self, sign: f64) {
+        self.gg += sign * &other.gg;
+        self.gp += sign * &other.gp;
+        self.pp += sign * other.pp;
+        self.grad_g += sign * &other.grad_g;
+        self.grad_p += sign * other.grad_p;
+        self.count = if sign > 0.0 {
+            self.count + other.count
+        } else {
+            self.count.saturating_sub(other.count)
+        };
+    }
+}
+
+/// The normal equations per time block and plane.
+#[derive(Debug, Clone)]
+pub(crate) struct DriftNormal {
+    /// `[time block][plane]`.
+    blocks: Vec<Vec<PlaneNormal>>,
+}
+
+impl DriftNormal {
+    pub(crate) fn totals(&self) -> Vec<PlaneNormal> {
+        let mut totals = self.blocks[0].clone();
+        for block in &self.blocks[1..] {
+            for (t, b) in totals.iter_mut().zip(block) {
+                t.add(b, 1.0);
+            }
+        }
+        totals
+    }
+
+    pub(crate) fn without(&self, b: usize) -> Vec<PlaneNormal> {
+        let mut totals = self.totals();
+        for (t, x) in totals.iter_mut().zip(&self.blocks[b]) {
+            t.add(x, -1.0);
+        }
+        totals
+    }
+
+    pub(crate) fn blocks(&self) -> usize {
+        self.blocks.len()
+    }
+}
+
+/// The joint problem with the trajectory correction.
+#[derive(Debug)]
+pub(crate) struct DriftProblem<'a> {
+    pub(crate) beams: &'a [PosedBeam],
+    pub(crate) basis: &'a TrajectoryBasis,
+    pub(crate) assigned: &'a [Assigned],
+    pub(crate) weights: &'a [f64],
+    pub(crate) lever: Vector3<f64>,
+    pub(crate) local: Vec<LocalPlane>,
+    /// `(α, β, γ, q…, a₀, b₀, d₀, a₁, …)`.
+    pub(crate) x: DVector<f64>,
+    pub(crate) prior: DriftPrior,
+    /// The data's variance `s²` the priors are scaled by (so the cost is `Σ w e² + s² Σ r_prior²`).
+    pub(crate) s2: f64,
+}
+
+impl<'a> DriftProblem<'a> {
+    pub(crate) fn new(
+        beams: &'a [PosedBeam],
+        basis: &'a TrajectoryBasis,
+        assigned: &'a [Assigned],
+        weights: &'a [f64],
+        lever: Vector3<f64>,
+        angles: MountAngles,
+        q: &[f64],
+        planes: &[WorldPlane],
+        prior: DriftPrior,
+    ) -> Self {
+        let globals = 3 + basis.parameters();
+        let mut x = DVector::zeros(globals + 3 * planes.len());
+        x.fixed_rows_mut::<3>(0)
+            .copy_from(&Vector3::from(angles.to_array()));
+        x.rows_mut(3, q.len()).copy_from_slice(q);
+        for (s, p) in planes.iter().enumerate() {
+            x[globals + 3 * s + 2] = p.offset_m;
+        }
+        let mut problem = Self {
+            beams,
+            basis,
+            assigned,
+            weights,
+            lever,
+            local: planes.iter().map(|p| LocalPlane::new(&p.normal)).collect(),
+            x,
+            prior,
+            s2: 1.0,
+        };
+        let m = assigned.len() as f64;
+        let n = (globals + 3 * planes.len()) as f64;
+        problem.s2 = problem.data_cost() / (m - n).max(1.0);
+        problem
+    }
+
+    pub(crate) fn globals(&self) -> usize {
+        3 + self.basis.parameters()
+    }
+
+    pub(crate) fn angles(&self) -> MountAngles {
+        MountAngles::from_array([self.x[0], self.x[1], self.x[2]])
+    }
+
+    pub(crate) fn q(&self) -> Vec<f64> {
+        self.x
+            .rows(3, self.basis.parameters())
+            .iter()
+            .copied()
+            .collect()
+    }
+
+    fn plane_params(&self, s: usize) -> [f64; 3] {
+        let o = self.globals() + 3 * s;
+        [self.x[o], self.x[o + 1], self.x[o + 2]]
+    }
+
+    pub(crate) fn planes(&self) -> Vec<WorldPlane> {
+        (0..self.local.len())
+            .map(|s| {
+                let [a, b, d] = self.plane_params(s);
+                WorldPlane {
+                    normal: self.local[s].normal(a, b),
+                    offset_m: d,
+                }
+            })
+            .collect()
+    }
+
+    /// Every beam of `beams` under the current correction.
+    pub(crate) fn corrected(
+        basis: &TrajectoryBasis,
+        beams: &[PosedBeam],
+        q: &[f64],
+    ) -> Vec<PosedBeam> {
+        beams
+            .iter()
+            .enumerate()
+            .map(|(i, b)| basis.correct(i, b, q))
+            .collect()
+    }
+
+    fn term(&self, a: &Assigned, q: &[f64]) -> PointOnPlane {
+        PointOnPlane {
+            beam: self.basis.correct(a.beam, &self.beams[a.beam], q),
+            plane: a.plane,
+        }
+    }
+
+    /// Unweighted range residuals, one per assigned beam.
+    pub(crate) fn raw_residuals(&self) -> Vec<f64> {
+        let rotation: Matrix3<f64> = *self.angles().rotation().matrix();
+        let planes = self.planes();
+        let q = self.q();
+        self.assigned
+            .iter()
+            .map(|a| {
+                let p = &planes[a.plane];
+                self.term(a, &q)
+                    .range_residual(&rotation, &self.lever, &p.normal, p.offset_m)
+            })
+            .collect()
+    }
+
+    fn data_cost(&self) -> f64 {
+        self.raw_residuals()
+            .iter()
+            .zip(self.weights)
+            .map(|(e, w)| w * e * e)
+            .sum()
+    }
+
+    /// The prior residuals, in σ, and their parameters: each random-walk step of the
+    /// scale (`s₀` itself first) and of the heading (`δ₁` itself first).
+    fn prior_terms(&self) -> Vec<(f64, usize, Option<usize>, f64)> {
+        let q = &self.q();
+        let (scales, headings) = self.basis.walks();
+        let steps = |walk: Vec<Step>, first_sigma: f64, step_sigma: f64| {
+            walk.into_iter()
+                .map(move |(cur, prev)| {
+                    let sigma = if prev.is_some() {
+                        step_sigma
+                    } else {
+                        first_sigma
+                    };
+                    let r = (q[cur] - prev.map_or(0.0, |p| q[p])) / sigma;
+                    (r, cur, prev, 1.0 / sigma)
+                })
+                .collect::<Vec<_>>()
+        };
+        let mut terms = steps(scales, self.prior.scale_sigma, self.prior.scale_step_sigma);
+        terms.extend(steps(
+            headings,
+            self.prior.step_sigma_rad,
+            self.prior.step_sigma_rad,
+        ));
+        terms
+    }
+
+    pub(crate) fn cost(&self) -> f64 {
+        self.data_cost() + self.s2 * self.prior_terms().iter().map(|t| t.0 * t.0).sum::<f64>()
+    }
+
+    /// The priors' `s² JᵀJ` and `s² Jᵀr` over the globals.
+    fn prior_normal(&self) -> (DMatrix<f64>, DVector<f64>) {
+        let g = self.globals();
+        let mut h = DMatrix::zeros(g, g);
+        let mut grad = DVector::zeros(g);
+        for (r, cur, prev, inv) in self.prior_terms() {
+            let (c, w) = (3 + cur, self.s2 * inv * inv);
+            h[(c, c)] += w;
+            grad[c] += self.s2 * inv * r;
+            if let Some(p) = prev {
+                let p = 3 + p;
+                h[(p, p)] += w;
+                h[(c, p)] -= w;
+                h[(p, c)] -= w;
+                grad[p] -= self.s2 * inv * r;
+            }
+        }
+        (h, grad)
+    }
+
+    /// The normal equations at the current parameters, residual `i` in time block
+    /// `block_of(i)`.
+    pub(crate) fn normal(
+        &self,
+        time_blocks: usize,
+        block_of: impl Fn(usize) -> usize,
+    ) -> DriftNormal {
+        let g = self.globals();
+        let planes = self.local.len();
+        let time_blocks = time_blocks.max(1);
+        let mut blocks = vec![vec![PlaneNormal::zeros(g); planes]; time_blocks];
+        let angles = self.angles();
+        let frame = MountFrame::new(&angles);
+        let rotation = frame.rotation;
+        let q = self.q();
+        let mut row = vec![0.0; g];
+        for (i, (a, w)) in self.assigned.iter().zip(self.weights).enumerate() {
+            let s = a.plane;
+            let [pa, pb, d] = self.plane_params(s);
+            let n = self.local[s].normal(pa, pb);
+            let term = self.term(a, &q);
+            let e = term.range_residual(&rotation, &self.lever, &n, d);
+            let six = term.range_jacobian_with(&frame, &self.lever, &self.local[s], [pa, pb], d);
+            let pose = term.range_pose_jacobian(&rotation, &self.lever, &n, d);
+            row[..3].copy_from_slice(&six[..3]);
+            let active = 3 + self.basis.row(a.beam, pose, &mut row[3..]);
+            let p = Vector3::new(six[3], six[4], six[5]);
+            let block = &mut blocks[block_of(i).min(time_blocks - 1)][s];
+            for r in 0..active {
+                let wr = w * row[r];
+                if wr == 0.0 {
+                    continue;
+                }
+                for c in r..active {
+                    block.gg[(r, c)] += wr * row[c];
+                }
+                block.grad_g[r] += wr * e;
+                for k in 0..3 {
+                    block.gp[(r, k)] += wr * p[k];
+                }
+            }
+            block.pp += *w * p * p.transpose();
+            block.grad_p += *w * e * p;
+            block.count += 1;
+        }
+        for block in blocks.iter_mut().flatten() {
+            for r in 0..g {
+                for c in 0..r {
+                    block.gg[(r, c)] = block.gg[(c, r)];
+                }
+            }
+        }
+        DriftNormal { blocks }
+    }
+
+    /// The globals' information with the planes eliminated and the priors added, and the
+    /// reduced gradient: `S = Σ_s (G_s − B_s C_s⁻¹ B_sᵀ) + H_prior`. Planes with fewer than
+    /// `min_count` residuals, or a singular block, are left out.
+    pub(crate) fn reduce(
+        &self,
+        planes: &[PlaneNormal],
+        min_count: usize,
+    ) -> (DMatrix<f64>, DVector<f64>) {
+        let (mut s, mut grad) = self.prior_normal();
+        for block in planes.iter().filter(|b| b.count >= min_count) {
+            let Some(c_inv) = block.pp.try_inverse() else {
+                continue;
+            };
+            s += &block.gg - &block.gp * c_inv * block.gp.transpose();
+            grad += &block.grad_g - &block.gp * (c_inv * block.grad_p);
+        }
+        (s, grad)
+    }
+
+    /// Levenberg–Marquardt on the reduced system, at most `steps` accepted steps.
+    /// Returns whether it converged.
+    pub(crate) fn solve(&mut self, steps: usize, tolerance_rad: f64) -> bool {
+        let g = self.globals();
+        let mut cost = self.cost();
+        let mut lambda = 1e-4;
+        for _ in 0..steps {
+            let totals = self.normal(1, |_| 0).totals();
+            let (s, grad) = self.reduce(&totals, 1);
+            let x0 = self.x.clone();
+            let mut accepted = None;
+            while lambda < 1e8 {
+                let mut damped = s.clone();
+                for k in 0..g {
+                    damped[(k, k)] += lambda * s[(k, k)].max(f64::MIN_POSITIVE);
+                }
+                let Some(cholesky) = damped.cholesky() else {
+                    lambda *= 4.0;
+                    continue;
+                };
+                let dg = -cholesky.solve(&grad);
+                let mut dx = DVector::zeros(self.x.len());
+                dx.rows_mut(0, g).copy_from(&dg);
+                for (k, block) in totals.iter().enumerate() {
+                    if let Some(c_inv) = block.pp.try_inverse() {
+                        let dp = -c_inv * (block.grad_p + block.gp.transpose() * &dg);
+                        dx.fixed_rows_mut::<3>(g + 3 * k).copy_from(&dp);
+                    }
+                }
+                self.x = &x0 + &dx;
+                let trial = self.cost();
+                if trial <= cost {
+                    accepted = Some((trial, dg.rows(0, 3).amax()));
+                    lambda = (lambda / 3.0).max(1e-9);
+                    break;
+                }
+                lambda *= 4.0;
+            }
+            let Some((trial, angle_step)) = accepted else {
+                self.x = x0;
+                return false;
+            };
+            let relative = (cost - trial) / cost.max(f64::MIN_POSITIVE);
+            cost = trial;
+            // Converged when the angles stop moving or the cost no longer falls by more
+            // than a part in 10⁶ (at that point a step moves the angles by far less
+            // than their σ).
+            if angle_step < tolerance_rad || relative < 1e-6 {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// `s²` at the current parameters: `Σ w e² / (m − n)`.
+    pub(crate) fn variance(&self) -> f64 {
+        let n = self.x.len() as f64;
+        self.data_cost() / (self.assigned.len() as f64 - n).max(1.0)
+    }
+}
