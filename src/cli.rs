@@ -190,33 +190,75 @@ pub struct LiveArgs {
     pub out: Option<PathBuf>,
 }
 
+/// `scantwin sweep`: the grid of runs.
 #[derive(Debug, Args)]
+#[command(after_long_help = SWEEP_HELP)]
 pub struct SweepArgs {
-    /// The scene.
+    /// A built-in scene name (see `scantwin scenes`) or a scene TOML file.
     #[arg(long)]
     pub scene: String,
-    /// A parameter and its values, NAME=V1,V2,… (repeatable).
-    #[arg(long = "param", allow_hyphen_values = true)]
-    pub params: Vec<String>,
-    /// Seeds per grid point.
-    #[arg(long, default_value_t = 1)]
-    pub seeds: u32,
-    /// Parallel jobs (default: all cores).
-    #[arg(long)]
+    /// A parameter and its values, NAME=V1,V2,… (repeatable; the grid is the product).
+    /// NAME: alpha, beta, gamma (injected mount error, rad), slip (fraction in [0, 1)),
+    /// lidar_noise (factor on the range σ), imu_noise (factor on the IMU's errors),
+    /// seed (integers, instead of --seeds).
+    #[arg(long = "param", value_name = "NAME=V1,V2,…", allow_hyphen_values = true,
+          value_parser = crate::sweep::grid::parse_axis)]
+    pub params: Vec<crate::sweep::grid::Axis>,
+    /// Seeds 0..N per grid point [default: 1].
+    #[arg(long, value_name = "N")]
+    pub seeds: Option<u32>,
+    /// Runs in parallel [default: all cores].
+    #[arg(long, value_name = "J")]
     pub jobs: Option<usize>,
-    /// The CSV to write.
+    /// Simulated seconds of every run [default: the scene's whole plan].
+    #[arg(long, value_name = "S")]
+    pub duration: Option<f64>,
+    /// The CSV to write: one row per run.
     #[arg(long)]
     pub out: PathBuf,
-    /// Store the metrics as a baseline.
-    #[arg(long)]
+    /// Keep every run's files (recording, truth, cloud, reports) in DIR/run-<n>/.
+    #[arg(long, value_name = "DIR")]
+    pub keep: Option<PathBuf>,
+    /// Store every run's metrics as a baseline (JSON).
+    #[arg(long, value_name = "BASE.json", conflicts_with = "baseline")]
     pub write_baseline: Option<PathBuf>,
-    /// Compare against a stored baseline; exit non-zero on a regression.
-    #[arg(long)]
+    /// Compare against a stored baseline; exit 1 when a metric got worse beyond the
+    /// tolerance.
+    #[arg(long, value_name = "BASE.json")]
     pub baseline: Option<PathBuf>,
-    /// Allowed relative worsening against the baseline.
-    #[arg(long)]
-    pub tolerance: Option<f64>,
+    /// [METRIC=]REL[+ABS] (repeatable): a metric is worse when
+    /// |now| > |baseline|·(1 + REL) + ABS. Without METRIC it applies to every metric
+    /// without its own; without +ABS, ABS is 0.1 mrad for angles and 1 mm for lengths
+    /// [default: 0.05].
+    #[arg(long, value_name = "[METRIC=]REL[+ABS]", requires = "baseline",
+          value_parser = crate::sweep::baseline::parse_tolerance)]
+    pub tolerance: Vec<crate::sweep::baseline::Tolerance>,
 }
+
+/// The long help's closing text of `sweep`.
+const SWEEP_HELP: &str = "\
+Each run simulates the scene with its settings, calibrates the mount when the scene's plan \
+drives a `circle` (then maps with the calibrated mount, else with the nominal one), maps \
+with the EKF and measures the room's truth dimensions on that cloud.
+
+CSV columns: run, scene, seed, alpha, beta, gamma, slip, lidar_noise, imu_noise, then the \
+metrics (empty when they do not apply or were not produced; `notes` says why):
+  alpha_err_rad, beta_err_rad, gamma_err_rad  calibrated minus injected angle
+  dim_<NAME>_err_m                            measured minus true dimension (L1, L2, L3)
+  traj_rms_m, traj_final_m                    EKF trajectory error (RMS, at the end)
+  cloud_rms_m                                 RMS distance of the points to their true hits
+  wall_s                                      wall time of the run
+and `notes`.
+
+Baselines: --write-baseline BASE.json stores each run's parameters and metrics; \
+--baseline BASE.json compares the same grid against it, run by run. Every metric is an \
+error, so a larger magnitude is worse; wall_s is never compared. Each metric that got \
+worse beyond the tolerance is printed with its baseline and new values, and the exit \
+code is 1; it is 0 otherwise. A metric the baseline has but the run no longer produces \
+is worse.
+
+Example: scantwin sweep --scene calibration --param slip=0,0.02 --param imu_noise=1,2 \
+--seeds 3 --out sweep.csv --write-baseline base.json";
 
 #[derive(Debug, Args)]
 pub struct BenchArgs {

@@ -10,7 +10,9 @@ use clap::Parser;
 mod cli;
 mod cmd;
 mod output;
+mod pipeline;
 mod progress;
+mod sweep;
 mod viewer;
 
 fn main() -> ExitCode {
@@ -24,6 +26,10 @@ fn main() -> ExitCode {
         Err(err) => {
             if let Some(not_yet) = err.downcast_ref::<cmd::NotImplemented>() {
                 eprintln!("scantwin: {not_yet}");
+                return ExitCode::from(2);
+            }
+            if let Some(usage) = err.downcast_ref::<cmd::UsageError>() {
+                eprintln!("scantwin: {usage} (see --help)");
                 return ExitCode::from(2);
             }
             // `{:#}` prints the context chain on one line: "reading x.mcap: bad magic".

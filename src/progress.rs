@@ -1,15 +1,42 @@
 //! Progress bars for long work, on stderr (indicatif hides them when stderr is not a
 //! terminal, so tests and CI logs stay clean).
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use indicatif::{ProgressBar, ProgressStyle};
+
+/// Set by [`hide_step_bars`]: the bars of [`bar`] and [`bytes_bar`] are hidden.
+static STEP_BARS_HIDDEN: AtomicBool = AtomicBool::new(false);
+
+/// Hides the bars of every later step ([`bar`], [`bytes_bar`]) in this process: `sweep`
+/// runs many steps in parallel, and their bars would overwrite each other and its own
+/// ([`overall_bar`]).
+pub fn hide_step_bars() {
+    STEP_BARS_HIDDEN.store(true, Ordering::Relaxed);
+}
 
 /// A bar over `total` steps.
 pub fn bar(total: u64, message: &str) -> ProgressBar {
+    if STEP_BARS_HIDDEN.load(Ordering::Relaxed) {
+        return ProgressBar::hidden();
+    }
     styled(total, message, "{msg:>10} [{bar:40}] {pos}/{len} ({eta})")
+}
+
+/// A bar over `total` steps that [`hide_step_bars`] does not hide.
+pub fn overall_bar(total: u64, message: &str) -> ProgressBar {
+    styled(
+        total,
+        message,
+        "{msg:>10} [{bar:40}] {pos}/{len} ({elapsed}, {eta} left)",
+    )
 }
 
 /// A bar over `total` bytes of input.
 pub fn bytes_bar(total: u64, message: &str) -> ProgressBar {
+    if STEP_BARS_HIDDEN.load(Ordering::Relaxed) {
+        return ProgressBar::hidden();
+    }
     styled(
         total,
         message,

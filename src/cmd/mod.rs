@@ -5,14 +5,15 @@ use std::fmt;
 use crate::cli::Command;
 
 mod bench;
-mod calibrate;
+pub(crate) mod calibrate;
 mod demo;
 mod emulate;
 pub(crate) mod map;
-mod measure;
+pub(crate) mod measure;
 mod record;
 mod scenes;
-mod simulate;
+pub(crate) mod simulate;
+mod sweep;
 
 /// A subcommand whose issue is not done yet: reported with exit code 2, nothing written.
 #[derive(Debug)]
@@ -26,6 +27,20 @@ impl fmt::Display for NotImplemented {
 
 impl std::error::Error for NotImplemented {}
 
+/// Arguments that parse but do not fit together (`--seeds` with `--param seed=…`, a
+/// parameter given twice): one line, exit code 2 like clap's own usage errors, nothing
+/// written.
+#[derive(Debug)]
+pub struct UsageError(pub String);
+
+impl fmt::Display for UsageError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for UsageError {}
+
 /// Runs one subcommand.
 pub fn run(command: Command) -> anyhow::Result<()> {
     match command {
@@ -38,7 +53,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Record(args) => record::run(args),
         Command::Emulate(args) => emulate::run(args),
         Command::Live(_) => Err(NotImplemented("live").into()),
-        Command::Sweep(_) => Err(NotImplemented("sweep").into()),
+        Command::Sweep(args) => sweep::run(args),
         Command::Bench(args) => bench::run(args),
     }
 }

@@ -1,0 +1,209 @@
+//! One run of the pipeline on a simulated scene, scored against its truth:
+//! simulate → (calibrate, on a circle drive) → map (EKF) → measure (room dimensions).
+//!
+//! `sweep` runs it once per grid point; every step goes through the same functions the
+//! subcommands use (`simulate_into`, `calibrate_recording`, `map_recording`,
+//! `measure_into`), so a run equals `simulate` + `calibrate` + `map` + `measure` with the
+//! same settings.
+
+use std::path::Path;
+use std::time::Instant;
+
+use scantwin_core::frames::MountAngles;
+use scantwin_scenes::{PlanSegment, Scene};
+use scantwin_sim::SimConfig;
+
+use crate::cli::Fusion;
+use crate::cmd::{calibrate, map, measure, simulate};
+
+/// The σ an IMU switched off declares (as `SimConfig::without_noise` does): small but
+/// not zero, so the filter's covariances stay invertible.
+const EXACT_IMU_SIGMA: f64 = 1e-6;
+
+/// What a run varies.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunSettings {
+    /// Seed of every random draw.
+    pub seed: u64,
+    /// The injected (true) mount error.
+    pub mount_error: MountAngles,
+    /// Longitudinal wheel slip fraction.
+    pub slip_fraction: f64,
+    /// Factor on the lidar's range σ (1: the X4's 1 % of range; 0: exact ranges).
+    pub lidar_noise_scale: f64,
+    /// Factor on every IMU error (1: the HI219 figures; 0: an exact IMU).
+    pub imu_noise_scale: f64,
+    /// Simulated time, s (`None`: the scene's whole plan).
+    pub duration_s: Option<f64>,
+}
+
+impl Default for RunSettings {
+    fn default() -> Self {
+        Self {
+            seed: 0,
+            mount_error: MountAngles::default(),
+            slip_fraction: 0.0,
+            lidar_noise_scale: 1.0,
+            imu_noise_scale: 1.0,
+            duration_s: None,
+        }
+    }
+}
+
+impl RunSettings {
+    /// The simulator configuration of these settings.
+    ///
+    /// The lidar factor scales `robot.lidar.range_sigma_fraction` (quantisation and
+    /// dropout stay). The IMU factor scales the white σ of `robot.imu` — which the
+    /// recording's robot description carries, so the EKF weighs the IMU by what it
+    /// really is — and the biases of [`scantwin_sim::ImuNoise`]; 0 switches the IMU's
+    /// errors off as `simulate --no-noise` does.
+    pub fn sim_config(&self) -> anyhow::Result<SimConfig> {
+        let mut config = SimConfig {
+            seed: self.seed,
+            mount_error: self.mount_error,
+            slip_fraction: self.slip_fraction,
+            duration_s: self.duration_s,
+            ..SimConfig::default()
+        };
+        anyhow::ensure!(
+            self.lidar_noise_scale.is_finite() && self.lidar_noise_scale >= 0.0,
+            "lidar_noise {}: expected a factor ≥ 0",
+            self.lidar_noise_scale
+        );
+        anyhow::ensure!(
+            self.imu_noise_scale.is_finite() && self.imu_noise_scale >= 0.0,
+            "imu_noise {}: expected a factor ≥ 0",
+            self.imu_noise_scale
+        );
+        config.robot.lidar.range_sigma_fraction *= self.lidar_noise_scale;
+        let k = self.imu_noise_scale;
+        let imu = &mut config.robot.imu;
+        if k == 0.0 {
+            config.imu.enabled = false;
+            imu.roll_pitch_sigma_rad = EXACT_IMU_SIGMA;
+            imu.yaw_sigma_rad = EXACT_IMU_SIGMA;
+            imu.gyro_sigma_rps = EXACT_IMU_SIGMA;
+        } else {
+            imu.roll_pitch_sigma_rad *= k;
+            imu.yaw_sigma_rad *= k;
+            imu.gyro_sigma_rps *= k;
+            imu.accel_sigma_mps2 *= k;
+            config.imu.yaw_bias_walk_rad_per_sqrt_s *= k;
+            config.imu.gyro_bias_sigma_rps *= k;
+            config.imu.accel_bias_sigma_mps2 *= k;
+        }
+        config.validate()?;
+        Ok(config)
+    }
+}
+
+/// A run's scores against truth; `None` where a step does not apply or did not
+/// produce the number (then [`RunMetrics::notes`] says why).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunMetrics {
+    /// Calibrated minus injected (α, β, γ), rad: scenes whose plan has a `circle`.
+    pub angle_error_rad: Option<[f64; 3]>,
+    /// Measured minus true distance of each truth dimension (`L1`, …), m, in the
+    /// truth's order.
+    pub dimension_error_m: Vec<(String, Option<f64>)>,
+    /// RMS planar position error of the EKF trajectory, m.
+    pub trajectory_rms_m: Option<f64>,
+    /// Planar position error at the end of the EKF trajectory, m.
+    pub trajectory_final_m: Option<f64>,
+    /// RMS distance of the cloud's points to their beams' true hits, m.
+    pub cloud_rms_m: Option<f64>,
+    /// Wall time of the run, s.
+    pub wall_s: f64,
+    /// Steps that were skipped or refused, one line each.
+    pub notes: Vec<String>,
+}
+
+/// Whether a scene's plan drives a circle, so its recording can calibrate the mount.
+pub fn drives_circle(scene: &Scene) -> bool {
+    scene
+        .robot
+        .plan
+        .iter()
+        .any(|segment| matches!(segment, PlanSegment::Circle { .. }))
+}
+
+/// Runs the pipeline on `scene` with `settings` in `dir` (created; the caller removes
+/// it). Simulation and mapping errors fail the run; a refused calibration or a failed
+/// measurement leaves its metrics empty with a note.
+///
+/// The map uses the calibrated mount when the calibration ran, the nominal one
+/// otherwise, and the EKF; the room is measured on that cloud.
+pub fn run(scene: &Scene, settings: &RunSettings, dir: &Path) -> anyhow::Result<RunMetrics> {
+    #[allow(clippy::disallowed_methods)] // the run reports its own wall time
+    let started = Instant::now();
+    let config = settings.sim_config()?;
+    let summary = simulate::simulate_into(scene, &config, dir)?;
+    let recording = dir.join("recording.mcap");
+    let mut notes = Vec::new();
+
+    let mut angle_error_rad = None;
+    let mut calibrated = None;
+    if drives_circle(scene) {
+        match calibrate::calibrate_recording(&recording) {
+            Ok((report, _)) => {
+                let truth = settings.mount_error;
+                angle_error_rad = Some([
+                    report.alpha_rad - truth.alpha_rad,
+                    report.beta_rad - truth.beta_rad,
+                    report.gamma_rad - truth.gamma_rad,
+                ]);
+                calibrated = Some(MountAngles {
+                    alpha_rad: report.alpha_rad,
+                    beta_rad: report.beta_rad,
+                    gamma_rad: report.gamma_rad,
+                });
+            }
+            Err(err) => notes.push(format!("calibration: {err:#}")),
+        }
+    }
+
+    let cloud = dir.join("cloud.ply");
+    let (map_summary, _) = map::map_recording(&recording, calibrated, Fusion::Ekf, None, &cloud)?;
+    let trajectory = map_summary.report.trajectory_error.as_ref();
+
+    let truth_dimensions = &summary.truth.dimensions;
+    let mut dimension_error_m: Vec<(String, Option<f64>)> = truth_dimensions
+        .iter()
+        .map(|d| (d.name.clone(), None))
+        .collect();
+    if !truth_dimensions.is_empty() {
+        let truth = dir.join("truth.json");
+        match measure::measure_into(&cloud, Some(&truth), &dir.join("measure.json")) {
+            Ok((_, measurement)) => {
+                for (name, error) in &mut dimension_error_m {
+                    *error = measurement
+                        .dimensions
+                        .iter()
+                        .find(|d| &d.name == name)
+                        .and_then(|d| d.error_m);
+                }
+                if !measurement.missing_dimensions.is_empty() {
+                    notes.push(format!(
+                        "not measured: {}",
+                        measurement.missing_dimensions.join(" ")
+                    ));
+                }
+            }
+            Err(err) => notes.push(format!("measure: {err:#}")),
+        }
+    }
+
+    // The run's directory is temporary: notes name its files by their own names.
+    let prefix = format!("{}/", dir.display());
+    let notes = notes.iter().map(|n| n.replace(&prefix, "")).collect();
+    Ok(RunMetrics {
+        angle_error_rad,
+        dimension_error_m,
+        trajectory_rms_m: trajectory.map(|t| t.rms_position_m),
+        trajectory_final_m: trajectory.map(|t| t.final_position_m),
+        cloud_rms_m: map_summary.report.cloud_error.as_ref().map(|c| c.rms_m),
+        wall_s: started.elapsed().as_secs_f64(),
+        notes,
+    })
+}
