@@ -1,5 +1,6 @@
 //! The command-line contract: subcommands exist, unimplemented ones say so with exit
-//! code 2 and write nothing, bad arguments fail with one line.
+//! code 2 and write nothing, bad arguments fail with one line (`sweep`'s own are in
+//! `tests/sweep.rs`).
 
 // A test crate: its helpers panic on purpose, like the tests that call them.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -60,32 +61,20 @@ fn unknown_scene_is_one_line_error() {
 
 #[test]
 fn unimplemented_subcommands_exit_2_and_write_nothing() {
+    // `live` is the last one (`sweep` is done: tests/sweep.rs).
     let dir = tempfile::tempdir().unwrap();
-    let csv = dir.path().join("results.csv");
     let cloud = dir.path().join("live.ply");
-    for args in [
-        vec![
-            "sweep",
-            "--scene",
-            "lab",
-            "--param",
-            "slip=0,0.1",
-            "--out",
-            csv.to_str().unwrap(),
-        ],
-        vec![
-            "live",
-            "--lidar",
-            "/dev/null",
-            "--out",
-            cloud.to_str().unwrap(),
-        ],
-    ] {
-        let out = scantwin().args(&args).output().unwrap();
-        assert_eq!(out.status.code(), Some(2), "{args:?}: {out:?}");
-        let err = String::from_utf8(out.stderr).unwrap();
-        assert!(err.contains("not implemented yet"), "{err}");
-    }
+    let args = [
+        "live",
+        "--lidar",
+        "/dev/null",
+        "--out",
+        cloud.to_str().unwrap(),
+    ];
+    let out = scantwin().args(args).output().unwrap();
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {out:?}");
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(err.contains("not implemented yet"), "{err}");
     assert_eq!(
         std::fs::read_dir(dir.path()).unwrap().count(),
         0,

@@ -1,0 +1,367 @@
+//! `scantwin sweep`: a sweep's rows equal single runs of the same settings through
+//! `simulate`, `calibrate`, `map` and `measure`; a worse setting against a stored
+//! baseline names what got worse and exits 1; bad parameters exit 2 and write nothing.
+
+// A test crate: its helpers panic on purpose, like the tests that call them.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use common::{json, run_ok, s, scantwin};
+use serde_json::Value;
+
+/// Seconds simulated by the short sweeps: part of the calibration circle, enough for a
+/// trajectory, a cloud and two of the room's dimensions.
+const SHORT_S: &str = "4";
+
+/// The rows of a CSV as column → cell (RFC 4180 quotes).
+fn read_csv(path: &Path) -> Vec<BTreeMap<String, String>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut records = Vec::new();
+    let (mut record, mut cell, mut quoted) = (Vec::new(), String::new(), false);
+    let mut chars = text.chars().peekable();
+    while let Some(c) = chars.next() {
+        match (c, quoted) {
+            ('"', true) if chars.peek() == Some(&'"') => {
+                chars.next();
+                cell.push('"');
+            }
+            ('"', _) => quoted = !quoted,
+            (',', false) => record.push(std::mem::take(&mut cell)),
+            ('\n', false) => {
+                record.push(std::mem::take(&mut cell));
+                records.push(std::mem::take(&mut record));
+            }
+            _ => cell.push(c),
+        }
+    }
+    assert!(cell.is_empty() && record.is_empty(), "CSV ends mid-row");
+    let header = records.remove(0);
+    records
+        .into_iter()
+        .map(|r| {
+            assert_eq!(r.len(), header.len(), "ragged row {r:?}");
+            header.iter().cloned().zip(r).collect()
+        })
+        .collect()
+}
+
+/// A CSV cell as a number (`None`: empty).
+fn number(row: &BTreeMap<String, String>, column: &str) -> Option<f64> {
+    let cell = row
+        .get(column)
+        .unwrap_or_else(|| panic!("no column {column}"));
+    (!cell.is_empty()).then(|| cell.parse().unwrap())
+}
+
+/// Runs `simulate` (+ `calibrate` when `calibrate`) + `map` + `measure` in `dir`
+/// with one row's settings; returns the metrics as the sweep names them.
+fn single_run(
+    dir: &Path,
+    row: &BTreeMap<String, String>,
+    extra: &[&str],
+    calibrate: bool,
+) -> BTreeMap<String, Option<f64>> {
+    let mount = format!(
+        "--mount-error={},{},{}",
+        row["alpha"], row["beta"], row["gamma"]
+    );
+    let mut args = vec![
+        "simulate",
+        "--scene",
+        "calibration",
+        "--out",
+        s(dir),
+        "--seed",
+        &row["seed"],
+        "--slip",
+        &row["slip"],
+        &mount,
+    ];
+    args.extend_from_slice(extra);
+    run_ok(&args);
+    let recording = dir.join("recording.mcap");
+    let cloud = dir.join("cloud.ply");
+    let map_report = dir.join("map.json");
+    let mut metrics = BTreeMap::new();
+    let mut map_args = vec![
+        s(&recording),
+        "--out",
+        s(&cloud),
+        "--report",
+        s(&map_report),
+    ];
+    let cal_toml = dir.join("cal.toml");
+    let cal_json = dir.join("cal.json");
+    if calibrate {
+        run_ok(&[
+            "calibrate",
+            s(&recording),
+            "--out",
+            s(&cal_toml),
+            "--report",
+            s(&cal_json),
+        ]);
+        let cal = json(&cal_json);
+        for name in ["alpha", "beta", "gamma"] {
+            let injected: f64 = row[name].parse().unwrap();
+            let estimated = cal[format!("{name}_rad")].as_f64().unwrap();
+            metrics.insert(format!("{name}_err_rad"), Some(estimated - injected));
+        }
+        map_args.extend(["--calibration", s(&cal_toml)]);
+    } else {
+        for name in ["alpha", "beta", "gamma"] {
+            metrics.insert(format!("{name}_err_rad"), None);
+        }
+    }
+    let mut full = vec!["map"];
+    full.extend(map_args);
+    run_ok(&full);
+    let map = json(&map_report);
+    let f = |v: &Value| v.as_f64();
+    metrics.insert(
+        "traj_rms_m".into(),
+        f(&map["trajectory_error"]["rms_position_m"]),
+    );
+    metrics.insert(
+        "traj_final_m".into(),
+        f(&map["trajectory_error"]["final_position_m"]),
+    );
+    metrics.insert("cloud_rms_m".into(), f(&map["cloud_error"]["rms_m"]));
+    let measure_report = dir.join("measure.json");
+    run_ok(&[
+        "measure",
+        s(&cloud),
+        "--truth",
+        s(&dir.join("truth.json")),
+        "--report",
+        s(&measure_report),
+    ]);
+    let measure = json(&measure_report);
+    for name in ["L1", "L2", "L3"] {
+        let error = measure["dimensions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|d| d["name"] == name)
+            .and_then(|d| d["error_m"].as_f64());
+        metrics.insert(format!("dim_{name}_err_m"), error);
+    }
+    metrics
+}
+
+fn assert_row_is(row: &BTreeMap<String, String>, single: &BTreeMap<String, Option<f64>>) {
+    for (metric, expected) in single {
+        assert_eq!(
+            number(row, metric),
+            *expected,
+            "{metric} of sweep run {} differs from the single run",
+            row["run"]
+        );
+    }
+}
+
+#[test]
+fn sweep_rows_equal_single_runs_of_the_same_settings() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("results.csv");
+    run_ok(&[
+        "sweep",
+        "--scene",
+        "calibration",
+        "--param",
+        "slip=0,0.03",
+        "--param",
+        "alpha=-0.01",
+        "--seeds",
+        "2",
+        "--duration",
+        SHORT_S,
+        "--jobs",
+        "2",
+        "--out",
+        s(&csv),
+    ]);
+    let rows = read_csv(&csv);
+    assert_eq!(rows.len(), 4, "2 slips × 2 seeds");
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        1,
+        "the runs' directories are removed, only the CSV stays"
+    );
+    // The last run (slip 0.03, seed 1) by hand: same numbers, bit for bit.
+    let row = &rows[3];
+    assert_eq!((row["slip"].as_str(), row["seed"].as_str()), ("0.03", "1"));
+    let single = single_run(
+        &dir.path().join("single"),
+        row,
+        &["--duration", SHORT_S],
+        false,
+    );
+    assert!(single["traj_rms_m"].is_some() && single["cloud_rms_m"].is_some());
+    assert!(
+        single["dim_L3_err_m"].is_some(),
+        "the short drive measures L3"
+    );
+    assert_row_is(row, &single);
+    assert!(
+        row["notes"].contains("calibration"),
+        "a part circle refuses calibration, and the row says so: {}",
+        row["notes"]
+    );
+    // Slip worsens the trajectory of the same seed.
+    assert!(number(&rows[3], "traj_rms_m") > number(&rows[1], "traj_rms_m"));
+}
+
+#[test]
+fn a_calibrating_sweep_row_equals_simulate_calibrate_map_measure() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("results.csv");
+    run_ok(&[
+        "sweep",
+        "--scene",
+        "calibration",
+        "--param",
+        "gamma=0.02",
+        "--out",
+        s(&csv),
+    ]);
+    let rows = read_csv(&csv);
+    assert_eq!(rows.len(), 1);
+    let single = single_run(&dir.path().join("single"), &rows[0], &[], true);
+    assert!(single["gamma_err_rad"].is_some());
+    assert_row_is(&rows[0], &single);
+}
+
+#[test]
+fn a_worse_setting_against_a_baseline_names_the_metric_and_exits_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = dir.path().join("base.json");
+    let sweep = |slip: &str, csv: &str, baseline: &[&str]| {
+        let mut args = vec![
+            "sweep",
+            "--scene",
+            "calibration",
+            "--param",
+            slip,
+            "--seeds",
+            "2",
+            "--duration",
+            SHORT_S,
+            "--out",
+        ];
+        let csv = dir.path().join(csv);
+        args.push(s(&csv));
+        args.extend_from_slice(baseline);
+        let out = scantwin().args(&args).output().unwrap();
+        (out, csv)
+    };
+    let (good, _) = sweep("slip=0", "good.csv", &["--write-baseline", s(&base)]);
+    assert!(good.status.success(), "{good:?}");
+    let stored = json(&base);
+    assert_eq!(stored["runs"].as_array().unwrap().len(), 2);
+    assert_eq!(stored["varied"], serde_json::json!(["seed"]));
+
+    // The same sweep again: deterministic, nothing worse, exit 0.
+    let (same, _) = sweep("slip=0", "same.csv", &["--baseline", s(&base)]);
+    assert_eq!(same.status.code(), Some(0), "{same:?}");
+    let text = String::from_utf8(same.stdout).unwrap();
+    assert!(text.contains("2 runs compared, 0 metrics worse"), "{text}");
+
+    // 5 % wheel slip: the EKF trajectory gets worse; the CSV is still written.
+    let (worse, csv) = sweep("slip=0.05", "worse.csv", &["--baseline", s(&base)]);
+    assert_eq!(worse.status.code(), Some(1), "{worse:?}");
+    let stdout = String::from_utf8(worse.stdout).unwrap();
+    let stderr = String::from_utf8(worse.stderr).unwrap();
+    assert!(stdout.contains("slip 0 → 0.05"), "{stdout}");
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with("worse") && l.contains("traj_rms_m got worse"))
+        .unwrap_or_else(|| panic!("no traj_rms_m line in:\n{stdout}"));
+    assert!(
+        line.contains("mm") && line.contains('%'),
+        "by how much: {line}"
+    );
+    assert!(
+        stderr.contains("regression against") && stderr.contains("traj_rms_m"),
+        "{stderr}"
+    );
+    assert_eq!(read_csv(&csv).len(), 2);
+
+    // A generous tolerance on the trajectory lets that through, not the rest.
+    let (tolerated, _) = sweep(
+        "slip=0.05",
+        "tolerated.csv",
+        &[
+            "--baseline",
+            s(&base),
+            "--tolerance",
+            "traj_rms_m=100",
+            "--tolerance",
+            "traj_final_m=100",
+        ],
+    );
+    let stdout = String::from_utf8(tolerated.stdout).unwrap();
+    assert!(!stdout.contains("traj_rms_m got worse"), "{stdout}");
+}
+
+#[test]
+fn bad_parameters_are_one_line_exit_2_and_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("results.csv");
+    for (args, says) in [
+        (vec!["--param", "slop=0.1"], "unknown parameter `slop`"),
+        (vec!["--param", "slip=0,abc"], "`abc` is not a number"),
+        (vec!["--param", "slip=1.5"], "slip: `1.5`"),
+        (vec!["--param", "seed=-1"], "seed: `-1`"),
+        (
+            vec!["--param", "slip=0", "--param", "slip=0.1"],
+            "given twice",
+        ),
+        (vec!["--param", "seed=1,2", "--seeds", "3"], "--seeds"),
+        (vec!["--seeds", "0"], "--seeds 0"),
+        (vec!["--jobs", "0"], "--jobs 0"),
+        (vec!["--tolerance", "0.1"], "required"),
+        (
+            vec!["--baseline", "b.json", "--tolerance", "nope=0.1"],
+            "unknown metric",
+        ),
+    ] {
+        let mut full = vec!["sweep", "--scene", "calibration", "--out", s(&csv)];
+        full.extend(&args);
+        let out = scantwin().args(&full).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {out:?}");
+        let err = String::from_utf8(out.stderr).unwrap();
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        0,
+        "files written"
+    );
+}
+
+#[test]
+fn sweep_help_documents_the_parameters_metrics_and_tolerance() {
+    let out = run_ok(&["sweep", "--help"]);
+    let help = String::from_utf8(out.stdout).unwrap();
+    for word in [
+        "alpha",
+        "slip",
+        "lidar_noise",
+        "imu_noise",
+        "seed",
+        "traj_rms_m",
+        "cloud_rms_m",
+        "dim_<NAME>_err_m",
+        "--tolerance",
+        "|baseline|·(1 + REL) + ABS",
+        "exit",
+    ] {
+        assert!(help.contains(word), "`{word}` missing from:\n{help}");
+    }
+}
