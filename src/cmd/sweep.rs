@@ -71,10 +71,16 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
         .num_threads(jobs)
         .build()
         .context("cannot start the sweep's threads")?;
+    let common = grid.common();
     println!(
-        "sweeping `{}`: {} runs on {jobs} threads",
+        "sweeping `{}`: {} runs on {jobs} threads{}",
         scene.name,
-        grid.points.len()
+        grid.points.len(),
+        if common.is_empty() {
+            String::new()
+        } else {
+            format!(", all with {common}")
+        }
     );
     #[allow(clippy::disallowed_methods)] // the sweep reports its own wall time
     let started = Instant::now();

@@ -230,12 +230,19 @@ impl Grid {
         Ok(Self { axes, points })
     }
 
-    /// The parameters the user swept (`seed` only when given with `--param` or when
-    /// there is more than one seed).
+    /// The axes with two values or more, in the order given.
     pub fn swept(&self) -> impl Iterator<Item = &Axis> {
+        self.axes.iter().filter(|a| a.values.len() > 1)
+    }
+
+    /// The settings every run shares (the axes with one value) as `name=value` pairs.
+    pub fn common(&self) -> String {
         self.axes
             .iter()
-            .filter(|a| a.param != Param::Seed || a.values.len() > 1)
+            .filter(|a| a.values.len() == 1)
+            .map(|a| format!("{}={}", a.param, a.param.format(a.values[0])))
+            .collect::<Vec<_>>()
+            .join(" ")
     }
 
     /// The parameters that tell the runs apart: the seed and every parameter with two
@@ -308,6 +315,9 @@ mod tests {
                 .all(|p| p.settings.duration_s == Some(3.0))
         );
         assert_eq!(grid.swept().count(), 3);
+        let one = Grid::new(&[parse_axis("alpha=0.01").unwrap()], None, None).unwrap();
+        assert_eq!(one.swept().count(), 0);
+        assert_eq!(one.common(), "alpha=0.01 seed=0");
         assert_eq!(grid.varied(), [Param::Seed, Param::Slip, Param::ImuNoise]);
         assert_eq!(
             key(&s(7), &Param::ALL),
