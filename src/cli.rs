@@ -200,7 +200,8 @@ pub struct SweepArgs {
     /// A parameter and its values, NAME=V1,V2,… (repeatable; the grid is the product).
     /// NAME: alpha, beta, gamma (injected mount error, rad), slip (fraction in [0, 1)),
     /// lidar_noise (factor on the range σ), imu_noise (factor on the IMU's errors),
-    /// seed (integers, instead of --seeds).
+    /// seed (integers, instead of --seeds). One left out keeps its default: angles 0,
+    /// slip 0, noise factors 1.
     #[arg(long = "param", value_name = "NAME=V1,V2,…", allow_hyphen_values = true,
           value_parser = crate::sweep::grid::parse_axis)]
     pub params: Vec<crate::sweep::grid::Axis>,
@@ -251,7 +252,9 @@ metrics (empty when they do not apply or were not produced; `notes` says why):
 and `notes`.
 
 Baselines: --write-baseline BASE.json stores each run's parameters and metrics; \
---baseline BASE.json compares the same grid against it, run by run. Every metric is an \
+--baseline BASE.json compares against it run by run: a run meets the baseline's run of the \
+same seed and values of the parameters swept over two values or more, and settings that \
+differ from the baseline's (a one-valued --param, --duration) are listed. Every metric is an \
 error, so a larger magnitude is worse; wall_s is never compared. Each metric that got \
 worse beyond the tolerance is printed with its baseline and new values, and the exit \
 code is 1; it is 0 otherwise. A metric the baseline has but the run no longer produces \
