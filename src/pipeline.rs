@@ -207,3 +207,60 @@ pub fn run(scene: &Scene, settings: &RunSettings, dir: &Path) -> anyhow::Result<
         notes,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn noise_factors_scale_the_simulated_and_declared_errors() {
+        let nominal = RunSettings::default().sim_config().unwrap();
+        assert_eq!(
+            nominal,
+            SimConfig::default(),
+            "factor 1 is the default sensors"
+        );
+        let doubled = RunSettings {
+            lidar_noise_scale: 2.0,
+            imu_noise_scale: 2.0,
+            ..RunSettings::default()
+        }
+        .sim_config()
+        .unwrap();
+        let (n, d) = (&nominal.robot, &doubled.robot);
+        assert_eq!(
+            d.lidar.range_sigma_fraction,
+            2.0 * n.lidar.range_sigma_fraction
+        );
+        assert_eq!(d.imu.yaw_sigma_rad, 2.0 * n.imu.yaw_sigma_rad);
+        assert_eq!(d.imu.gyro_sigma_rps, 2.0 * n.imu.gyro_sigma_rps);
+        assert_eq!(
+            doubled.imu.gyro_bias_sigma_rps,
+            2.0 * nominal.imu.gyro_bias_sigma_rps
+        );
+        let exact = RunSettings {
+            imu_noise_scale: 0.0,
+            ..RunSettings::default()
+        }
+        .sim_config()
+        .unwrap();
+        assert!(!exact.imu.enabled);
+        assert!(
+            exact.robot.imu.yaw_sigma_rad > 0.0,
+            "covariances stay invertible"
+        );
+        let negative = RunSettings {
+            lidar_noise_scale: -1.0,
+            ..RunSettings::default()
+        };
+        assert!(negative.sim_config().is_err());
+    }
+
+    #[test]
+    fn only_a_circle_drive_calibrates() {
+        let circle = Scene::resolve("calibration").unwrap();
+        let lab = Scene::resolve("lab").unwrap();
+        assert!(drives_circle(&circle));
+        assert!(!drives_circle(&lab));
+    }
+}

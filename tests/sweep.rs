@@ -346,6 +346,30 @@ fn bad_parameters_are_one_line_exit_2_and_write_nothing() {
 }
 
 #[test]
+fn a_failed_run_fails_the_sweep_and_leaves_neither_csv_nor_run_directories() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("results.csv");
+    // 0.05 s: no lidar revolution is complete, so `map` has nothing to map.
+    let out = scantwin()
+        .args(["sweep", "--scene", "calibration", "--param", "slip=0,0.1"])
+        .args(["--duration", "0.05", "--out", s(&csv)])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1), "{out:?}");
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("run ") && err.contains("nothing to map"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        0,
+        "files left behind"
+    );
+}
+
+#[test]
 fn sweep_help_documents_the_parameters_metrics_and_tolerance() {
     let out = run_ok(&["sweep", "--help"]);
     let help = String::from_utf8(out.stdout).unwrap();
