@@ -9,6 +9,7 @@ use scantwin_core::frames::beam_point_in_lidar;
 use scantwin_core::recording::RecordingReader;
 use scantwin_core::sensor::Message;
 use scantwin_core::trajectory::Trajectory;
+use scantwin_core::truth::{mount_relative_to_floor, resting_attitude};
 
 use crate::cli::CalibrateArgs;
 use crate::cmd::map::{CalibrationFile, first_true_pose};
@@ -32,11 +33,16 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
     std::fs::write(staged.staging(), text)
         .with_context(|| format!("{}: cannot write", args.out.display()))?;
     staged.commit()?;
+    let truth = compare_with_truth(&args.recording, &report)?;
     if let Some(path) = &args.report {
+        let mut json = serde_json::to_value(&report)?;
+        if let (Some(truth), Some(object)) = (&truth, json.as_object_mut()) {
+            object.insert("truth".into(), serde_json::to_value(truth)?);
+        }
         let staged = Staged::new(path.clone());
         std::fs::write(
             staged.staging(),
-            serde_json::to_string_pretty(&report)? + "\n",
+            serde_json::to_string_pretty(&json)? + "\n",
         )
         .with_context(|| format!("{}: cannot write", path.display()))?;
         staged.commit()?;
@@ -63,7 +69,70 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
             "not converged"
         }
     );
+    if let Some(truth) = &truth {
+        println!(
+            "against the recording's truth (injected mount with the chassis' resting roll \
+             {:+.3} and pitch {:+.3} mrad):",
+            truth.chassis_roll_pitch_rad[0] * 1e3,
+            truth.chassis_roll_pitch_rad[1] * 1e3
+        );
+        for (k, name) in ["α", "β", "γ"].iter().enumerate() {
+            println!(
+                "{name}       true {:+.6}   error {:+.2} mrad ({:+.1} σ)",
+                truth.expected_rad[k],
+                truth.error_rad[k] * 1e3,
+                truth.error_sigmas[k]
+            );
+        }
+    }
     Ok(())
+}
+
+/// The estimate against a simulated recording's truth.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct TruthComparison {
+    /// The injected mount (α, β, γ), rad.
+    pub injected_rad: [f64; 3],
+    /// The chassis' mean roll and pitch over the drive, rad.
+    pub chassis_roll_pitch_rad: [f64; 2],
+    /// What a calibration from planar poses should find: the injected mount relative to
+    /// the floor-levelled base (`truth::mount_relative_to_floor`), rad.
+    pub expected_rad: [f64; 3],
+    /// Estimate − expected, rad.
+    pub error_rad: [f64; 3],
+    /// The errors in reported σ.
+    pub error_sigmas: [f64; 3],
+}
+
+/// Scores `report` against the recording's truth, when it carries one.
+pub fn compare_with_truth(
+    recording: &Path,
+    report: &CalibrationReport,
+) -> anyhow::Result<Option<TruthComparison>> {
+    let reader = RecordingReader::open(recording)?;
+    let Some(truth) = reader.truth() else {
+        return Ok(None);
+    };
+    let injected = truth.mount;
+    let mut poses = Vec::new();
+    for message in reader {
+        if let Message::TruthPose(pose) = message? {
+            poses.push(pose);
+        }
+    }
+    let Some((roll, pitch)) = resting_attitude(&poses) else {
+        return Ok(None);
+    };
+    let expected = mount_relative_to_floor(injected, roll, pitch).to_array();
+    let estimate = report.angles().to_array();
+    let error_rad: [f64; 3] = std::array::from_fn(|k| estimate[k] - expected[k]);
+    Ok(Some(TruthComparison {
+        injected_rad: injected.to_array(),
+        chassis_roll_pitch_rad: [roll, pitch],
+        expected_rad: expected,
+        error_rad,
+        error_sigmas: std::array::from_fn(|k| error_rad[k] / report.sigma_rad[k]),
+    }))
 }
 
 /// Calibrates the mount from `recording`: the EKF trajectory poses every valid beam at

@@ -27,6 +27,15 @@ pub enum CalibrationError {
         /// The minimum.
         needed: usize,
     },
+    /// The drive barely turned, so no surface was seen from both sides of the scan
+    /// plane: no angle is determined.
+    #[error(
+        "the drive does not determine alpha (yaw), beta (pitch) or gamma (roll): it turned by only {turned_deg:.0}°, so each surface is seen from one side of the scan plane only and the two views share no surface; drive a full circle"
+    )]
+    Unturned {
+        /// How far the heading turned over the drive, degrees.
+        turned_deg: f64,
+    },
     /// The drive does not determine an angle.
     #[error(
         "the drive does not determine {angle}: its σ would be {sigma_rad:.3e} rad (limit {limit_rad:.1e}); normal-matrix condition number {condition:.2e}. A straight drive sees each surface from one side of the scan plane only; drive a full circle"

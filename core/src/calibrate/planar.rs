@@ -216,8 +216,14 @@ pub(super) fn calibrate_planes(
             planes = segment(&fit, angles, lever, threshold, config, &mut rng);
         }
         gate = (config.gate_sigmas * association.relative_sigma).clamp(config.min_gate, gate);
-        converged = (report.termination.was_successful() || polished)
-            && change < config.angle_tolerance_rad;
+        // With the trajectory still to be corrected, the angles only need to be near
+        // enough for the association: the joint solve finishes them.
+        let tolerance = if config.trajectory_knot_s.is_some() {
+            config.trajectory_handover_rad
+        } else {
+            config.angle_tolerance_rad
+        };
+        converged = (report.termination.was_successful() || polished) && change < tolerance;
         iteration += 1;
     };
 
@@ -237,7 +243,6 @@ pub(super) fn calibrate_planes(
                 gate,
                 history,
                 iteration,
-                converged,
             },
         );
     }
@@ -303,7 +308,6 @@ struct Solved {
     gate: f64,
     history: Vec<IterationRecord>,
     iteration: usize,
-    converged: bool,
 }
 
 /// The angles, the trajectory correction and the planes solved jointly from the
@@ -324,7 +328,7 @@ fn refine_with_trajectory(
         gate,
         mut history,
         mut iteration,
-        converged: fixed_converged,
+        ..
     } = start;
     let prior = DriftPrior {
         scale_sigma: config.trajectory_scale_sigma,
@@ -427,7 +431,7 @@ fn refine_with_trajectory(
         history,
         rmse_before_m,
         rmse_after_m,
-        converged: converged && fixed_converged,
+        converged,
         cost: config.cost,
         observability,
         trajectory: Some(TrajectoryCorrection {

@@ -96,6 +96,9 @@ pub struct CalibrationConfig {
     pub trajectory_scale_sigma: f64,
     /// Planes: prior σ of the scale correction's random walk, 1/√s.
     pub scale_walk_per_sqrt_s: f64,
+    /// Planes: with the correction on, the fixed-trajectory loop hands over to it once no
+    /// angle moves more than this in an iteration, rad.
+    pub trajectory_handover_rad: f64,
     /// Planes: rounds of (joint solve, re-association) with the correction.
     pub trajectory_rounds: usize,
     /// Planes: most LM steps of one joint solve with the correction.
@@ -138,7 +141,8 @@ impl Default for CalibrationConfig {
             heading_walk_rad_per_sqrt_s: 0.005,
             trajectory_scale_sigma: 0.05,
             scale_walk_per_sqrt_s: 0.01,
-            trajectory_rounds: 4,
+            trajectory_handover_rad: 1e-3,
+            trajectory_rounds: 10,
             trajectory_steps: 20,
         }
     }
@@ -165,7 +169,17 @@ pub fn calibrate_mount(
         });
     }
     if config.cost == CostKind::Planes {
-        return super::planar::calibrate_planes(beams, &lever, config);
+        return super::planar::calibrate_planes(beams, &lever, config).map_err(|err| {
+            // Too little shared surface on a drive that never turned round: say that
+            // it is the drive, and that no angle is determined.
+            let turned_deg = heading_span_rad(beams).to_degrees();
+            match err {
+                CalibrationError::TooFewCorrespondences { .. } if turned_deg < 180.0 => {
+                    CalibrationError::Unturned { turned_deg }
+                }
+                other => other,
+            }
+        });
     }
 
     let mut angles = config.initial;
@@ -309,6 +323,26 @@ pub(super) fn verdict(
 }
 
 /// Every `n`-th beam so that at most `count` remain, spread evenly over the drive.
+/// How far the heading ranges over the drive (unwrapped, in time order), rad.
+fn heading_span_rad(beams: &[PosedBeam]) -> f64 {
+    let mut order: Vec<&PosedBeam> = beams.iter().collect();
+    order.sort_by_key(|b| b.stamp_ns);
+    let mut previous: Option<f64> = None;
+    let (mut heading, mut low, mut high) = (0.0_f64, 0.0_f64, 0.0_f64);
+    for beam in order {
+        let yaw = beam.world_from_base.rotation.euler_angles().2;
+        if let Some(p) = previous {
+            let step = (yaw - p + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
+            heading += step;
+            low = low.min(heading);
+            high = high.max(heading);
+        }
+        previous = Some(yaw);
+    }
+    high - low
+}
+
 pub(super) fn subsample(beams: &[PosedBeam], count: usize) -> Vec<PosedBeam> {
     let stride = beams.len().div_ceil(count.max(1)).max(1);
     beams.iter().step_by(stride).copied().collect()

@@ -1,0 +1,141 @@
+//! `simulate` → `calibrate` end to end on the `calibration` scene (one circle of
+//! r = 0.83 m), scored against the recording's truth: the injected mount relative to the
+//! floor-levelled base (the chassis rests pitched by ≈ 0.46 mrad on its wheels, which a
+//! calibration from planar poses sees as lidar pitch).
+
+// A test crate: its helpers panic on purpose, like the tests that call them.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use common::{json, run_ok, s, scantwin};
+
+/// The paper's calibrated angles (α, β, γ), rad, injected as the true mount error.
+const PAPER: &str = "-0.0058,0.0126,0.0355";
+
+/// Simulates the calibration circle and calibrates it; returns CAL.json.
+fn calibrate(dir: &std::path::Path, seed: &str, mount: &str, extra: &[&str]) -> serde_json::Value {
+    let sim = dir.join(format!("sim-{seed}"));
+    let mount_arg = format!("--mount-error={mount}");
+    let mut args = vec![
+        "simulate",
+        "--scene",
+        "calibration",
+        "--out",
+        s(&sim),
+        "--seed",
+        seed,
+        &mount_arg,
+    ];
+    args.extend_from_slice(extra);
+    run_ok(&args);
+    let report = sim.join("cal.json");
+    run_ok(&[
+        "calibrate",
+        s(&sim.join("recording.mcap")),
+        "--out",
+        s(&sim.join("cal.toml")),
+        "--report",
+        s(&report),
+    ]);
+    json(&report)
+}
+
+fn array(value: &serde_json::Value) -> [f64; 3] {
+    std::array::from_fn(|k| value[k].as_f64().unwrap())
+}
+
+/// One row of the table of runs, on stderr.
+fn print_row(label: &str, report: &serde_json::Value) {
+    let mrad = |v: [f64; 3]| v.map(|x| format!("{:+.3}", x * 1e3)).join(" ");
+    let truth = &report["truth"];
+    eprintln!(
+        "{label}: true [{}] estimated [{}] σ [{}] error [{}] mrad",
+        mrad(array(&truth["expected_rad"])),
+        mrad([
+            report["alpha_rad"].as_f64().unwrap(),
+            report["beta_rad"].as_f64().unwrap(),
+            report["gamma_rad"].as_f64().unwrap()
+        ]),
+        mrad(array(&report["sigma_rad"])),
+        mrad(array(&truth["error_rad"])),
+    );
+}
+
+/// With the default noise and 5 % slip, the paper's angles on three seeds and two more
+/// angle sets within ±3°: in every run each angle's true error is within 3 reported σ
+/// (the σ carries the trajectory correction's share). The 0.5 mrad goal is not
+/// asserted: one paper-sized circle gives σ(α) ≈ 1–2 mrad, and the closing note gives
+/// the measured errors.
+#[test]
+fn simulated_circles_calibrate_within_three_reported_sigma() {
+    let dir = tempfile::tempdir().unwrap();
+    let runs = [
+        ("1", PAPER),
+        ("2", PAPER),
+        ("3", PAPER),
+        ("4", "0.04,-0.03,-0.05"),
+        ("5", "-0.05,0.045,0.02"),
+    ];
+    for (seed, mount) in runs {
+        let report = calibrate(dir.path(), seed, mount, &["--slip", "0.05"]);
+        print_row(&format!("seed {seed} mount {mount}"), &report);
+        assert_eq!(report["converged"], true, "{report:#}");
+        let sigmas = array(&report["truth"]["error_sigmas"]);
+        for (k, z) in sigmas.iter().enumerate() {
+            assert!(
+                z.abs() <= 3.0,
+                "seed {seed} angle {k}: {z:+.2} σ\n{report:#}"
+            );
+        }
+    }
+}
+
+/// Noise off, each angle within 0.05 mrad of the truth.
+#[test]
+fn noise_free_circle_recovers_each_angle_within_0_05_mrad() {
+    let dir = tempfile::tempdir().unwrap();
+    let report = calibrate(dir.path(), "1", PAPER, &["--no-noise"]);
+    print_row("noise off", &report);
+    for (k, e) in array(&report["truth"]["error_rad"]).iter().enumerate() {
+        assert!(e.abs() < 0.05e-3, "angle {k}: {e:+.2e} rad\n{report:#}");
+    }
+}
+
+/// A straight drive sees every surface from one side only: refused, naming an angle,
+/// with nothing written.
+#[test]
+fn straight_recording_is_refused_as_unobservable() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = dir.path().join("straight");
+    run_ok(&[
+        "simulate",
+        "--scene",
+        "corridor",
+        "--out",
+        s(&sim),
+        "--duration",
+        "12",
+    ]);
+    let out_path = sim.join("cal.toml");
+    let out = scantwin()
+        .args([
+            "calibrate",
+            s(&sim.join("recording.mcap")),
+            "--out",
+            s(&out_path),
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        stderr.contains("does not determine")
+            && ["alpha", "beta", "gamma"]
+                .iter()
+                .all(|name| stderr.contains(name)),
+        "{stderr}"
+    );
+    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+    assert!(!out_path.exists());
+}
