@@ -12,12 +12,14 @@
 //!            match_truth_planes / opposite_pairs ► pair_distance ► Spread (boxplot)
 //!                                               │
 //!                                       measure_room ► Measurement (L1, L2, L3)
+//!            inlier_deviations: each plane's inliers' signed distances (Fig. 9)
 //! ```
 //!
 //! Planes follow [`crate::truth::TruthPlane`]: `normal · p = offset_m`, unit normals;
 //! fitted normals face the centroid of the cloud (into the room). Everything is
 //! deterministic for a seed: samples come from a seeded SplitMix64 of this module.
 
+mod deviation;
 mod error;
 mod inlier_count;
 mod least_squares;
@@ -34,6 +36,7 @@ mod spread;
 mod truth_match;
 mod voxel_downsample;
 
+pub use deviation::inlier_deviations;
 pub use error::PlaneError;
 pub use least_squares::{LeastSquaresPlane, fit_least_squares};
 pub use outlier_removal::{OutlierConfig, OutlierRemoval, remove_statistical_outliers};
