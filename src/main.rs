@@ -9,6 +9,7 @@ use clap::Parser;
 
 mod cli;
 mod cmd;
+mod figures;
 mod output;
 mod pipeline;
 mod progress;

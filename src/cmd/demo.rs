@@ -1,20 +1,32 @@
 //! `scantwin demo`: the paper's experiment end to end on the twin. Simulate the
 //! calibration circle with the paper's mount error and wheel slip, calibrate, simulate
 //! the lab's closed loop, map it with the nominal and the calibrated mount (odometry
-//! only and EKF), measure the room, and write `DIR/report.md`.
+//! only and EKF), measure the room, and write `DIR/report.md` with its figures
+//! (`DIR/fig*.png`, drawn by [`crate::figures`]) and, with the `viewer` feature,
+//! `DIR/demo.rrd`.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Context;
+use scantwin_core::calibrate::CalibrationReport;
+use scantwin_core::cloud_io::read_ply;
 use scantwin_core::frames::MountAngles;
+use scantwin_core::planes::{MeasureConfig, Plane, PointSet, inlier_deviations};
+use scantwin_core::recording::RecordingReader;
+use scantwin_core::sensor::Message;
+use scantwin_core::trajectory::StampedPose;
+use scantwin_core::truth::SimulationTruth;
 use scantwin_scenes::Scene;
 use scantwin_sim::SimConfig;
 
 use crate::cli::{DemoArgs, Fusion};
 use crate::cmd::map::{MapSummary, map_recording};
 use crate::cmd::{calibrate, measure, simulate};
+use crate::figures::{
+    self, DeviationPanel, DeviationSeries, DimensionPanel, LmHistory, TopView, Track,
+};
 use scantwin_core::planes::Measurement;
 
 /// The paper's calibrated angles, injected as the true mount error (rad).
@@ -32,11 +44,32 @@ const PAPER_MEASURED: [(&str, f64, f64); 3] = [
     ("L3", 2.358, 2.350),
 ];
 
+/// Most poses drawn per trajectory.
+const TRACK_POINTS: usize = 5_000;
+
 /// One map of the lab, as the demo reports it.
 struct MapRun {
     label: &'static str,
     summary: MapSummary,
     cloud: PathBuf,
+    trajectory: Vec<StampedPose>,
+}
+
+/// One measured cloud.
+struct Measured {
+    label: &'static str,
+    /// Which mount: `nominal` or `calibrated`.
+    mount: &'static str,
+    cloud: PathBuf,
+    config: MeasureConfig,
+    measurement: Measurement,
+}
+
+/// A figure of the report: its file in DIR and the sentence saying what it shows.
+struct Figure {
+    file: &'static str,
+    title: &'static str,
+    caption: String,
 }
 
 pub fn run(args: DemoArgs) -> anyhow::Result<()> {
@@ -85,7 +118,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         ),
     ] {
         let cloud = out.join(format!("lab/{file}.ply"));
-        let (summary, _) = map_recording(&lab_recording, mount, fusion, None, &cloud)?;
+        let (summary, trajectory) = map_recording(&lab_recording, mount, fusion, None, &cloud)?;
         std::fs::write(
             out.join(format!("lab/{file}.json")),
             serde_json::to_string_pretty(&summary)? + "\n",
@@ -94,36 +127,348 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
             label,
             summary,
             cloud,
+            trajectory,
         });
     }
 
     let truth_path = out.join("lab/truth.json");
     let mut measured = Vec::new();
-    for run in &maps[1..] {
+    for (run, mount) in maps[1..].iter().zip(["nominal", "calibrated"]) {
         let report = run.cloud.with_extension("measure.json");
-        let (_, measurement) = measure::measure_into(&run.cloud, Some(&truth_path), &report)?;
-        measured.push((run.label, measurement));
+        let (config, measurement) = measure::measure_into(&run.cloud, Some(&truth_path), &report)?;
+        measured.push(Measured {
+            label: run.label,
+            mount,
+            cloud: run.cloud.clone(),
+            config,
+            measurement,
+        });
     }
+
+    println!("drawing the figures …");
+    let figures = write_figures(
+        out,
+        &calibration,
+        &lab_recording,
+        &lab_summary.truth,
+        &maps,
+        &measured,
+    )?;
+    let rrd = write_rrd(out, &lab_recording, &maps[2])?;
 
     let report = report_markdown(
         &calibration,
         &lab_summary.truth,
         &maps,
         &measured,
+        &figures,
+        rrd.as_deref(),
         started.elapsed().as_secs_f64(),
     );
     let report_path = out.join("report.md");
     std::fs::write(&report_path, &report)
         .with_context(|| format!("{}: cannot write", report_path.display()))?;
     print_summary(&calibration, &maps, out, &report_path);
+    println!(
+        "figures: {}",
+        figures
+            .iter()
+            .map(|f| f.file)
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     Ok(())
 }
 
-fn report_markdown(
-    calibration: &scantwin_core::calibrate::CalibrationReport,
-    lab_truth: &scantwin_core::truth::SimulationTruth,
+/// `DIR/demo.rrd` (the calibrated EKF map: cloud by height, the three trajectories,
+/// the scans over time) when built with the `viewer` feature; `None` without it.
+fn write_rrd(out: &Path, recording: &Path, map: &MapRun) -> anyhow::Result<Option<PathBuf>> {
+    let path = out.join("demo.rrd");
+    if cfg!(feature = "viewer") {
+        crate::viewer::write_map_rrd(&path, recording, &map.cloud, &map.trajectory)?;
+        Ok(Some(path))
+    } else {
+        println!(
+            "skipped {}: this scantwin was built without the `viewer` feature",
+            path.display()
+        );
+        Ok(None)
+    }
+}
+
+/// Draws Figs. 8, 9, 11 and 12 into `out` from the demo's results; a figure without
+/// data (no plane or dimension measured) is skipped with a message.
+fn write_figures(
+    out: &Path,
+    calibration: &CalibrationReport,
+    lab_recording: &Path,
+    lab_truth: &SimulationTruth,
     maps: &[MapRun],
-    measured: &[(&str, Measurement)],
+    measured: &[Measured],
+) -> anyhow::Result<Vec<Figure>> {
+    let mut written = vec![lm_figure(out, calibration)?];
+    // Each measured cloud once: its deviations for Fig. 9, the last one's points for
+    // Fig. 11.
+    let mut clouds = Vec::new();
+    let mut deviations = Vec::new();
+    for m in measured {
+        let cloud = read_ply(&m.cloud).with_context(|| format!("{}", m.cloud.display()))?;
+        let set = PointSet::from_cloud(&cloud)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", m.cloud.display()))?;
+        let planes: Vec<Plane> = m
+            .measurement
+            .planes
+            .iter()
+            .map(|p| Plane {
+                normal: p.normal,
+                offset_m: p.offset_m,
+            })
+            .collect();
+        let threshold_m = m.config.extraction.ransac.threshold_m;
+        deviations.push((
+            inlier_deviations(&set, &planes, threshold_m)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", m.cloud.display()))?,
+            threshold_m,
+        ));
+        clouds.push(cloud);
+    }
+    written.extend(deviation_figure(out, measured, &deviations)?);
+    let points: Vec<[f32; 3]> = clouds
+        .last()
+        .map(|cloud| cloud.points.iter().map(|p| p.position_m).collect())
+        .unwrap_or_default();
+    drop(clouds);
+    written.push(top_view_figure(
+        out,
+        lab_recording,
+        lab_truth,
+        maps,
+        points,
+    )?);
+    written.extend(dimension_figure(out, lab_truth, measured)?);
+    Ok(written)
+}
+
+/// Fig. 8 from the calibration's history.
+fn lm_figure(out: &Path, calibration: &CalibrationReport) -> anyhow::Result<Figure> {
+    let history = LmHistory {
+        rmse_m: calibration.history.iter().map(|r| r.rmse_m).collect(),
+        angles_rad: calibration.history.iter().map(|r| r.angles_rad).collect(),
+        truth_rad: Some(PAPER_MOUNT.to_array()),
+    };
+    figures::lm_history(&out.join("fig8_lm.png"), &history)?;
+    Ok(Figure {
+        file: "fig8_lm.png",
+        title: "LM iterations (the paper's Fig. 8)",
+        caption: format!(
+            "The calibration's {} outer iterations (association, then LM): the RMS \
+             residual between the circle's two passes (top) and the angles α, β, γ \
+             (bottom) from the nominal mount (0) on, against the injected angles \
+             (dashed).",
+            calibration.iterations
+        ),
+    })
+}
+
+/// Fig. 9: the ceiling and the wall with the most inliers in the calibrated cloud,
+/// each measured cloud's deviations (`deviations[k]`: per plane of `measured[k]`, and
+/// the inlier threshold).
+fn deviation_figure(
+    out: &Path,
+    measured: &[Measured],
+    deviations: &[(Vec<Vec<f64>>, f64)],
+) -> anyhow::Result<Option<Figure>> {
+    let wall = measured.last().and_then(|m| {
+        m.measurement
+            .planes
+            .iter()
+            .filter(|p| p.name.starts_with("wall_"))
+            .max_by_key(|p| p.inliers)
+            .map(|p| p.name.clone())
+    });
+    let range_m = deviations.first().map_or(0.05, |d| d.1);
+    let mut panels = Vec::new();
+    for surface in std::iter::once("ceiling".to_owned()).chain(wall) {
+        let series: Vec<DeviationSeries> = measured
+            .iter()
+            .zip(deviations)
+            .filter_map(|(m, (per_plane, _))| {
+                let k = m
+                    .measurement
+                    .planes
+                    .iter()
+                    .position(|p| p.name == surface)?;
+                Some(DeviationSeries {
+                    label: format!("{} mount", m.mount),
+                    deviations_m: per_plane[k].clone(),
+                })
+            })
+            .collect();
+        if !series.is_empty() {
+            panels.push(DeviationPanel {
+                surface,
+                range_m,
+                series,
+            });
+        }
+    }
+    if panels.is_empty() {
+        println!("skipped fig9_deviation.png: neither the ceiling nor a wall was measured");
+        return Ok(None);
+    }
+    figures::deviation_histograms(&out.join("fig9_deviation.png"), &panels)?;
+    let surfaces: Vec<&str> = panels.iter().map(|p| p.surface.as_str()).collect();
+    Ok(Some(Figure {
+        file: "fig9_deviation.png",
+        title: "Point deviations (the paper's Fig. 9)",
+        caption: format!(
+            "Histograms of the signed distances of the EKF lab clouds' points to the fitted \
+             {} planes (the points within the measurement's {:.0} mm RANSAC band; the wall \
+             is the one with the most inliers), nominal against calibrated mount.",
+            surfaces.join(" and "),
+            range_m * 1e3
+        ),
+    }))
+}
+
+/// Fig. 11: `points` (the calibrated EKF cloud) between floor and ceiling, with the
+/// truth, odometry and EKF trajectories.
+fn top_view_figure(
+    out: &Path,
+    lab_recording: &Path,
+    lab_truth: &SimulationTruth,
+    maps: &[MapRun],
+    points: Vec<[f32; 3]>,
+) -> anyhow::Result<Figure> {
+    let height = |name: &str| {
+        lab_truth
+            .planes
+            .iter()
+            .find(|p| p.name == name && p.normal[2].abs() > 0.9)
+            .map(|p| p.offset_m / p.normal[2])
+    };
+    let heights_m = match (height("floor"), height("ceiling")) {
+        (Some(floor), Some(ceiling)) if ceiling > floor + 0.2 => (floor + 0.05, ceiling - 0.05),
+        _ => {
+            let z = points.iter().map(|p| f64::from(p[2]));
+            let lo = z.clone().fold(f64::INFINITY, f64::min);
+            let hi = z.fold(f64::NEG_INFINITY, f64::max);
+            (lo, hi.max(lo + 0.1))
+        }
+    };
+    let planar =
+        |poses: &[StampedPose]| thin(poses.iter().map(|p| [p.pose.x_m, p.pose.y_m]).collect());
+    let tracks = vec![
+        Track {
+            label: "truth".to_owned(),
+            points_m: thin(truth_track(lab_recording)?),
+        },
+        Track {
+            label: "odometry".to_owned(),
+            points_m: planar(&maps[0].trajectory),
+        },
+        Track {
+            label: "EKF (odometry + IMU)".to_owned(),
+            points_m: planar(&maps[1].trajectory),
+        },
+    ];
+    figures::top_view(
+        &out.join("fig11_topview.png"),
+        &TopView {
+            points_m: points,
+            heights_m,
+            tracks,
+        },
+    )?;
+    Ok(Figure {
+        file: "fig11_topview.png",
+        title: "Top view of the lab (the paper's Fig. 11)",
+        caption: format!(
+            "The calibrated EKF cloud seen from above, coloured by height between {:.2} and \
+             {:.2} m (floor and ceiling left out), with the true, odometry-only and EKF \
+             trajectories of the closed loop.",
+            heights_m.0, heights_m.1
+        ),
+    })
+}
+
+/// Fig. 12: the L1, L2, L3 spreads of each measured cloud against the truth.
+fn dimension_figure(
+    out: &Path,
+    lab_truth: &SimulationTruth,
+    measured: &[Measured],
+) -> anyhow::Result<Option<Figure>> {
+    let mut panels = Vec::new();
+    for (name, _, _) in PAPER_MEASURED {
+        let boxes: Vec<(String, _)> = measured
+            .iter()
+            .filter_map(|m| {
+                let d = m.measurement.dimensions.iter().find(|d| d.name == name)?;
+                Some((m.mount.to_owned(), d.spread))
+            })
+            .collect();
+        if !boxes.is_empty() {
+            panels.push(DimensionPanel {
+                name: name.to_owned(),
+                truth_m: lab_truth
+                    .dimensions
+                    .iter()
+                    .find(|d| d.name == name)
+                    .map(|d| d.distance_m),
+                boxes,
+            });
+        }
+    }
+    if panels.is_empty() {
+        println!("skipped fig12_dimensions.png: no dimension was measured");
+        return Ok(None);
+    }
+    figures::dimension_boxplots(&out.join("fig12_dimensions.png"), &panels)?;
+    Ok(Some(Figure {
+        file: "fig12_dimensions.png",
+        title: "Room dimensions (the paper's Fig. 12)",
+        caption: "Boxplots of the distances between opposite planes (each plane's inliers to \
+                  the other plane, both ways, pooled) for L1, L2, L3 from the nominal and the \
+                  calibrated EKF clouds, with the truth dashed."
+            .to_owned(),
+    }))
+}
+
+/// The true (x, y) of the base through `recording`'s `/truth/pose`.
+fn truth_track(recording: &Path) -> anyhow::Result<Vec<[f64; 2]>> {
+    let mut track = Vec::new();
+    for message in RecordingReader::open(recording)? {
+        if let Message::TruthPose(t) = message? {
+            let p = t.world_from_base.translation.vector;
+            track.push([p.x, p.y]);
+        }
+    }
+    Ok(track)
+}
+
+/// At most [`TRACK_POINTS`] evenly spaced points, the last one kept.
+fn thin(points: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
+    let stride = points.len().div_ceil(TRACK_POINTS).max(1);
+    if stride == 1 {
+        return points;
+    }
+    let last = points.last().copied();
+    let mut thinned: Vec<[f64; 2]> = points.into_iter().step_by(stride).collect();
+    if let Some(last) = last
+        && thinned.last() != Some(&last)
+    {
+        thinned.push(last);
+    }
+    thinned
+}
+
+fn report_markdown(
+    calibration: &CalibrationReport,
+    lab_truth: &SimulationTruth,
+    maps: &[MapRun],
+    measured: &[Measured],
+    figures: &[Figure],
+    rrd: Option<&Path>,
     wall_s: f64,
 ) -> String {
     let mut md = String::new();
@@ -202,8 +547,8 @@ fn report_markdown(
     );
     let _ = writeln!(md, "## Room dimensions (the paper's Table 3)\n");
     let mut header = "| dimension | truth (m) |".to_owned();
-    for (label, _) in measured {
-        let _ = write!(header, " {label} (m) | error (mm) |");
+    for m in measured {
+        let _ = write!(header, " {} (m) | error (mm) |", m.label);
     }
     let _ = writeln!(md, "{header} paper measured (m) | paper actual (m) |");
     let _ = writeln!(md, "|{}", " --- |".repeat(4 + 2 * measured.len()));
@@ -214,8 +559,9 @@ fn report_markdown(
             .find(|d| d.name == name)
             .map(|d| d.distance_m);
         let mut row = format!("| {name} | {} |", fmt(truth));
-        for (_, measurement) in measured {
-            let value = measurement
+        for m in measured {
+            let value = m
+                .measurement
                 .dimensions
                 .iter()
                 .find(|d| d.name == name)
@@ -232,6 +578,29 @@ fn report_markdown(
         }
         let _ = writeln!(md, "{row} {paper_measured:.3} | {paper_actual:.3} |");
     }
+    if !figures.is_empty() {
+        let _ = writeln!(md, "\n## Figures\n");
+    }
+    for figure in figures {
+        let _ = writeln!(
+            md,
+            "### {}\n\n![{}]({})\n\n{}\n",
+            figure.title, figure.title, figure.file, figure.caption
+        );
+    }
+    let _ = writeln!(
+        md,
+        "{}",
+        match rrd {
+            Some(path) => format!(
+                "The calibrated EKF map for the rerun viewer: `{}` (`rerun {}`).",
+                file_name(path),
+                file_name(path)
+            ),
+            None =>
+                "No `demo.rrd`: this scantwin was built without the `viewer` feature.".to_owned(),
+        }
+    );
     md
 }
 
@@ -245,12 +614,7 @@ fn file_name(path: &Path) -> String {
         .unwrap_or_default()
 }
 
-fn print_summary(
-    calibration: &scantwin_core::calibrate::CalibrationReport,
-    maps: &[MapRun],
-    out: &Path,
-    report: &Path,
-) {
+fn print_summary(calibration: &CalibrationReport, maps: &[MapRun], out: &Path, report: &Path) {
     let errors_mrad: Vec<String> = calibration
         .angles()
         .to_array()
