@@ -90,6 +90,9 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     println!("2/4 calibrating the mount …");
     let circle_recording = out.join("calibration/recording.mcap");
     let (calibration, _) = calibrate::calibrate_recording(&circle_recording)?;
+    let truth_mount = calibrate::compare_with_truth(&circle_recording, &calibration)?
+        .map(|t| t.expected_rad)
+        .unwrap_or(PAPER_MOUNT.to_array());
     std::fs::write(
         out.join("calibration/calibration.json"),
         serde_json::to_string_pretty(&calibration)? + "\n",
@@ -149,6 +152,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     let figures = write_figures(
         out,
         &calibration,
+        truth_mount,
         &lab_recording,
         &lab_summary.truth,
         &maps,
@@ -158,6 +162,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
 
     let report = report_markdown(
         &calibration,
+        truth_mount,
         &lab_summary.truth,
         &maps,
         &measured,
@@ -168,7 +173,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     let report_path = out.join("report.md");
     std::fs::write(&report_path, &report)
         .with_context(|| format!("{}: cannot write", report_path.display()))?;
-    print_summary(&calibration, &maps, out, &report_path);
+    print_summary(&calibration, truth_mount, &maps, out, &report_path);
     println!(
         "figures: {}",
         figures
@@ -201,12 +206,13 @@ fn write_rrd(out: &Path, recording: &Path, map: &MapRun) -> anyhow::Result<Optio
 fn write_figures(
     out: &Path,
     calibration: &CalibrationReport,
+    truth_mount: [f64; 3],
     lab_recording: &Path,
     lab_truth: &SimulationTruth,
     maps: &[MapRun],
     measured: &[Measured],
 ) -> anyhow::Result<Vec<Figure>> {
-    let mut written = vec![lm_figure(out, calibration)?];
+    let mut written = vec![lm_figure(out, calibration, truth_mount)?];
     // Each measured cloud once: its deviations for Fig. 9, the last one's points for
     // Fig. 11.
     let mut clouds = Vec::new();
@@ -250,11 +256,15 @@ fn write_figures(
 }
 
 /// Fig. 8 from the calibration's history.
-fn lm_figure(out: &Path, calibration: &CalibrationReport) -> anyhow::Result<Figure> {
+fn lm_figure(
+    out: &Path,
+    calibration: &CalibrationReport,
+    truth_mount: [f64; 3],
+) -> anyhow::Result<Figure> {
     let history = LmHistory {
         rmse_m: calibration.history.iter().map(|r| r.rmse_m).collect(),
         angles_rad: calibration.history.iter().map(|r| r.angles_rad).collect(),
-        truth_rad: Some(PAPER_MOUNT.to_array()),
+        truth_rad: Some(truth_mount),
     };
     figures::lm_history(&out.join("fig8_lm.png"), &history)?;
     Ok(Figure {
@@ -464,6 +474,7 @@ fn thin(points: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
 
 fn report_markdown(
     calibration: &CalibrationReport,
+    truth_mount: [f64; 3],
     lab_truth: &SimulationTruth,
     maps: &[MapRun],
     measured: &[Measured],
@@ -481,24 +492,51 @@ fn report_markdown(
     );
     let _ = writeln!(
         md,
-        "## Mount calibration (calibration scene, one circle of r = 0.83 m)\n"
+        "## Mount calibration (calibration scene, one circle of r = 0.83 m)\n\n\
+         The chassis rests pitched on its wheels, so what a calibration from planar poses \
+         can recover is the mount relative to the floor-levelled base: the injected angles \
+         composed with the chassis' resting roll and pitch (column *true*). The angles are \
+         solved together with a correction of the EKF trajectory (heading and distance \
+         scale), and σ includes what that correction costs.\n"
     );
     let _ = writeln!(
         md,
-        "| angle | injected (rad) | estimated (rad) | σ (rad) | error (mrad) |"
+        "| angle | injected (rad) | true (rad) | estimated (rad) | σ (rad) | error (mrad) | error / σ |"
     );
-    let _ = writeln!(md, "| --- | --- | --- | --- | --- |");
+    let _ = writeln!(md, "| --- | --- | --- | --- | --- | --- | --- |");
     let estimated = calibration.angles().to_array();
+    let mut worst_mrad = 0.0_f64;
     for (k, name) in ["α (yaw)", "β (pitch)", "γ (roll)"].iter().enumerate() {
-        let injected = PAPER_MOUNT.to_array()[k];
+        let error = estimated[k] - truth_mount[k];
+        worst_mrad = worst_mrad.max(error.abs() * 1e3);
         let _ = writeln!(
             md,
-            "| {name} | {injected:+.4} | {:+.5} | {:.1e} | {:+.3} |",
+            "| {name} | {:+.4} | {:+.5} | {:+.5} | {:.1e} | {:+.3} | {:+.1} |",
+            PAPER_MOUNT.to_array()[k],
+            truth_mount[k],
             estimated[k],
             calibration.sigma_rad[k],
-            (estimated[k] - injected) * 1e3
+            error * 1e3,
+            error / calibration.sigma_rad[k]
         );
     }
+    let _ = writeln!(
+        md,
+        "\nGoal: each angle within 0.5 mrad. {}",
+        if worst_mrad <= 0.5 {
+            format!("Met (largest error {worst_mrad:.2} mrad).")
+        } else {
+            format!(
+                "Missed by {:.2} mrad (largest error {worst_mrad:.2} mrad): one circle of \
+                 r = 0.83 m determines yaw only to σ ≈ 1–2 mrad once the trajectory's heading \
+                 is left free, and the error is within {:.1} σ.",
+                worst_mrad - 0.5,
+                (0..3)
+                    .map(|k| ((estimated[k] - truth_mount[k]) / calibration.sigma_rad[k]).abs())
+                    .fold(0.0, f64::max)
+            )
+        }
+    );
     let _ = writeln!(
         md,
         "\nRMSE between the two views: {:.4} m before, {:.4} m after ({} iterations, {}).\n",
@@ -614,16 +652,22 @@ fn file_name(path: &Path) -> String {
         .unwrap_or_default()
 }
 
-fn print_summary(calibration: &CalibrationReport, maps: &[MapRun], out: &Path, report: &Path) {
+fn print_summary(
+    calibration: &CalibrationReport,
+    truth_mount: [f64; 3],
+    maps: &[MapRun],
+    out: &Path,
+    report: &Path,
+) {
     let errors_mrad: Vec<String> = calibration
         .angles()
         .to_array()
         .iter()
-        .zip(PAPER_MOUNT.to_array())
+        .zip(truth_mount)
         .map(|(e, t)| format!("{:+.2}", (e - t) * 1e3))
         .collect();
     println!(
-        "calibration error (mrad): α {}, β {}, γ {}",
+        "calibration error against the truth (mrad): α {}, β {}, γ {}",
         errors_mrad[0], errors_mrad[1], errors_mrad[2]
     );
     for run in maps {
