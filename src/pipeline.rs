@@ -102,7 +102,8 @@ impl RunSettings {
 /// produce the number (then [`RunMetrics::notes`] says why).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunMetrics {
-    /// Calibrated minus injected (α, β, γ), rad: scenes whose plan has a `circle`.
+    /// Calibrated minus true (α, β, γ), rad, the truth being the injected mount relative
+    /// to the floor-levelled base (`calibrate`'s `truth`): scenes whose plan has a `circle`.
     pub angle_error_rad: Option<[f64; 3]>,
     /// Measured minus true distance of each truth dimension (`L1`, …), m, in the
     /// truth's order.
@@ -147,12 +148,19 @@ pub fn run(scene: &Scene, settings: &RunSettings, dir: &Path) -> anyhow::Result<
     if drives_circle(scene) {
         match calibrate::calibrate_recording(&recording) {
             Ok((report, _)) => {
-                let truth = settings.mount_error;
-                angle_error_rad = Some([
-                    report.alpha_rad - truth.alpha_rad,
-                    report.beta_rad - truth.beta_rad,
-                    report.gamma_rad - truth.gamma_rad,
-                ]);
+                // Against the mount relative to the floor-levelled base (the chassis'
+                // resting attitude included), as `calibrate` scores it.
+                angle_error_rad = Some(match calibrate::compare_with_truth(&recording, &report)? {
+                    Some(truth) => truth.error_rad,
+                    None => {
+                        let truth = settings.mount_error;
+                        [
+                            report.alpha_rad - truth.alpha_rad,
+                            report.beta_rad - truth.beta_rad,
+                            report.gamma_rad - truth.gamma_rad,
+                        ]
+                    }
+                });
                 calibrated = Some(MountAngles {
                     alpha_rad: report.alpha_rad,
                     beta_rad: report.beta_rad,

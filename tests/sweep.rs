@@ -106,10 +106,12 @@ fn single_run(
             s(&cal_json),
         ]);
         let cal = json(&cal_json);
-        for name in ["alpha", "beta", "gamma"] {
-            let injected: f64 = row[name].parse().unwrap();
+        // `calibrate` scores against the injected mount relative to the floor-levelled
+        // base (its `truth.expected_rad`), and so does the sweep.
+        for (k, name) in ["alpha", "beta", "gamma"].iter().enumerate() {
+            let truth = cal["truth"]["expected_rad"][k].as_f64().unwrap();
             let estimated = cal[format!("{name}_rad")].as_f64().unwrap();
-            metrics.insert(format!("{name}_err_rad"), Some(estimated - injected));
+            metrics.insert(format!("{name}_err_rad"), Some(estimated - truth));
         }
         map_args.extend(["--calibration", s(&cal_toml)]);
     } else {
