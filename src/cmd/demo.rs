@@ -147,6 +147,22 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
             measurement,
         });
     }
+    // The same map with the exact mount: what the dimensions would be with a perfect
+    // calibration, which separates the calibration's share of their error from the
+    // trajectory's.
+    let exact_cloud = out.join("lab/exact_mount_ekf.ply");
+    map_recording(
+        &lab_recording,
+        Some(MountAngles::from_array(truth_mount)),
+        Fusion::Ekf,
+        None,
+        &exact_cloud,
+    )?;
+    let (_, exact_measurement) = measure::measure_into(
+        &exact_cloud,
+        Some(&truth_path),
+        &exact_cloud.with_extension("measure.json"),
+    )?;
 
     println!("drawing the figures …");
     let figures = write_figures(
@@ -166,6 +182,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         &lab_summary.truth,
         &maps,
         &measured,
+        &exact_measurement,
         &figures,
         rrd.as_deref(),
         started.elapsed().as_secs_f64(),
@@ -478,6 +495,7 @@ fn report_markdown(
     lab_truth: &SimulationTruth,
     maps: &[MapRun],
     measured: &[Measured],
+    exact: &Measurement,
     figures: &[Figure],
     rrd: Option<&Path>,
     wall_s: f64,
@@ -615,6 +633,49 @@ fn report_markdown(
             );
         }
         let _ = writeln!(md, "{row} {paper_measured:.3} | {paper_actual:.3} |");
+    }
+    if let Some(calibrated) = measured.iter().find(|m| m.mount == "calibrated") {
+        let worst_mm = PAPER_MEASURED
+            .iter()
+            .filter_map(|(name, _, _)| {
+                let truth = lab_truth.dimensions.iter().find(|d| d.name == *name)?;
+                let value = calibrated
+                    .measurement
+                    .dimensions
+                    .iter()
+                    .find(|d| d.name == *name)?;
+                Some(((value.distance_m - truth.distance_m) * 1e3).abs())
+            })
+            .fold(0.0_f64, f64::max);
+        let _ = writeln!(
+            md,
+            "\nGoal: L1, L2, L3 each within 5 mm with the calibrated mount. {}",
+            if worst_mm <= 5.0 {
+                format!("Met (largest error {worst_mm:.1} mm).")
+            } else {
+                format!(
+                    "Missed by {:.1} mm (largest error {worst_mm:.1} mm). Not for the \
+                     calibration: mapped with the exact mount, the same recording measures \
+                     {} (`exact_mount_ekf.ply`). What limits it is the EKF trajectory, whose \
+                     errors along the room (distance scale and heading, the trajectory RMS \
+                     above) move the walls; correcting that drift by registering the \
+                     revisited walls is the next step.",
+                    worst_mm - 5.0,
+                    PAPER_MEASURED
+                        .iter()
+                        .filter_map(|(name, _, _)| {
+                            let truth = lab_truth.dimensions.iter().find(|d| d.name == *name)?;
+                            let value = exact.dimensions.iter().find(|d| d.name == *name)?;
+                            Some(format!(
+                                "{name} {:+.1} mm",
+                                (value.distance_m - truth.distance_m) * 1e3
+                            ))
+                        })
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )
+            }
+        );
     }
     if !figures.is_empty() {
         let _ = writeln!(md, "\n## Figures\n");
