@@ -110,8 +110,11 @@ pub struct MapArgs {
     /// Trajectory estimator.
     #[arg(long, value_enum, default_value_t = Fusion::Ekf)]
     pub fusion: Fusion,
-    /// The cloud: `.ply` (default), `.las` or `.laz`.
-    #[arg(long)]
+    /// The cloud; its extension (any case) selects the format: `.ply` (binary PLY, float
+    /// x y z, double time, uint scan), `.las` (ASPRS LAS 1.2, point format 1: 0.1 mm
+    /// scale, GPS time = beam time in s, point source id = scan index mod 65536) or `.laz`
+    /// (the same, LASzip-compressed). Any other extension is a usage error.
+    #[arg(long, value_parser = parse_cloud_path)]
     pub out: PathBuf,
     /// Where to write the map report (JSON).
     #[arg(long)]
@@ -278,6 +281,13 @@ pub enum BenchTarget {
 }
 
 /// Parses `A,B,C` into three finite floats.
+/// `--out` of `map`: a path whose extension names a cloud format.
+fn parse_cloud_path(text: &str) -> Result<PathBuf, String> {
+    let path = PathBuf::from(text);
+    crate::cloud_out::CloudFormat::from_path(&path)?;
+    Ok(path)
+}
+
 fn parse_angles(text: &str) -> Result<[f64; 3], String> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
     let [a, b, c] = parts.as_slice() else {

@@ -8,6 +8,7 @@ use std::process::ExitCode;
 use clap::Parser;
 
 mod cli;
+mod cloud_out;
 mod cmd;
 mod figures;
 mod output;

@@ -24,7 +24,6 @@ mod enabled {
     use std::path::Path;
 
     use anyhow::Context;
-    use scantwin_core::cloud_io::PlyReader;
     use scantwin_core::ekf::{Ekf, EkfConfig, FusionMode};
     use scantwin_core::recording::RecordingReader;
     use scantwin_core::sensor::Message;
@@ -103,7 +102,7 @@ mod enabled {
             }
         }
 
-        let points: Vec<_> = PlyReader::open(cloud)?.collect::<Result<_, _>>()?;
+        let points = crate::cloud_out::read_cloud(cloud)?;
         let stride = points.len().div_ceil(MAX_MAP_POINTS).max(1);
         let (z_min, z_max) = points
             .iter()

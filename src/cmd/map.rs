@@ -8,7 +8,6 @@ use std::path::Path;
 use anyhow::{Context, bail};
 use indicatif::ProgressBar;
 use scantwin_core::assemble::{CloudPoint, MapReport, Mapper, MapperConfig, VoxelGrid};
-use scantwin_core::cloud_io::PlyWriter;
 use scantwin_core::density::mean_nearest_neighbour_distance;
 use scantwin_core::ekf::FusionMode;
 use scantwin_core::frames::{MountAngles, PlanarPose};
@@ -18,6 +17,8 @@ use scantwin_core::trajectory::StampedPose;
 use serde::{Deserialize, Serialize};
 
 use crate::cli::{Fusion, MapArgs};
+use crate::cloud_out::{CloudFormat, CloudWriter};
+use crate::cmd::UsageError;
 use crate::output::Staged;
 use crate::progress;
 
@@ -104,10 +105,9 @@ pub fn run(args: MapArgs) -> anyhow::Result<()> {
         .as_deref()
         .map(CalibrationFile::load)
         .transpose()?;
-    let out_extension = args.out.extension().and_then(|e| e.to_str()).unwrap_or("");
-    if !out_extension.eq_ignore_ascii_case("ply") {
-        bail!("--out {}: expected a .ply file", args.out.display());
-    }
+    // clap checked the extension already (cli::parse_cloud_path); map_recording checks
+    // again for its other callers.
+    CloudFormat::from_path(&args.out).map_err(|e| UsageError(format!("--out {e}")))?;
     if let Some(voxel) = args.voxel
         && !(voxel.is_finite() && voxel > 0.0)
     {
@@ -164,8 +164,9 @@ fn print_summary(summary: &MapSummary) {
     }
 }
 
-/// Maps `recording` into the PLY at `out` (written under a temporary name, renamed when
-/// complete) and returns the report and the estimated trajectory.
+/// Maps `recording` into the cloud at `out`, in the format its extension names (`.ply`,
+/// `.las`, `.laz`; written under a temporary name, renamed when complete), and returns the
+/// report and the estimated trajectory.
 pub fn map_recording(
     recording: &Path,
     mount_angles: Option<MountAngles>,
@@ -173,6 +174,7 @@ pub fn map_recording(
     voxel_m: Option<f64>,
     out: &Path,
 ) -> anyhow::Result<(MapSummary, Vec<StampedPose>)> {
+    let format = CloudFormat::from_path(out).map_err(|e| UsageError(format!("--out {e}")))?;
     let reader = RecordingReader::open(recording)?;
     let robot = reader.robot_description().with_context(|| {
         format!(
@@ -207,7 +209,7 @@ pub fn map_recording(
     let mut reader = RecordingReader::new(BufReader::with_capacity(1 << 16, counting), recording)?;
 
     let staged = Staged::new(out.to_owned());
-    let mut ply = PlyWriter::create(staged.staging())?;
+    let mut cloud = CloudWriter::create(format, staged.staging())?;
     let mut voxels = voxel_m.map(VoxelGrid::new);
     let mut positions: Vec<[f64; 3]> = Vec::new();
     let mut write_error: Option<anyhow::Error> = None;
@@ -217,7 +219,7 @@ pub fn map_recording(
         if let Some(grid) = voxels.as_mut() {
             grid.add(&point);
         } else {
-            emit(&mut ply, &mut positions, &point, &mut write_error);
+            emit(&mut cloud, &mut positions, &point, &mut write_error);
         }
     };
     for message in &mut reader {
@@ -233,7 +235,7 @@ pub fn map_recording(
     bar.finish_and_clear();
     if let Some(grid) = voxels.take() {
         for point in grid.points() {
-            emit(&mut ply, &mut positions, &point, &mut write_error);
+            emit(&mut cloud, &mut positions, &point, &mut write_error);
         }
     }
     if let Some(err) = write_error {
@@ -261,7 +263,7 @@ pub fn map_recording(
             Topic::Imu.name()
         ));
     }
-    if ply.is_empty() {
+    if cloud.is_empty() {
         bail!(
             "{}: no point could be placed ({} scans, {} poses): does the recording have {}?",
             recording.display(),
@@ -270,7 +272,7 @@ pub fn map_recording(
             Topic::JointStates.name()
         );
     }
-    let points = ply.finish()?;
+    let points = cloud.finish()?;
     staged.commit()?;
 
     let stride = positions.len().div_ceil(DENSITY_MAX_POINTS).max(1);
@@ -295,7 +297,7 @@ pub fn map_recording(
 }
 
 fn emit(
-    ply: &mut PlyWriter,
+    cloud: &mut CloudWriter,
     positions: &mut Vec<[f64; 3]>,
     point: &CloudPoint,
     error: &mut Option<anyhow::Error>,
@@ -303,11 +305,10 @@ fn emit(
     if error.is_some() {
         return;
     }
-    let [x, y, z] = point.position_m;
     let time_s = point.stamp_ns as f64 * 1e-9;
     let scan = u32::try_from(point.scan_index).unwrap_or(u32::MAX);
-    if let Err(err) = ply.push(x as f32, y as f32, z as f32, time_s, scan) {
-        *error = Some(err.into());
+    if let Err(err) = cloud.push(point.position_m, time_s, scan) {
+        *error = Some(err);
         return;
     }
     positions.push(point.position_m);
