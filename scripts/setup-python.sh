@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Creates .venv at the repository root with the pinned Python readers of
-# scripts/interop/requirements.txt (mcap, mcap-ros2-support, plyfile, numpy), which the
+# scripts/interop/requirements.txt (mcap, mcap-ros2-support, plyfile, laspy + lazrs, numpy), which the
 # interop tests (tests/interop_*.rs) run. Idempotent and quiet: does nothing when every
 # pin is already installed. PYTHON selects the interpreter that creates the venv.
 set -euo pipefail
