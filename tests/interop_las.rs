@@ -93,6 +93,45 @@ fn laspy_reads_the_same_points_as_the_ply_from_one_recording() {
 }
 
 #[test]
+fn voxel_output_goes_through_the_same_writer() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = dir.path().join("sim");
+    run_ok(&[
+        "simulate",
+        "--scene",
+        "example",
+        "--duration",
+        "2",
+        "--out",
+        s(&sim),
+    ]);
+    let recording = sim.join("recording.mcap");
+    let ply = dir.path().join("voxel.ply");
+    let las = dir.path().join("voxel.las");
+    for out in [&ply, &las] {
+        run_ok(&["map", s(&recording), "--voxel", "0.05", "--out", s(out)]);
+    }
+    let reference = read_ply(&ply).unwrap().points;
+    let decoded = run_reader("read_las.py", &las);
+    assert_eq!(decoded["point_count"], reference.len());
+    let rows = decoded["points"].as_array().unwrap();
+    assert_eq!(rows.len(), reference.len());
+    for (i, (row, want)) in rows.iter().zip(&reference).enumerate() {
+        for axis in 0..3 {
+            let (got, want) = (float(&row[axis]), f64::from(want.position_m[axis]));
+            assert!(
+                (got - want).abs() <= 1e-4,
+                "voxel point {i} axis {axis}: {got} vs {want}"
+            );
+        }
+        assert!(
+            (float(&row[3]) - want.time_s).abs() <= 1e-6,
+            "voxel point {i} time"
+        );
+    }
+}
+
+#[test]
 fn an_unknown_cloud_extension_is_a_usage_error_that_writes_nothing() {
     let dir = tempfile::tempdir().unwrap();
     for name in ["cloud.xyz", "cloud"] {
