@@ -100,6 +100,22 @@ fn noise_free_circle_recovers_each_angle_within_0_05_mrad() {
     for (k, e) in array(&report["truth"]["error_rad"]).iter().enumerate() {
         assert!(e.abs() < 0.05e-3, "angle {k}: {e:+.2e} rad\n{report:#}");
     }
+    // Before / after: the ceiling fitted from the circle's cloud is tilted by the
+    // mount's pitch and roll (|(β, γ)| ≈ 38 mrad) with the nominal mount, and level
+    // within the calibration's error after.
+    let ceiling = |mount: &str| {
+        report["surfaces"][mount]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|f| f["name"] == "ceiling")
+            .unwrap_or_else(|| panic!("no ceiling with the {mount} mount: {report:#}"))
+            ["normal_deviation_rad"]
+            .as_f64()
+            .unwrap()
+    };
+    let (before, after) = (ceiling("nominal"), ceiling("calibrated"));
+    assert!(before > 0.03 && after < 0.1e-3, "{before} → {after}");
 }
 
 /// A straight drive sees every surface from one side only: refused, naming an angle,

@@ -6,6 +6,9 @@ use anyhow::Context;
 use scantwin_core::calibrate::{CalibrationConfig, CalibrationReport, PosedBeam, calibrate_mount};
 use scantwin_core::ekf::{Ekf, EkfConfig};
 use scantwin_core::frames::beam_point_in_lidar;
+use scantwin_core::planes::{
+    ExtractionConfig, Plane, PointSet, RansacConfig, extract_planes, match_truth_planes,
+};
 use scantwin_core::recording::RecordingReader;
 use scantwin_core::sensor::Message;
 use scantwin_core::trajectory::Trajectory;
@@ -16,7 +19,9 @@ use crate::cmd::map::{CalibrationFile, first_true_pose};
 use crate::output::Staged;
 
 pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
-    let (report, lever_arm_m) = calibrate_recording(&args.recording)?;
+    let (beams, lever_arm_m) = posed_beams(&args.recording)?;
+    let report = calibrate_mount(&beams, lever_arm_m, &CalibrationConfig::default())
+        .with_context(|| format!("{}: calibration refused", args.recording.display()))?;
     let file = CalibrationFile {
         alpha_rad: report.alpha_rad,
         beta_rad: report.beta_rad,
@@ -34,10 +39,14 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
         .with_context(|| format!("{}: cannot write", args.out.display()))?;
     staged.commit()?;
     let truth = compare_with_truth(&args.recording, &report)?;
+    let surfaces = surfaces_before_after(&args.recording, &beams, lever_arm_m, &report)?;
     if let Some(path) = &args.report {
         let mut json = serde_json::to_value(&report)?;
-        if let (Some(truth), Some(object)) = (&truth, json.as_object_mut()) {
-            object.insert("truth".into(), serde_json::to_value(truth)?);
+        if let Some(object) = json.as_object_mut() {
+            if let Some(truth) = &truth {
+                object.insert("truth".into(), serde_json::to_value(truth)?);
+            }
+            object.insert("surfaces".into(), serde_json::to_value(&surfaces)?);
         }
         let staged = Staged::new(path.clone());
         std::fs::write(
@@ -69,6 +78,31 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
             "not converged"
         }
     );
+    if surfaces.nominal.iter().any(|f| f.name.is_some()) {
+        println!("surface        normal off truth (mrad)   RMS about its plane (mm)");
+        println!("               nominal → calibrated      nominal → calibrated");
+        for after in &surfaces.calibrated {
+            let Some(name) = &after.name else { continue };
+            let before = surfaces
+                .nominal
+                .iter()
+                .find(|f| f.name.as_ref() == Some(name));
+            let mrad = |f: Option<&SurfaceFit>| {
+                f.and_then(|f| f.normal_deviation_rad)
+                    .map_or("–".to_owned(), |a| format!("{:.2}", a * 1e3))
+            };
+            let mm = |f: Option<&SurfaceFit>| {
+                f.map_or("–".to_owned(), |f| format!("{:.1}", f.rms_m * 1e3))
+            };
+            println!(
+                "{name:<18} {:>7} → {:<7}       {:>6} → {:<6}",
+                mrad(before),
+                mrad(Some(after)),
+                mm(before),
+                mm(Some(after))
+            );
+        }
+    }
     if let Some(truth) = &truth {
         println!(
             "against the recording's truth (injected mount with the chassis' resting roll \
@@ -139,6 +173,15 @@ pub fn compare_with_truth(
 /// its own time, then [`calibrate_mount`] fits the angles. Returns the report and the
 /// lever arm used.
 pub fn calibrate_recording(recording: &Path) -> anyhow::Result<(CalibrationReport, [f64; 3])> {
+    let (beams, lever_arm_m) = posed_beams(recording)?;
+    let report = calibrate_mount(&beams, lever_arm_m, &CalibrationConfig::default())
+        .with_context(|| format!("{}: calibration refused", recording.display()))?;
+    Ok((report, lever_arm_m))
+}
+
+/// Every valid beam of `recording` posed by the EKF trajectory at its own time, and the
+/// lever arm of the robot description.
+fn posed_beams(recording: &Path) -> anyhow::Result<(Vec<PosedBeam>, [f64; 3])> {
     let reader = RecordingReader::open(recording)?;
     let robot = reader.robot_description().with_context(|| {
         format!(
@@ -188,8 +231,115 @@ pub fn calibrate_recording(recording: &Path) -> anyhow::Result<(CalibrationRepor
         recording.display(),
         scans.len()
     );
-    let lever_arm_m = robot.lidar_mount.lever_arm_m;
-    let report = calibrate_mount(&beams, lever_arm_m, &CalibrationConfig::default())
-        .with_context(|| format!("{}: calibration refused", recording.display()))?;
-    Ok((report, lever_arm_m))
+    Ok((beams, robot.lidar_mount.lever_arm_m))
+}
+
+/// Half-width of the deviation histograms, m, and their bin width.
+const HISTOGRAM_HALF_WIDTH_M: f64 = 0.05;
+const HISTOGRAM_BIN_M: f64 = 0.005;
+/// Most points of the circle's cloud the surface check fits planes to.
+const SURFACE_POINTS: usize = 200_000;
+
+/// A large plane of the circle's cloud with one mount: how it lies against the scene's
+/// plane of the same name (when the recording carries truth) and how its inliers
+/// scatter about it (the paper's Fig. 9).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct SurfaceFit {
+    /// The scene plane it is (`ceiling`, `wall_x_min`, …), if the recording has truth.
+    pub name: Option<String>,
+    /// Unit normal of the fitted plane.
+    pub normal: [f64; 3],
+    /// Angle between the fitted and the true normal, rad.
+    pub normal_deviation_rad: Option<f64>,
+    /// Inliers (within the RANSAC threshold).
+    pub inliers: usize,
+    /// RMS of the inliers' distances to the fitted plane, m.
+    pub rms_m: f64,
+    /// Counts of the signed inlier distances in bins of `bin_m` from `-half_width_m`.
+    pub histogram: Vec<usize>,
+}
+
+/// RANSAC planes of the circle's cloud with the nominal and with the calibrated mount.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct SurfacesBeforeAfter {
+    /// Histogram bin width, m.
+    pub bin_m: f64,
+    /// The histograms span `[-half_width_m, half_width_m)`.
+    pub half_width_m: f64,
+    /// With the nominal mount.
+    pub nominal: Vec<SurfaceFit>,
+    /// With the calibrated mount.
+    pub calibrated: Vec<SurfaceFit>,
+}
+
+/// The large planes of the circle's cloud before and after calibration (issue: the
+/// before/after data of ceiling and walls).
+fn surfaces_before_after(
+    recording: &Path,
+    beams: &[PosedBeam],
+    lever_arm_m: [f64; 3],
+    report: &CalibrationReport,
+) -> anyhow::Result<SurfacesBeforeAfter> {
+    let truth_planes = RecordingReader::open(recording)?
+        .truth()
+        .map(|t| t.planes)
+        .unwrap_or_default();
+    let fits = |angles: scantwin_core::frames::MountAngles| -> anyhow::Result<Vec<SurfaceFit>> {
+        let rotation = *angles.rotation().matrix();
+        let lever = nalgebra::Vector3::from(lever_arm_m);
+        let stride = beams.len().div_ceil(SURFACE_POINTS).max(1);
+        let points: Vec<[f64; 3]> = beams
+            .iter()
+            .step_by(stride)
+            .map(|b| {
+                let p = b.point_in_world(&rotation, &lever);
+                [p.x, p.y, p.z]
+            })
+            .collect();
+        let set = PointSet::from_points(&points)?;
+        let config = ExtractionConfig {
+            ransac: RansacConfig {
+                threshold_m: HISTOGRAM_HALF_WIDTH_M,
+                ..RansacConfig::default()
+            },
+            min_inliers: (points.len() / 50).max(100),
+            max_planes: 8,
+        };
+        let planes = extract_planes(&set, &config)?;
+        let names = match_truth_planes(&planes, &truth_planes, 0.2, 0.3);
+        let bins = (2.0 * HISTOGRAM_HALF_WIDTH_M / HISTOGRAM_BIN_M).round() as usize;
+        Ok(planes
+            .iter()
+            .zip(names)
+            .map(|(fit, name)| {
+                let truth = name.map(|t| &truth_planes[t]);
+                let mut histogram = vec![0; bins];
+                for &i in &fit.inliers {
+                    let d = fit.plane.signed_distance_m(set.point_m(i));
+                    let bin = ((d + HISTOGRAM_HALF_WIDTH_M) / HISTOGRAM_BIN_M).floor();
+                    if (0.0..bins as f64).contains(&bin) {
+                        histogram[bin as usize] += 1;
+                    }
+                }
+                SurfaceFit {
+                    name: truth.map(|t| t.name.clone()),
+                    normal: fit.plane.normal,
+                    normal_deviation_rad: truth.and_then(|t| {
+                        let named = Plane::from_normal_and_point(t.normal, [0.0; 3])?;
+                        let angle = fit.plane.angle_to_rad(&named);
+                        Some(angle.min(std::f64::consts::PI - angle))
+                    }),
+                    inliers: fit.inliers.len(),
+                    rms_m: fit.rms_m,
+                    histogram,
+                }
+            })
+            .collect())
+    };
+    Ok(SurfacesBeforeAfter {
+        bin_m: HISTOGRAM_BIN_M,
+        half_width_m: HISTOGRAM_HALF_WIDTH_M,
+        nominal: fits(scantwin_core::frames::MountAngles::default())?,
+        calibrated: fits(report.angles())?,
+    })
 }
