@@ -31,6 +31,7 @@ pub mod frames;
 pub mod odometry;
 pub mod planes;
 pub mod recording;
+pub mod refine;
 pub mod robot;
 pub mod sensor;
 pub mod trajectory;

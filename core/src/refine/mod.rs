@@ -1,0 +1,33 @@
+//! Drift correction: the estimator's trajectory cut into rigid submaps, registered to
+//! each other where their clouds overlap (planar point-to-plane ICP with checks), a
+//! pose graph over the submap anchors, and the correction of every pose.
+//!
+//! ```text
+//!  poses + points ─► build_submaps ─► overlap candidates ─► register_planar (ICP)
+//!                                                              │ checks: inliers, RMS,
+//!                                                              │ degeneracy, χ² vs EKF
+//!  TrajectoryCorrection ◄── PoseGraph::optimize ◄── odometry + registration edges
+//! ```
+
+mod correction;
+mod icp;
+mod plane_cloud;
+mod pose2;
+mod pose_graph;
+mod refiner;
+mod report;
+mod submap;
+
+#[cfg(test)]
+mod tests;
+
+pub use correction::{CorrectedAnchor, TrajectoryCorrection};
+pub use icp::{IcpConfig, IcpFailure, Registration, register_planar};
+pub use plane_cloud::PlaneCloud;
+pub use pose_graph::{Edge, EdgeKind, PoseGraph, SolverConfig, SolverReport, StopReason};
+pub use pose2::Pose2;
+pub use refiner::{
+    RefineConfig, RefineOutcome, evaluate_candidate, refine_trajectory, relative_covariance,
+};
+pub use report::{ConstraintRecord, RefineReport, Rejections, Verdict};
+pub use submap::{Submap, SubmapConfig, build_submaps, cut_stretches, move_points};
