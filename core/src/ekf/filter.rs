@@ -6,6 +6,7 @@ use std::collections::VecDeque;
 use nalgebra::{Matrix2, SMatrix};
 
 use super::motion_model::{BIAS, OFFSET, OMEGA, SCALE, THETA, X, Y};
+use super::smoother::SmootherLog;
 use super::{
     EkfConfig, EkfStats, FusionMode, STATE_DIM, StateMatrix, StateVector, WheelIncrement,
     predict_mean, prediction_jacobians,
@@ -79,6 +80,7 @@ pub struct Ekf {
     roll_pitch_rad: (f64, f64),
     output: VecDeque<StampedPose>,
     stats: EkfStats,
+    smoother: Option<SmootherLog>,
 }
 
 impl Ekf {
@@ -97,6 +99,23 @@ impl Ekf {
             roll_pitch_rad: (0.0, 0.0),
             output: VecDeque::new(),
             stats: EkfStats::default(),
+            smoother: None,
+        }
+    }
+
+    /// Records what a Rauch–Tung–Striebel pass needs from here on (memory grows with
+    /// the drive: ≈ 1.3 kB per prediction), for [`Ekf::smoothed_poses`].
+    pub fn record_for_smoothing(&mut self) {
+        self.smoother.get_or_insert_with(SmootherLog::default);
+    }
+
+    /// Every pose emitted since [`Ekf::record_for_smoothing`], smoothed with all the
+    /// readings so far (same stamps and roll/pitch, revised (X, Y, θ) and covariance);
+    /// empty when not recording.
+    pub fn smoothed_poses(&self) -> Vec<StampedPose> {
+        match (&self.smoother, &self.state) {
+            (Some(log), Some(state)) => log.smooth((&state.x, &state.p)),
+            _ => Vec::new(),
         }
     }
 
@@ -303,9 +322,13 @@ impl Ekf {
             let travel_m = 0.5 * (increment.left_m.abs() + increment.right_m.abs());
             q[(SCALE, SCALE)] += self.config.odometry_scale_walk_per_sqrt_m.powi(2) * travel_m;
         }
+        let (filtered_x, filtered_p) = (state.x, state.p);
         state.x = predict_mean(&state.x, increment, self.half_track_m);
         state.p = f * state.p * f.transpose() + q;
         state.stamp_ns = stamp_ns;
+        if let Some(log) = self.smoother.as_mut() {
+            log.record_prediction((&filtered_x, &filtered_p), &f, (&state.x, &state.p));
+        }
     }
 
     fn update_imu(&mut self, reading: &ImuReading) {
@@ -383,7 +406,7 @@ impl Ekf {
             (0.0, 0.0)
         };
         self.stats.poses += 1;
-        self.output.push_back(StampedPose {
+        let pose = StampedPose {
             stamp_ns: state.stamp_ns,
             pose: PlanarPose {
                 x_m: state.x[X],
@@ -393,7 +416,11 @@ impl Ekf {
                 pitch_rad,
             },
             covariance: state.p.fixed_view::<3, 3>(0, 0).into_owned(),
-        });
+        };
+        if let Some(log) = self.smoother.as_mut() {
+            log.record_emitted(pose);
+        }
+        self.output.push_back(pose);
     }
 }
 

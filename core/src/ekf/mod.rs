@@ -4,6 +4,7 @@
 mod config;
 mod filter;
 mod motion_model;
+mod smoother;
 mod stats;
 
 pub use config::{EkfConfig, FusionMode};
