@@ -83,6 +83,7 @@ pub struct Mapper {
     cloud_error: CloudErrorAccumulator,
     estimated: Vec<StampedPose>,
     truth: Vec<TruthPose>,
+    replacement: Option<(Vec<StampedPose>, usize)>,
 }
 
 impl Mapper {
@@ -100,7 +101,36 @@ impl Mapper {
             cloud_error: CloudErrorAccumulator::new(),
             estimated: Vec::new(),
             truth: Vec::new(),
+            replacement: None,
         }
+    }
+
+    /// A mapper that places beams with `poses` instead of the estimator's own (a
+    /// refined trajectory computed on an earlier pass over the same recording): each
+    /// pose the estimator emits is replaced by the one of `poses` with the same stamp
+    /// (kept when there is none). The estimator still runs, for its counters.
+    pub fn with_poses(
+        robot: &RobotDescription,
+        config: MapperConfig,
+        mut poses: Vec<StampedPose>,
+    ) -> Self {
+        poses.sort_by_key(|p| p.stamp_ns);
+        Self {
+            replacement: Some((poses, 0)),
+            ..Self::new(robot, config)
+        }
+    }
+
+    /// Records what a smoothing pass needs, for [`Mapper::smoothed_poses`].
+    pub fn record_for_smoothing(&mut self) {
+        self.ekf.record_for_smoothing();
+    }
+
+    /// The estimator's poses smoothed with the whole recording (after
+    /// [`Mapper::finish`]; empty unless [`Mapper::record_for_smoothing`] was called
+    /// first).
+    pub fn smoothed_poses(&self) -> Vec<StampedPose> {
+        self.ekf.smoothed_poses()
     }
 
     /// The trajectory window held now.
@@ -111,6 +141,11 @@ impl Mapper {
     /// Every estimated pose so far (empty unless [`MapperConfig::keep_trajectory`]).
     pub fn estimated_poses(&self) -> &[StampedPose] {
         &self.estimated
+    }
+
+    /// Every true pose so far (empty unless [`MapperConfig::keep_trajectory`]).
+    pub fn truth_poses(&self) -> &[TruthPose] {
+        &self.truth
     }
 
     /// Takes one message of the recording; points it completes go to `sink`.
@@ -173,7 +208,16 @@ impl Mapper {
     }
 
     fn take_poses(&mut self) {
-        for pose in self.ekf.poses() {
+        for mut pose in self.ekf.poses() {
+            if let Some((poses, next)) = self.replacement.as_mut() {
+                while poses.get(*next).is_some_and(|p| p.stamp_ns < pose.stamp_ns) {
+                    *next += 1;
+                }
+                if let Some(replacement) = poses.get(*next).filter(|p| p.stamp_ns == pose.stamp_ns)
+                {
+                    pose = *replacement;
+                }
+            }
             if self.trajectory.push(pose) && self.config.keep_trajectory {
                 match self.estimated.last_mut() {
                     Some(last) if last.stamp_ns == pose.stamp_ns => *last = pose,
