@@ -122,6 +122,10 @@ pub struct MapArgs {
     /// Voxel size for downsampling, m.
     #[arg(long)]
     pub voxel: Option<f64>,
+    /// Correct drift: register submaps of the first pass, optimise a pose graph over
+    /// them (loop closures included) and assemble again with the corrected trajectory.
+    #[arg(long)]
+    pub refine: bool,
 }
 
 #[derive(Debug, Args)]

@@ -7,14 +7,18 @@ use std::path::Path;
 
 use anyhow::{Context, bail};
 use indicatif::ProgressBar;
-use scantwin_core::assemble::{CloudPoint, MapReport, Mapper, MapperConfig, VoxelGrid};
+use scantwin_core::assemble::{CloudError, CloudPoint, MapReport, Mapper, MapperConfig, VoxelGrid};
 use scantwin_core::cloud_io::PlyWriter;
 use scantwin_core::density::mean_nearest_neighbour_distance;
 use scantwin_core::ekf::FusionMode;
 use scantwin_core::frames::{MountAngles, PlanarPose};
 use scantwin_core::recording::RecordingReader;
+use scantwin_core::refine::{
+    CorrectedAnchor, Pose2, RefineConfig, RefineReport, move_points, refine_trajectory,
+};
 use scantwin_core::sensor::{Message, Topic};
-use scantwin_core::trajectory::StampedPose;
+use scantwin_core::trajectory::{StampedPose, TrajectoryError, trajectory_error};
+use scantwin_core::truth::TruthPose;
 use serde::{Deserialize, Serialize};
 
 use crate::cli::{Fusion, MapArgs};
@@ -96,6 +100,9 @@ pub struct MapSummary {
     /// Counters and errors against truth.
     #[serde(flatten)]
     pub report: MapReport,
+    /// What `--refine` did, when asked.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub refine: Option<RefineSummary>,
 }
 
 pub fn run(args: MapArgs) -> anyhow::Result<()> {
@@ -113,12 +120,13 @@ pub fn run(args: MapArgs) -> anyhow::Result<()> {
     {
         bail!("--voxel {voxel}: expected a positive size in metres");
     }
-    let (summary, estimated) = map_recording(
+    let (summary, estimated) = map_recording_with(
         &args.recording,
         calibration.map(|c| c.angles()),
         args.fusion,
         args.voxel,
         &args.out,
+        args.refine,
     )?;
     for warning in &summary.warnings {
         tracing::warn!("{warning}");
@@ -162,6 +170,30 @@ fn print_summary(summary: &MapSummary) {
             c.rms_m, c.p95_m, c.max_m, c.count
         );
     }
+    if let Some(r) = &summary.refine {
+        println!(
+            "refine: {} submaps, {} candidates: {} accepted, {} partial (degenerate), {} rejected; {}; corrections RMS {:.4} m, max {:.4} m; {:.2} s",
+            r.report.submaps,
+            r.report.candidates,
+            r.report.accepted,
+            r.report.accepted_partial,
+            r.report.rejected,
+            r.report.loop_note,
+            r.report.correction_rms_m,
+            r.report.correction_max_m,
+            r.time_s
+        );
+        if let (Some(before), Some(after)) = (&r.trajectory_error_before, &r.trajectory_error_after)
+        {
+            println!(
+                "refine: trajectory RMS {:.4} m before, {:.4} m smoothed, {:.4} m after",
+                before.rms_position_m,
+                r.trajectory_error_smoothed
+                    .map_or(f64::NAN, |e| e.rms_position_m),
+                after.rms_position_m
+            );
+        }
+    }
 }
 
 /// Maps `recording` into the PLY at `out` (written under a temporary name, renamed when
@@ -172,6 +204,63 @@ pub fn map_recording(
     fusion: Fusion,
     voxel_m: Option<f64>,
     out: &Path,
+) -> anyhow::Result<(MapSummary, Vec<StampedPose>)> {
+    map_recording_with(recording, mount_angles, fusion, voxel_m, out, false)
+}
+
+/// What `--refine` did (`MAP.json`'s `refine` section).
+#[derive(Debug, Serialize)]
+pub struct RefineSummary {
+    /// Wall time of the refinement (the first pass, the registrations and the solve;
+    /// not the final assembly), s.
+    pub time_s: f64,
+    /// The estimator's trajectory against truth, before refinement.
+    pub trajectory_error_before: Option<TrajectoryError>,
+    /// The estimator's trajectory smoothed (Rauch–Tung–Striebel) against truth: the
+    /// starting point of the pose graph.
+    pub trajectory_error_smoothed: Option<TrajectoryError>,
+    /// The refined trajectory against truth.
+    pub trajectory_error_after: Option<TrajectoryError>,
+    /// The cloud assembled with the estimator's trajectory against the true hits.
+    pub cloud_error_before: Option<CloudError>,
+    /// The refined cloud against the true hits.
+    pub cloud_error_after: Option<CloudError>,
+    /// Submaps, constraints accepted and rejected, loops, corrections.
+    #[serde(flatten)]
+    pub report: RefineReport,
+    /// Each anchor: stamp, estimated and corrected `world_from_anchor`, and with truth
+    /// the planar position error before and after, m.
+    pub anchors: Vec<AnchorSummary>,
+}
+
+/// One anchor of the pose graph.
+#[derive(Debug, Serialize)]
+pub struct AnchorSummary {
+    /// Stamp, ns.
+    pub stamp_ns: i64,
+    /// Before refinement.
+    pub estimated: Pose2,
+    /// After.
+    pub corrected: Pose2,
+    /// The true `world_from_base` at the stamp, when known.
+    pub truth: Option<Pose2>,
+    /// Position error against truth before, m.
+    pub error_before_m: Option<f64>,
+    /// Position error against truth after, m.
+    pub error_after_m: Option<f64>,
+}
+
+/// As [`map_recording`]; with `refine`, a first pass assembles the cloud with the
+/// estimator's trajectory, [`refine_trajectory`] corrects the trajectory from submap
+/// registrations, and the second pass assembles (and scores) the cloud with the
+/// corrected one.
+pub fn map_recording_with(
+    recording: &Path,
+    mount_angles: Option<MountAngles>,
+    fusion: Fusion,
+    voxel_m: Option<f64>,
+    out: &Path,
+    refine: bool,
 ) -> anyhow::Result<(MapSummary, Vec<StampedPose>)> {
     let reader = RecordingReader::open(recording)?;
     let robot = reader.robot_description().with_context(|| {
@@ -194,25 +283,55 @@ pub fn map_recording(
     if let Some(start) = start {
         config.ekf.start_pose = start;
     }
-    let mut mapper = Mapper::new(&robot, config);
 
-    let file_len = std::fs::metadata(recording).map(|m| m.len()).unwrap_or(0);
-    let bar = progress::bytes_bar(file_len, "mapping");
-    let file =
-        File::open(recording).with_context(|| format!("{}: cannot open", recording.display()))?;
-    let counting = CountingRead {
-        inner: file,
-        bar: bar.clone(),
+    let mut refined = None;
+    let mut mapper = if refine {
+        #[allow(clippy::disallowed_methods)] // the CLI reports the refinement's wall time
+        let started = std::time::Instant::now();
+        let mut first = Mapper::new(&robot, config);
+        first.record_for_smoothing();
+        let mut points: Vec<([f64; 3], i64)> = Vec::new();
+        let mut collect = |point: CloudPoint| points.push((point.position_m, point.stamp_ns));
+        stream(recording, &mut first, &mut collect, "mapping (1/2)")?;
+        let before = first.finish(&mut collect);
+        let filtered = first.estimated_poses();
+        let mut smoothed = first.smoothed_poses();
+        smoothed.dedup_by_key(|p| p.stamp_ns);
+        let base = if smoothed.is_empty() {
+            filtered.to_vec()
+        } else {
+            smoothed
+        };
+        let points = move_points(points, filtered, &base);
+        let outcome = refine_trajectory(&base, &points, &RefineConfig::default());
+        drop(points);
+        let corrected: Vec<StampedPose> = base
+            .iter()
+            .map(|p| StampedPose {
+                pose: outcome.correction.apply(p.stamp_ns, &p.pose),
+                ..*p
+            })
+            .collect();
+        let truth = first.truth_poses();
+        let smoothed_error = trajectory_error(&base, truth);
+        let anchors = anchor_summaries(outcome.correction.anchors(), truth);
+        refined = Some((
+            before,
+            smoothed_error,
+            outcome.report,
+            anchors,
+            started.elapsed().as_secs_f64(),
+        ));
+        Mapper::with_poses(&robot, config, corrected)
+    } else {
+        Mapper::new(&robot, config)
     };
-    let mut reader = RecordingReader::new(BufReader::with_capacity(1 << 16, counting), recording)?;
 
     let staged = Staged::new(out.to_owned());
     let mut ply = PlyWriter::create(staged.staging())?;
     let mut voxels = voxel_m.map(VoxelGrid::new);
     let mut positions: Vec<[f64; 3]> = Vec::new();
     let mut write_error: Option<anyhow::Error> = None;
-    let mut scans = 0_u64;
-    let mut imus = 0_u64;
     let mut sink = |point: CloudPoint| {
         if let Some(grid) = voxels.as_mut() {
             grid.add(&point);
@@ -220,17 +339,9 @@ pub fn map_recording(
             emit(&mut ply, &mut positions, &point, &mut write_error);
         }
     };
-    for message in &mut reader {
-        let message = message?;
-        match &message {
-            Message::Scan(_) => scans += 1,
-            Message::Imu(_) => imus += 1,
-            _ => {}
-        }
-        mapper.push(message, &mut sink);
-    }
+    let label = if refine { "mapping (2/2)" } else { "mapping" };
+    let counts = stream(recording, &mut mapper, &mut sink, label)?;
     let report = mapper.finish(&mut sink);
-    bar.finish_and_clear();
     if let Some(grid) = voxels.take() {
         for point in grid.points() {
             emit(&mut ply, &mut positions, &point, &mut write_error);
@@ -239,7 +350,7 @@ pub fn map_recording(
     if let Some(err) = write_error {
         return Err(err);
     }
-    let truncated = reader.truncated();
+    let truncated = counts.truncated;
     let mut warnings = Vec::new();
     if truncated {
         warnings.push(format!(
@@ -247,14 +358,14 @@ pub fn map_recording(
             recording.display()
         ));
     }
-    if scans == 0 {
+    if counts.scans == 0 {
         bail!(
             "{}: no {} messages: nothing to map",
             recording.display(),
             Topic::Scan.name()
         );
     }
-    if imus == 0 && fusion == Fusion::Ekf {
+    if counts.imus == 0 && fusion == Fusion::Ekf {
         warnings.push(format!(
             "{}: no {} messages: mapped with wheel odometry only",
             recording.display(),
@@ -265,7 +376,7 @@ pub fn map_recording(
         bail!(
             "{}: no point could be placed ({} scans, {} poses): does the recording have {}?",
             recording.display(),
-            scans,
+            counts.scans,
             report.ekf.poses,
             Topic::JointStates.name()
         );
@@ -276,6 +387,18 @@ pub fn map_recording(
     let stride = positions.len().div_ceil(DENSITY_MAX_POINTS).max(1);
     let sample: Vec<[f64; 3]> = positions.iter().step_by(stride).copied().collect();
     let density_m = mean_nearest_neighbour_distance(&sample);
+    let refine = refined.map(
+        |(before, smoothed, refine_report, anchors, time_s)| RefineSummary {
+            time_s,
+            trajectory_error_before: before.trajectory_error,
+            trajectory_error_smoothed: smoothed,
+            trajectory_error_after: report.trajectory_error,
+            cloud_error_before: before.cloud_error,
+            cloud_error_after: report.cloud_error,
+            report: refine_report,
+            anchors,
+        },
+    );
     let summary = MapSummary {
         recording: recording.display().to_string(),
         fusion: match fusion {
@@ -290,8 +413,85 @@ pub fn map_recording(
         recording_truncated: truncated,
         warnings,
         report,
+        refine,
     };
     Ok((summary, mapper.estimated_poses().to_vec()))
+}
+
+/// The anchors with their errors against the true pose at their stamps.
+fn anchor_summaries(anchors: &[CorrectedAnchor], truth: &[TruthPose]) -> Vec<AnchorSummary> {
+    anchors
+        .iter()
+        .map(|a| {
+            let true_pose = true_pose_at(truth, a.stamp_ns);
+            let error = |p: &Pose2| true_pose.map(|t| (p.x_m - t.x_m).hypot(p.y_m - t.y_m));
+            AnchorSummary {
+                truth: true_pose,
+                stamp_ns: a.stamp_ns,
+                estimated: a.estimated,
+                corrected: a.corrected,
+                error_before_m: error(&a.estimated),
+                error_after_m: error(&a.corrected),
+            }
+        })
+        .collect()
+}
+
+/// The true planar pose at `stamp_ns`, interpolated; `None` outside the truth.
+fn true_pose_at(truth: &[TruthPose], stamp_ns: i64) -> Option<Pose2> {
+    let after = truth.partition_point(|t| t.stamp_ns <= stamp_ns);
+    let a = truth.get(after.checked_sub(1)?)?;
+    let pose = match truth.get(after) {
+        Some(b) if b.stamp_ns > a.stamp_ns => a.interpolate(
+            b,
+            (stamp_ns - a.stamp_ns) as f64 / (b.stamp_ns - a.stamp_ns) as f64,
+        ),
+        _ => a.world_from_base,
+    };
+    let (_, _, yaw_rad) = pose.rotation.euler_angles();
+    Some(Pose2::new(pose.translation.x, pose.translation.y, yaw_rad))
+}
+
+/// What one pass over a recording saw.
+struct StreamCounts {
+    scans: u64,
+    imus: u64,
+    truncated: bool,
+}
+
+/// Pushes every message of `recording` through `mapper` (points to `sink`), with a
+/// progress bar; the caller finishes the mapper.
+fn stream(
+    recording: &Path,
+    mapper: &mut Mapper,
+    sink: &mut impl FnMut(CloudPoint),
+    label: &'static str,
+) -> anyhow::Result<StreamCounts> {
+    let file_len = std::fs::metadata(recording).map(|m| m.len()).unwrap_or(0);
+    let bar = progress::bytes_bar(file_len, label);
+    let file =
+        File::open(recording).with_context(|| format!("{}: cannot open", recording.display()))?;
+    let counting = CountingRead {
+        inner: file,
+        bar: bar.clone(),
+    };
+    let mut reader = RecordingReader::new(BufReader::with_capacity(1 << 16, counting), recording)?;
+    let (mut scans, mut imus) = (0_u64, 0_u64);
+    for message in &mut reader {
+        let message = message?;
+        match &message {
+            Message::Scan(_) => scans += 1,
+            Message::Imu(_) => imus += 1,
+            _ => {}
+        }
+        mapper.push(message, sink);
+    }
+    bar.finish_and_clear();
+    Ok(StreamCounts {
+        scans,
+        imus,
+        truncated: reader.truncated(),
+    })
 }
 
 fn emit(
