@@ -225,6 +225,9 @@ pub struct RefineSummary {
     pub cloud_error_before: Option<CloudError>,
     /// The refined cloud against the true hits.
     pub cloud_error_after: Option<CloudError>,
+    /// The cloud placed with the true trajectory against the true hits: the lidar's own
+    /// noise (and the mount's error), the floor any trajectory can reach.
+    pub cloud_error_true_trajectory: Option<CloudError>,
     /// Submaps, constraints accepted and rejected, loops, corrections.
     #[serde(flatten)]
     pub report: RefineReport,
@@ -315,9 +318,11 @@ pub fn map_recording_with(
         let truth = first.truth_poses();
         let smoothed_error = trajectory_error(&base, truth);
         let anchors = anchor_summaries(outcome.correction.anchors(), truth);
+        let noise_floor = noise_floor(recording, &robot, config, &base, truth)?;
         refined = Some((
             before,
             smoothed_error,
+            noise_floor,
             outcome.report,
             anchors,
             started.elapsed().as_secs_f64(),
@@ -388,8 +393,9 @@ pub fn map_recording_with(
     let sample: Vec<[f64; 3]> = positions.iter().step_by(stride).copied().collect();
     let density_m = mean_nearest_neighbour_distance(&sample);
     let refine = refined.map(
-        |(before, smoothed, refine_report, anchors, time_s)| RefineSummary {
+        |(before, smoothed, noise_floor, refine_report, anchors, time_s)| RefineSummary {
             time_s,
+            cloud_error_true_trajectory: noise_floor,
             trajectory_error_before: before.trajectory_error,
             trajectory_error_smoothed: smoothed,
             trajectory_error_after: report.trajectory_error,
@@ -416,6 +422,34 @@ pub fn map_recording_with(
         refine,
     };
     Ok((summary, mapper.estimated_poses().to_vec()))
+}
+
+/// The cloud error with the true trajectory (interpolated at the estimator's stamps):
+/// one more pass, no output; `None` without truth.
+fn noise_floor(
+    recording: &Path,
+    robot: &scantwin_core::robot::RobotDescription,
+    config: MapperConfig,
+    stamps: &[StampedPose],
+    truth: &[TruthPose],
+) -> anyhow::Result<Option<CloudError>> {
+    if truth.is_empty() {
+        return Ok(None);
+    }
+    let true_poses: Vec<StampedPose> = stamps
+        .iter()
+        .filter_map(|p| {
+            let t = true_pose_at(truth, p.stamp_ns)?;
+            Some(StampedPose {
+                pose: t.to_planar(p.pose.roll_rad, p.pose.pitch_rad),
+                ..*p
+            })
+        })
+        .collect();
+    let mut mapper = Mapper::with_poses(robot, config, true_poses);
+    let mut ignore = |_: CloudPoint| {};
+    stream(recording, &mut mapper, &mut ignore, "noise floor")?;
+    Ok(mapper.finish(&mut ignore).cloud_error)
 }
 
 /// The anchors with their errors against the true pose at their stamps.

@@ -100,7 +100,7 @@ impl Registration {
 
 /// Points whose residuals share a surface are not independent: the covariance is taken
 /// as if at most this many independent residuals had been measured.
-const INDEPENDENT_RESIDUALS: f64 = 50.0;
+const INDEPENDENT_RESIDUALS: f64 = 5.0;
 
 /// Registers `source` (points in the source frame) onto `target` (points and normals in
 /// the target frame) from `initial` = `target_from_source`, in (x, y, θ) about z.

@@ -56,9 +56,9 @@ impl Default for RefineConfig {
             planarity: 0.1,
             // χ²(3) at p = 0.001.
             gate_chi2: 16.27,
-            floor_position_m: 0.01,
-            floor_per_m: 0.01,
-            floor_yaw_rad: 0.005,
+            floor_position_m: 0.005,
+            floor_per_m: 0.005,
+            floor_yaw_rad: 0.002,
         }
     }
 }
