@@ -241,7 +241,7 @@ fn finish(
     constraint.sort_by(f64::total_cmp);
     let degenerate_directions = constraint
         .iter()
-        .filter(|&&l| !(l >= config.min_constraint))
+        .filter(|&&l| l.is_nan() || l < config.min_constraint)
         .count();
     // Information: σ⁻² Σ JᵀJ projected on the constrained directions, with the point
     // count capped (correlated residuals), back in (x, y, θ).
@@ -261,7 +261,7 @@ fn finish(
         Some(IcpFailure::TooFewInliers)
     } else if inlier_fraction < config.min_inlier_fraction {
         Some(IcpFailure::LowOverlap)
-    } else if !(rms_m <= config.max_rms_m) {
+    } else if rms_m.is_nan() || rms_m > config.max_rms_m {
         Some(IcpFailure::HighRms)
     } else if degenerate_directions == 3 {
         Some(IcpFailure::Degenerate)

@@ -225,7 +225,9 @@ pub fn evaluate_candidate(
     };
     let verdict = match registration.failure {
         Some(failure) => Verdict::Rejected(failure),
-        None if !(odometry_chi2 <= config.gate_chi2) => Verdict::InconsistentWithOdometry,
+        None if odometry_chi2.is_nan() || odometry_chi2 > config.gate_chi2 => {
+            Verdict::InconsistentWithOdometry
+        }
         None if registration.degenerate_directions > 0 => Verdict::AcceptedPartial,
         None => Verdict::Accepted,
     };
