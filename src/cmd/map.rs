@@ -211,8 +211,8 @@ pub fn map_recording(
 /// What `--refine` did (`MAP.json`'s `refine` section).
 #[derive(Debug, Serialize)]
 pub struct RefineSummary {
-    /// Wall time of the refinement (the first pass, the registrations and the solve;
-    /// not the final assembly), s.
+    /// Wall time of the refinement: the first pass (EKF + smoothing), the submaps, the
+    /// registrations and the solve; not the final assembly nor the truth scoring, s.
     pub time_s: f64,
     /// The estimator's trajectory against truth, before refinement.
     pub trajectory_error_before: Option<TrajectoryError>,
@@ -318,6 +318,8 @@ pub fn map_recording_with(
         let truth = first.truth_poses();
         let smoothed_error = trajectory_error(&base, truth);
         let anchors = anchor_summaries(outcome.correction.anchors(), truth);
+        let time_s = started.elapsed().as_secs_f64();
+        // Scoring only (truth), not part of the refinement's time.
         let noise_floor = noise_floor(recording, &robot, config, &base, truth)?;
         refined = Some((
             before,
@@ -325,7 +327,7 @@ pub fn map_recording_with(
             noise_floor,
             outcome.report,
             anchors,
-            started.elapsed().as_secs_f64(),
+            time_s,
         ));
         Mapper::with_poses(&robot, config, corrected)
     } else {
