@@ -3,7 +3,19 @@
 //! feature; without it, `--rrd` is refused with a one-line error.
 
 #[cfg(feature = "viewer")]
-pub use enabled::write_map_rrd;
+pub use enabled::{write_calibration_rrd, write_map_rrd};
+
+#[cfg(not(feature = "viewer"))]
+pub fn write_calibration_rrd(
+    path: &std::path::Path,
+    _nominal: &[[f32; 3]],
+    _calibrated: &[[f32; 3]],
+) -> anyhow::Result<()> {
+    anyhow::bail!(
+        "--rrd {}: this scantwin was built without the `viewer` feature",
+        path.display()
+    )
+}
 
 #[cfg(not(feature = "viewer"))]
 pub fn write_map_rrd(
@@ -34,6 +46,43 @@ mod enabled {
 
     /// Most cloud points logged as the static map.
     const MAX_MAP_POINTS: usize = 2_000_000;
+
+    /// Writes `path`: the circle drive's cloud with the nominal mount
+    /// (`world/cloud/nominal`, grey) and with the calibrated one
+    /// (`world/cloud/calibrated`, coloured by height), so the doubled surfaces of the
+    /// first and the single ones of the second can be compared.
+    pub fn write_calibration_rrd(
+        path: &Path,
+        nominal: &[[f32; 3]],
+        calibrated: &[[f32; 3]],
+    ) -> anyhow::Result<()> {
+        let staged = Staged::new(path.to_owned());
+        let rec = rerun::RecordingStreamBuilder::new("scantwin_calibrate")
+            .save(staged.staging())
+            .with_context(|| format!("{}: cannot create", path.display()))?;
+        rec.log_static(
+            "world/cloud/nominal",
+            &rerun::Points3D::new(nominal.iter().copied())
+                .with_colors([0x9E9E9EFF_u32])
+                .with_radii([0.01]),
+        )?;
+        let (z_min, z_max) = calibrated
+            .iter()
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p[2]), hi.max(p[2]))
+            });
+        rec.log_static(
+            "world/cloud/calibrated",
+            &rerun::Points3D::new(calibrated.iter().copied())
+                .with_colors(calibrated.iter().map(|p| height_color(p[2], z_min, z_max)))
+                .with_radii([0.01]),
+        )?;
+        rec.flush_blocking()
+            .context("flushing the rerun recording")?;
+        drop(rec);
+        staged.commit()?;
+        Ok(())
+    }
 
     /// Writes `path`: `world/truth`, `world/odometry`, `world/ekf` trajectories,
     /// `world/cloud` (static, coloured by height) and `world/scan` (each scan at its

@@ -19,6 +19,11 @@ use crate::cmd::map::{CalibrationFile, first_true_pose};
 use crate::output::Staged;
 
 pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
+    // Refuse an impossible --rrd before the work, not after it.
+    #[cfg(not(feature = "viewer"))]
+    if let Some(path) = &args.rrd {
+        crate::viewer::write_calibration_rrd(path, &[], &[])?;
+    }
     let (beams, lever_arm_m) = posed_beams(&args.recording)?;
     let report = calibrate_mount(&beams, lever_arm_m, &CalibrationConfig::default())
         .with_context(|| format!("{}: calibration refused", args.recording.display()))?;
@@ -56,8 +61,25 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
         .with_context(|| format!("{}: cannot write", path.display()))?;
         staged.commit()?;
     }
-    if args.rrd.is_some() {
-        tracing::warn!("--rrd is not written by calibrate yet");
+    if let Some(path) = &args.rrd {
+        let cloud = |angles: scantwin_core::frames::MountAngles| -> Vec<[f32; 3]> {
+            let rotation = *angles.rotation().matrix();
+            let lever = nalgebra::Vector3::from(lever_arm_m);
+            let stride = beams.len().div_ceil(RRD_POINTS).max(1);
+            beams
+                .iter()
+                .step_by(stride)
+                .map(|b| {
+                    let p = b.point_in_world(&rotation, &lever);
+                    [p.x as f32, p.y as f32, p.z as f32]
+                })
+                .collect()
+        };
+        crate::viewer::write_calibration_rrd(
+            path,
+            &cloud(scantwin_core::frames::MountAngles::default()),
+            &cloud(report.angles()),
+        )?;
     }
     println!("angle   estimate (rad)   σ (rad)");
     for (name, value, sigma) in [
@@ -233,6 +255,9 @@ fn posed_beams(recording: &Path) -> anyhow::Result<(Vec<PosedBeam>, [f64; 3])> {
     );
     Ok((beams, robot.lidar_mount.lever_arm_m))
 }
+
+/// Most points of each cloud in CAL.rrd.
+const RRD_POINTS: usize = 500_000;
 
 /// Half-width of the deviation histograms, m, and their bin width.
 const HISTOGRAM_HALF_WIDTH_M: f64 = 0.05;
