@@ -275,6 +275,9 @@ pub struct BenchArgs {
     /// What to measure.
     #[arg(value_enum)]
     pub what: BenchTarget,
+    /// `mapping`: seconds of drive in the synthetic recording (an hour is 18 M beams).
+    #[arg(long, default_value_t = 3600.0)]
+    pub duration_s: f64,
 }
 
 /// The benchmarks `scantwin bench` runs.
@@ -282,6 +285,9 @@ pub struct BenchArgs {
 pub enum BenchTarget {
     /// Simulator: lidar rays/s and real-time factor.
     Sim,
+    /// Mapping a long synthetic recording: points/s and peak memory (streaming keeps it
+    /// bounded).
+    Mapping,
 }
 
 /// Parses `A,B,C` into three finite floats.

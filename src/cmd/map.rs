@@ -339,7 +339,7 @@ pub fn map_recording_with(
     let staged = Staged::new(out.to_owned());
     let mut cloud = CloudWriter::create(format, staged.staging())?;
     let mut voxels = voxel_m.map(VoxelGrid::new);
-    let mut positions: Vec<[f64; 3]> = Vec::new();
+    let mut positions = EvenSample::new(DENSITY_MAX_POINTS);
     let mut write_error: Option<anyhow::Error> = None;
     let mut sink = |point: CloudPoint| {
         if let Some(grid) = voxels.as_mut() {
@@ -393,8 +393,7 @@ pub fn map_recording_with(
     let points = cloud.finish()?;
     staged.commit()?;
 
-    let stride = positions.len().div_ceil(DENSITY_MAX_POINTS).max(1);
-    let sample: Vec<[f64; 3]> = positions.iter().step_by(stride).copied().collect();
+    let sample = positions.points;
     let density_m = mean_nearest_neighbour_distance(&sample);
     let refine = refined.map(
         |(before, smoothed, noise_floor, refine_report, anchors, time_s)| RefineSummary {
@@ -532,9 +531,48 @@ fn stream(
     })
 }
 
+/// An even subsample of a stream of unknown length, at most `capacity` points: every
+/// `stride`-th point is kept, and when the buffer would overflow every other kept point
+/// is dropped and the stride doubles. Up to `capacity` points it holds them all; memory
+/// stays bounded however long the recording (an hour is 18 M points).
+struct EvenSample {
+    capacity: usize,
+    stride: usize,
+    seen: usize,
+    points: Vec<[f64; 3]>,
+}
+
+impl EvenSample {
+    fn new(capacity: usize) -> Self {
+        Self {
+            capacity: capacity.max(1),
+            stride: 1,
+            seen: 0,
+            points: Vec::new(),
+        }
+    }
+
+    fn push(&mut self, point: [f64; 3]) {
+        if self.seen.is_multiple_of(self.stride) {
+            if self.points.len() == self.capacity {
+                let mut index = 0;
+                self.points.retain(|_| {
+                    index += 1;
+                    index % 2 == 1
+                });
+                self.stride *= 2;
+            }
+            if self.seen.is_multiple_of(self.stride) {
+                self.points.push(point);
+            }
+        }
+        self.seen += 1;
+    }
+}
+
 fn emit(
     cloud: &mut CloudWriter,
-    positions: &mut Vec<[f64; 3]>,
+    positions: &mut EvenSample,
     point: &CloudPoint,
     error: &mut Option<anyhow::Error>,
 ) {
@@ -585,5 +623,30 @@ impl Read for CountingRead {
         let n = self.inner.read(buf)?;
         self.bar.inc(n as u64);
         Ok(n)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::EvenSample;
+
+    /// The sample is every `stride`-th point of the stream, the same as a stride
+    /// subsample of the whole, and never more than its capacity.
+    #[test]
+    fn even_sample_is_a_stride_subsample_within_capacity() {
+        for (count, capacity) in [(10, 16), (16, 16), (17, 16), (1000, 16), (12345, 100)] {
+            let mut sample = EvenSample::new(capacity);
+            for i in 0..count {
+                sample.push([i as f64, 0.0, 0.0]);
+            }
+            assert!(sample.points.len() <= capacity, "{count}/{capacity}");
+            let stride = sample.stride;
+            let expected: Vec<f64> = (0..count).step_by(stride).map(|i| i as f64).collect();
+            let got: Vec<f64> = sample.points.iter().map(|p| p[0]).collect();
+            assert_eq!(got, expected, "{count}/{capacity}");
+            if count <= capacity {
+                assert_eq!(stride, 1);
+            }
+        }
     }
 }
