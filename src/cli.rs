@@ -133,7 +133,7 @@ pub struct MapArgs {
 
 #[derive(Debug, Args)]
 pub struct MeasureArgs {
-    /// The cloud (PLY).
+    /// The cloud: PLY, or LAS / LAZ as `map` writes them (by extension).
     pub cloud: PathBuf,
     /// The simulation's truth.json, to compare against.
     #[arg(long)]

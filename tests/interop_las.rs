@@ -158,3 +158,52 @@ fn an_unknown_cloud_extension_is_a_usage_error_that_writes_nothing() {
         assert!(left.is_empty(), "{name}: wrote {left:?}");
     }
 }
+
+/// `measure` reads the LAS `map` wrote: the same room dimensions as from the PLY of the
+/// same recording. Not bit for bit: the 0.1 mm quantisation moves points across the
+/// measurement's voxel and RANSAC boundaries, which moves a plane by a fraction of a
+/// millimetre (measured: 0.28 mm on L1), against a spread of the distances of ≈ 20 mm
+/// IQR; 1 mm tells a cloud read right from one read wrong (a swapped axis or a lost
+/// offset moves a dimension by metres).
+#[test]
+fn measure_reads_the_las_map_wrote_like_its_ply() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = dir.path().join("sim");
+    run_ok(&["simulate", "--scene", "calibration", "--out", s(&sim)]);
+    let recording = sim.join("recording.mcap");
+    let truth = sim.join("truth.json");
+    let mut distances = Vec::new();
+    for ext in ["ply", "las"] {
+        let cloud = dir.path().join(format!("cloud.{ext}"));
+        run_ok(&["map", s(&recording), "--out", s(&cloud)]);
+        let report = dir.path().join(format!("measure-{ext}.json"));
+        run_ok(&[
+            "measure",
+            s(&cloud),
+            "--truth",
+            s(&truth),
+            "--report",
+            s(&report),
+        ]);
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+        let dims: Vec<(String, f64)> = json["dimensions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|d| {
+                (
+                    d["name"].as_str().unwrap().to_owned(),
+                    d["distance_m"].as_f64().unwrap(),
+                )
+            })
+            .collect();
+        assert!(!dims.is_empty(), "{json:#}");
+        distances.push(dims);
+    }
+    assert_eq!(distances[0].len(), distances[1].len());
+    for ((name_ply, ply), (name_las, las)) in distances[0].iter().zip(&distances[1]) {
+        assert_eq!(name_ply, name_las);
+        assert!((ply - las).abs() < 1e-3, "{name_ply}: {ply} vs {las}");
+    }
+}

@@ -9,7 +9,6 @@ use super::CloudFormat;
 
 /// Reads a whole cloud written by `scantwin map` (PLY, LAS or LAZ, by extension). From
 /// LAS, `scan` is the point source id (the revolution index modulo 65536).
-#[cfg_attr(not(any(feature = "viewer", test)), allow(dead_code))]
 pub fn read_cloud(path: &Path) -> anyhow::Result<Vec<CloudPoint>> {
     let format = CloudFormat::from_path(path).map_err(|e| anyhow!(e))?;
     if format == CloudFormat::Ply {
