@@ -12,7 +12,9 @@ use scantwin_core::planes::{
 use scantwin_core::recording::RecordingReader;
 use scantwin_core::sensor::Message;
 use scantwin_core::trajectory::Trajectory;
-use scantwin_core::truth::{mount_relative_to_floor, resting_attitude};
+use scantwin_core::truth::{
+    SimulationTruth, TruthPlane, TruthPose, mount_relative_to_floor, resting_attitude,
+};
 
 use crate::cli::CalibrateArgs;
 use crate::cmd::map::{CalibrationFile, first_true_pose};
@@ -24,8 +26,9 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
     if let Some(path) = &args.rrd {
         crate::viewer::write_calibration_rrd(path, &[], &[])?;
     }
-    let (beams, lever_arm_m) = posed_beams(&args.recording)?;
-    let report = calibrate_mount(&beams, lever_arm_m, &CalibrationConfig::default())
+    let posed = posed_beams(&args.recording)?;
+    let (beams, lever_arm_m) = (&posed.beams, posed.lever_arm_m);
+    let report = calibrate_mount(beams, lever_arm_m, &CalibrationConfig::default())
         .with_context(|| format!("{}: calibration refused", args.recording.display()))?;
     let file = CalibrationFile {
         alpha_rad: report.alpha_rad,
@@ -43,8 +46,12 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
     std::fs::write(staged.staging(), text)
         .with_context(|| format!("{}: cannot write", args.out.display()))?;
     staged.commit()?;
-    let truth = compare_with_truth(&args.recording, &report)?;
-    let surfaces = surfaces_before_after(&args.recording, &beams, lever_arm_m, &report)?;
+    let truth = posed
+        .truth
+        .as_ref()
+        .and_then(|truth| score_against_truth(truth, &posed.truth_poses, &report));
+    let truth_planes = posed.truth.as_ref().map_or(&[][..], |t| &t.planes[..]);
+    let surfaces = surfaces_before_after(truth_planes, beams, lever_arm_m, &report)?;
     if let Some(path) = &args.report {
         let mut json = serde_json::to_value(&report)?;
         if let Some(object) = json.as_object_mut() {
@@ -169,41 +176,63 @@ pub fn compare_with_truth(
     let Some(truth) = reader.truth() else {
         return Ok(None);
     };
-    let injected = truth.mount;
     let mut poses = Vec::new();
     for message in reader {
         if let Message::TruthPose(pose) = message? {
             poses.push(pose);
         }
     }
-    let Some((roll, pitch)) = resting_attitude(&poses) else {
-        return Ok(None);
-    };
+    Ok(score_against_truth(&truth, &poses, report))
+}
+
+/// Scores `report` against a simulation's truth and its true poses (for the chassis'
+/// resting attitude); `None` without poses.
+fn score_against_truth(
+    truth: &SimulationTruth,
+    poses: &[TruthPose],
+    report: &CalibrationReport,
+) -> Option<TruthComparison> {
+    let injected = truth.mount;
+    let (roll, pitch) = resting_attitude(poses)?;
     let expected = mount_relative_to_floor(injected, roll, pitch).to_array();
     let estimate = report.angles().to_array();
     let error_rad: [f64; 3] = std::array::from_fn(|k| estimate[k] - expected[k]);
-    Ok(Some(TruthComparison {
+    Some(TruthComparison {
         injected_rad: injected.to_array(),
         chassis_roll_pitch_rad: [roll, pitch],
         expected_rad: expected,
         error_rad,
         error_sigmas: std::array::from_fn(|k| error_rad[k] / report.sigma_rad[k]),
-    }))
+    })
 }
 
 /// Calibrates the mount from `recording`: the EKF trajectory poses every valid beam at
 /// its own time, then [`calibrate_mount`] fits the angles. Returns the report and the
 /// lever arm used.
 pub fn calibrate_recording(recording: &Path) -> anyhow::Result<(CalibrationReport, [f64; 3])> {
-    let (beams, lever_arm_m) = posed_beams(recording)?;
-    let report = calibrate_mount(&beams, lever_arm_m, &CalibrationConfig::default())
-        .with_context(|| format!("{}: calibration refused", recording.display()))?;
-    Ok((report, lever_arm_m))
+    let posed = posed_beams(recording)?;
+    let report = calibrate_mount(
+        &posed.beams,
+        posed.lever_arm_m,
+        &CalibrationConfig::default(),
+    )
+    .with_context(|| format!("{}: calibration refused", recording.display()))?;
+    Ok((report, posed.lever_arm_m))
 }
 
-/// Every valid beam of `recording` posed by the EKF trajectory at its own time, and the
-/// lever arm of the robot description.
-fn posed_beams(recording: &Path) -> anyhow::Result<(Vec<PosedBeam>, [f64; 3])> {
+/// What one pass over a circle recording gives calibration.
+struct PosedRecording {
+    /// Every valid beam, posed by the EKF trajectory at its own time.
+    beams: Vec<PosedBeam>,
+    /// The robot description's lever arm.
+    lever_arm_m: [f64; 3],
+    /// The simulation's truth, if the recording carries it, and its true poses.
+    truth: Option<SimulationTruth>,
+    truth_poses: Vec<TruthPose>,
+}
+
+/// One pass over `recording`: the posed beams, and the truth to score them against.
+fn posed_beams(recording: &Path) -> anyhow::Result<PosedRecording> {
     let reader = RecordingReader::open(recording)?;
     let robot = reader.robot_description().with_context(|| {
         format!(
@@ -211,7 +240,9 @@ fn posed_beams(recording: &Path) -> anyhow::Result<(Vec<PosedBeam>, [f64; 3])> {
             recording.display()
         )
     })?;
+    let truth = reader.truth();
     drop(reader);
+    let mut truth_poses = Vec::new();
     let mut ekf_config = EkfConfig::from_robot(&robot);
     if let Some(start) = first_true_pose(recording)? {
         ekf_config.start_pose = start;
@@ -222,6 +253,7 @@ fn posed_beams(recording: &Path) -> anyhow::Result<(Vec<PosedBeam>, [f64; 3])> {
     for message in RecordingReader::open(recording)? {
         match message? {
             Message::Scan(scan) => scans.push(scan),
+            Message::TruthPose(pose) => truth_poses.push(pose),
             m @ (Message::Wheels(_) | Message::Imu(_)) => {
                 ekf.push(&m);
                 for pose in ekf.poses() {
@@ -253,7 +285,12 @@ fn posed_beams(recording: &Path) -> anyhow::Result<(Vec<PosedBeam>, [f64; 3])> {
         recording.display(),
         scans.len()
     );
-    Ok((beams, robot.lidar_mount.lever_arm_m))
+    Ok(PosedRecording {
+        beams,
+        lever_arm_m: robot.lidar_mount.lever_arm_m,
+        truth,
+        truth_poses,
+    })
 }
 
 /// Most points of each cloud in CAL.rrd.
@@ -300,15 +337,11 @@ pub struct SurfacesBeforeAfter {
 /// The large planes of the circle's cloud before and after calibration (issue: the
 /// before/after data of ceiling and walls).
 fn surfaces_before_after(
-    recording: &Path,
+    truth_planes: &[TruthPlane],
     beams: &[PosedBeam],
     lever_arm_m: [f64; 3],
     report: &CalibrationReport,
 ) -> anyhow::Result<SurfacesBeforeAfter> {
-    let truth_planes = RecordingReader::open(recording)?
-        .truth()
-        .map(|t| t.planes)
-        .unwrap_or_default();
     let fits = |angles: scantwin_core::frames::MountAngles| -> anyhow::Result<Vec<SurfaceFit>> {
         let rotation = *angles.rotation().matrix();
         let lever = nalgebra::Vector3::from(lever_arm_m);
@@ -331,7 +364,7 @@ fn surfaces_before_after(
             max_planes: 8,
         };
         let planes = extract_planes(&set, &config)?;
-        let names = match_truth_planes(&planes, &truth_planes, 0.2, 0.3);
+        let names = match_truth_planes(&planes, truth_planes, 0.2, 0.3);
         let bins = (2.0 * HISTOGRAM_HALF_WIDTH_M / HISTOGRAM_BIN_M).round() as usize;
         Ok(planes
             .iter()

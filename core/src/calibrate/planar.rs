@@ -10,7 +10,7 @@ use super::drift_solve::{DriftPrior, DriftProblem};
 use super::joint::{CompressedProblem, Information, JointProblem, polish, reduce};
 use super::rng::SplitMix64;
 use super::segment::{AssignSettings, Assigned, RansacSettings, WorldPlane, assign, ransac};
-use super::solve::{ANGLE_NAMES, median, subsample, verdict};
+use super::solve::{ANGLE_NAMES, jackknife_sigma, median, subsample, time_blocks, verdict};
 use super::{
     CalibrationConfig, CalibrationError, CalibrationReport, IterationRecord, Observability,
     PosedBeam, TrajectoryCorrection,
@@ -256,18 +256,9 @@ pub(super) fn calibrate_planes(
         angles,
         &planes,
     );
-    let stamps: Vec<i64> = association
-        .assigned
-        .iter()
-        .map(|a| fit[a.beam].stamp_ns)
-        .collect();
-    let t0 = stamps.iter().copied().min().unwrap_or(0);
-    let t1 = stamps.iter().copied().max().unwrap_or(0);
     let blocks = config.jackknife_blocks.max(1);
-    let span = (t1 - t0).max(1) as f64;
-    let information = Information::new(&problem, blocks, |i| {
-        (((stamps[i] - t0) as f64 / span * blocks as f64) as usize).min(blocks - 1)
-    });
+    let block = time_blocks(&assigned_stamps(&fit, &association), blocks);
+    let information = Information::new(&problem, blocks, |i| block[i]);
     let s2 = information.variance();
     let (marginal, _) = reduce(&information.totals(), MIN_PLANE_RESIDUALS);
     let observability = verdict(&marginal, s2, config.sigma_limit_rad)?;
@@ -277,27 +268,26 @@ pub(super) fn calibrate_planes(
         .unwrap_or_else(Matrix3::zeros);
     let formal_sigma_rad = [0, 1, 2].map(|k| covariance[(k, k)].max(0.0).sqrt());
     let jackknife_sigma_rad = jackknife(&information, blocks);
-    let sigma_rad = [0, 1, 2].map(|k| formal_sigma_rad[k].max(jackknife_sigma_rad[k]));
-
-    let rmse_before_m = history.first().map_or(f64::NAN, |r| r.rmse_m);
-    let rmse_after_m = history.last().map_or(f64::NAN, |r| r.rmse_m);
-    Ok(CalibrationReport {
-        alpha_rad: angles.alpha_rad,
-        beta_rad: angles.beta_rad,
-        gamma_rad: angles.gamma_rad,
-        sigma_rad,
-        formal_sigma_rad,
-        jackknife_sigma_rad,
-        iterations: iteration,
-        correspondences: association.assigned.len(),
+    Ok(CalibrationReport::assemble(
+        angles,
+        [formal_sigma_rad, jackknife_sigma_rad],
+        iteration,
+        association.assigned.len(),
         history,
-        rmse_before_m,
-        rmse_after_m,
         converged,
-        cost: config.cost,
+        config.cost,
         observability,
-        trajectory: None,
-    })
+        None,
+    ))
+}
+
+/// The time of each assigned beam, in the assignment's order.
+fn assigned_stamps(fit: &[PosedBeam], association: &Association) -> Vec<i64> {
+    association
+        .assigned
+        .iter()
+        .map(|a| fit[a.beam].stamp_ns)
+        .collect()
 }
 
 /// Where the fixed-trajectory loop left off.
@@ -384,18 +374,9 @@ fn refine_with_trajectory(
         &planes,
         prior,
     );
-    let stamps: Vec<i64> = association
-        .assigned
-        .iter()
-        .map(|a| fit[a.beam].stamp_ns)
-        .collect();
-    let t0 = stamps.iter().copied().min().unwrap_or(0);
-    let t1 = stamps.iter().copied().max().unwrap_or(0);
     let blocks = config.jackknife_blocks.max(1);
-    let span = (t1 - t0).max(1) as f64;
-    let normal = problem.normal(blocks, |i| {
-        (((stamps[i] - t0) as f64 / span * blocks as f64) as usize).min(blocks - 1)
-    });
+    let block = time_blocks(&assigned_stamps(fit, &association), blocks);
+    let normal = problem.normal(blocks, |i| block[i]);
     let s2 = problem.variance();
     let (information, _) = problem.reduce(&normal.totals(), MIN_PLANE_RESIDUALS);
     let unobservable = |sigma_rad: f64| CalibrationError::Unobservable {
@@ -415,31 +396,21 @@ fn refine_with_trajectory(
     let observability: Observability = verdict(&marginal, s2, config.sigma_limit_rad)?;
     let formal_sigma_rad = [0, 1, 2].map(|k| (s2 * angle_block[(k, k)]).max(0.0).sqrt());
     let jackknife_sigma_rad = drift_jackknife(&problem, &normal);
-    let sigma_rad = [0, 1, 2].map(|k| formal_sigma_rad[k].max(jackknife_sigma_rad[k]));
-
-    let rmse_before_m = history.first().map_or(f64::NAN, |r| r.rmse_m);
-    let rmse_after_m = history.last().map_or(f64::NAN, |r| r.rmse_m);
-    Ok(CalibrationReport {
-        alpha_rad: angles.alpha_rad,
-        beta_rad: angles.beta_rad,
-        gamma_rad: angles.gamma_rad,
-        sigma_rad,
-        formal_sigma_rad,
-        jackknife_sigma_rad,
-        iterations: iteration,
-        correspondences: association.assigned.len(),
+    Ok(CalibrationReport::assemble(
+        angles,
+        [formal_sigma_rad, jackknife_sigma_rad],
+        iteration,
+        association.assigned.len(),
         history,
-        rmse_before_m,
-        rmse_after_m,
         converged,
-        cost: config.cost,
+        config.cost,
         observability,
-        trajectory: Some(TrajectoryCorrection {
+        Some(TrajectoryCorrection {
             knot_spacing_s: basis.spacing_s,
             scale: basis.knot_scales(&q),
             heading_rad: basis.knot_headings(&q),
         }),
-    })
+    ))
 }
 
 /// The delete-one-time-block jackknife of [`jackknife`] on the system with the
@@ -452,28 +423,16 @@ fn drift_jackknife(
     if blocks < 2 {
         return [f64::NAN; 3];
     }
-    let estimates: Vec<Vector3<f64>> = (0..blocks)
+    let estimates: Vec<[f64; 3]> = (0..blocks)
         .filter_map(|b| {
             let (s, g) = problem.reduce(&normal.without(b), MIN_PLANE_RESIDUALS);
             s.cholesky().map(|c| {
                 let step = -c.solve(&g);
-                Vector3::new(step[0], step[1], step[2])
+                [step[0], step[1], step[2]]
             })
         })
         .collect();
-    let n = estimates.len() as f64;
-    if estimates.len() < 2 {
-        return [f64::NAN; 3];
-    }
-    let mean = estimates.iter().sum::<Vector3<f64>>() / n;
-    [0, 1, 2].map(|k| {
-        ((n - 1.0) / n
-            * estimates
-                .iter()
-                .map(|e| (e[k] - mean[k]).powi(2))
-                .sum::<f64>())
-        .sqrt()
-    })
+    jackknife_sigma(&estimates)
 }
 
 /// Delete-one-block jackknife over time, each re-fit one Gauss–Newton step from the
@@ -484,23 +443,14 @@ fn jackknife(information: &Information, blocks: usize) -> [f64; 3] {
     if blocks < 2 {
         return [f64::NAN; 3];
     }
-    let estimates: Vec<Vector3<f64>> = (0..blocks)
+    let estimates: Vec<[f64; 3]> = (0..blocks)
         .filter_map(|b| {
             let (s, g) = reduce(&information.without(b), MIN_PLANE_RESIDUALS);
-            s.cholesky().map(|c| -c.solve(&g))
+            s.cholesky().map(|c| {
+                let step = -c.solve(&g);
+                [step[0], step[1], step[2]]
+            })
         })
         .collect();
-    let n = estimates.len() as f64;
-    if estimates.len() < 2 {
-        return [f64::NAN; 3];
-    }
-    let mean = estimates.iter().sum::<Vector3<f64>>() / n;
-    [0, 1, 2].map(|k| {
-        ((n - 1.0) / n
-            * estimates
-                .iter()
-                .map(|e| (e[k] - mean[k]).powi(2))
-                .sum::<f64>())
-        .sqrt()
-    })
+    jackknife_sigma(&estimates)
 }

@@ -92,6 +92,39 @@ pub struct TrajectoryCorrection {
 }
 
 impl CalibrationReport {
+    /// The report of a fit: σ the larger of the formal and the jackknife σ of each
+    /// angle (`[formal, jackknife]`), the RMSE before and after from the first and the
+    /// last iteration.
+    pub(crate) fn assemble(
+        angles: MountAngles,
+        [formal_sigma_rad, jackknife_sigma_rad]: [[f64; 3]; 2],
+        iterations: usize,
+        correspondences: usize,
+        history: Vec<IterationRecord>,
+        converged: bool,
+        cost: CostKind,
+        observability: Observability,
+        trajectory: Option<TrajectoryCorrection>,
+    ) -> Self {
+        Self {
+            alpha_rad: angles.alpha_rad,
+            beta_rad: angles.beta_rad,
+            gamma_rad: angles.gamma_rad,
+            sigma_rad: std::array::from_fn(|k| formal_sigma_rad[k].max(jackknife_sigma_rad[k])),
+            formal_sigma_rad,
+            jackknife_sigma_rad,
+            iterations,
+            correspondences,
+            rmse_before_m: history.first().map_or(f64::NAN, |r| r.rmse_m),
+            rmse_after_m: history.last().map_or(f64::NAN, |r| r.rmse_m),
+            history,
+            converged,
+            cost,
+            observability,
+            trajectory,
+        }
+    }
+
     /// The estimated angles.
     pub fn angles(&self) -> MountAngles {
         MountAngles {

@@ -242,27 +242,17 @@ pub fn calibrate_mount(
         .unwrap_or_else(Matrix3::zeros);
     let formal_sigma_rad = [0, 1, 2].map(|k| covariance[(k, k)].max(0.0).sqrt());
     let jackknife_sigma_rad = jackknife(&terms, &weights, &lever, angles, config.jackknife_blocks);
-    let sigma_rad = [0, 1, 2].map(|k| formal_sigma_rad[k].max(jackknife_sigma_rad[k]));
-
-    let rmse_before_m = history.first().map_or(f64::NAN, |r| r.rmse_m);
-    let rmse_after_m = history.last().map_or(f64::NAN, |r| r.rmse_m);
-    Ok(CalibrationReport {
-        alpha_rad: angles.alpha_rad,
-        beta_rad: angles.beta_rad,
-        gamma_rad: angles.gamma_rad,
-        sigma_rad,
-        formal_sigma_rad,
-        jackknife_sigma_rad,
-        iterations: iteration,
-        correspondences: terms.len(),
+    Ok(CalibrationReport::assemble(
+        angles,
+        [formal_sigma_rad, jackknife_sigma_rad],
+        iteration,
+        terms.len(),
         history,
-        rmse_before_m,
-        rmse_after_m,
         converged,
-        cost: config.cost,
+        config.cost,
         observability,
-        trajectory: None,
-    })
+        None,
+    ))
 }
 
 /// The normal matrix `JᵀWJ` at `angles` and the weighted residual variance `s²`.
@@ -480,9 +470,8 @@ fn jackknife(
     if blocks < 2 || t1 <= t0 {
         return [f64::NAN; 3];
     }
-    let span = (t1 - t0) as f64;
-    let block_of =
-        |i: usize| (((stamps[i] - t0) as f64 / span * blocks as f64) as usize).min(blocks - 1);
+    let block = time_blocks(&stamps, blocks);
+    let block_of = |i: usize| block[i];
     let arity = terms.arity();
     let estimates: Vec<[f64; 3]> = (0..blocks)
         .map(|b| {
@@ -494,7 +483,28 @@ fn jackknife(
             solve(&kept, &kept_weights, lever, angles).0.to_array()
         })
         .collect();
-    let n = blocks as f64;
+    jackknife_sigma(&estimates)
+}
+
+/// The block of each of `stamps` when their time span is cut into `blocks` equal parts.
+pub(super) fn time_blocks(stamps: &[i64], blocks: usize) -> Vec<usize> {
+    let blocks = blocks.max(1);
+    let t0 = stamps.iter().copied().min().unwrap_or(0);
+    let t1 = stamps.iter().copied().max().unwrap_or(0);
+    let span = (t1 - t0).max(1) as f64;
+    stamps
+        .iter()
+        .map(|&t| (((t - t0) as f64 / span * blocks as f64) as usize).min(blocks - 1))
+        .collect()
+}
+
+/// The delete-one-block jackknife's σ of each angle from the `B` re-fits:
+/// `σ² = (B − 1)/B Σ (θ_b − θ̄)²`; NaN with fewer than two re-fits.
+pub(super) fn jackknife_sigma(estimates: &[[f64; 3]]) -> [f64; 3] {
+    if estimates.len() < 2 {
+        return [f64::NAN; 3];
+    }
+    let n = estimates.len() as f64;
     [0, 1, 2].map(|k| {
         let mean = estimates.iter().map(|e| e[k]).sum::<f64>() / n;
         ((n - 1.0) / n * estimates.iter().map(|e| (e[k] - mean).powi(2)).sum::<f64>()).sqrt()
