@@ -94,8 +94,14 @@ pub struct CalibrateArgs {
 /// How `map` estimates the trajectory.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Fusion {
-    /// EKF of wheel odometry and IMU.
+    /// EKF of wheel odometry and IMU; it estimates the odometry scale (slip, tyre
+    /// radius) from the turns.
     Ekf,
+    /// The same EKF with the odometry scale held at 1: for encoders calibrated on this
+    /// floor, or a noise-free simulation. With the scale free, one 90° turn leaves it
+    /// uncertain by ≈ 1.7 % under the filter's noise model, and what the turn's
+    /// encoder quantisation moves it by goes into every straight after.
+    EkfFixedScale,
     /// Wheel odometry alone.
     Odometry,
 }

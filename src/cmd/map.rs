@@ -282,9 +282,10 @@ pub fn map_recording_with(
         config.mount = config.mount.with_angles(angles);
     }
     config.ekf.mode = match fusion {
-        Fusion::Ekf => FusionMode::Ekf,
+        Fusion::Ekf | Fusion::EkfFixedScale => FusionMode::Ekf,
         Fusion::Odometry => FusionMode::Odometry,
     };
+    config.ekf.estimate_odometry_scale = fusion == Fusion::Ekf;
     if let Some(start) = start {
         config.ekf.start_pose = start;
     }
@@ -374,7 +375,7 @@ pub fn map_recording_with(
             Topic::Scan.name()
         );
     }
-    if counts.imus == 0 && fusion == Fusion::Ekf {
+    if counts.imus == 0 && fusion != Fusion::Odometry {
         warnings.push(format!(
             "{}: no {} messages: mapped with wheel odometry only",
             recording.display(),
@@ -412,6 +413,7 @@ pub fn map_recording_with(
         recording: recording.display().to_string(),
         fusion: match fusion {
             Fusion::Ekf => "ekf",
+            Fusion::EkfFixedScale => "ekf-fixed-scale",
             Fusion::Odometry => "odometry",
         },
         mount_rad: config.mount.angles.to_array(),
