@@ -143,8 +143,9 @@ pub struct MeasureArgs {
     pub report: PathBuf,
 }
 
+/// The devices `record` and `live` drive.
 #[derive(Debug, Args)]
-pub struct RecordArgs {
+pub struct DeviceArgs {
     /// Serial port of the lidar.
     #[arg(long)]
     pub lidar: String,
@@ -154,15 +155,21 @@ pub struct RecordArgs {
     /// Serial port of the base board.
     #[arg(long)]
     pub base: Option<String>,
-    /// The recording to write.
-    #[arg(long)]
-    pub out: PathBuf,
     /// Stop after this many seconds (default: until interrupted).
     #[arg(long)]
     pub duration: Option<f64>,
     /// Drive a plan: a scene name or file whose plan the base board follows.
     #[arg(long)]
     pub drive: Option<String>,
+}
+
+#[derive(Debug, Args)]
+pub struct RecordArgs {
+    #[command(flatten)]
+    pub devices: DeviceArgs,
+    /// The recording to write.
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 #[derive(Debug, Args)]

@@ -7,6 +7,7 @@ use crate::cli::Command;
 mod bench;
 pub(crate) mod calibrate;
 mod demo;
+mod devices;
 mod emulate;
 pub(crate) mod map;
 pub(crate) mod measure;
