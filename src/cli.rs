@@ -190,18 +190,19 @@ pub struct EmulateArgs {
 
 #[derive(Debug, Args)]
 pub struct LiveArgs {
-    /// Serial port of the lidar.
+    #[command(flatten)]
+    pub devices: DeviceArgs,
+    /// The recording to write (as `record --out` does): `map` makes the same cloud from it.
     #[arg(long)]
-    pub lidar: String,
-    /// Serial port of the IMU.
-    #[arg(long)]
-    pub imu: Option<String>,
-    /// Serial port of the base board.
-    #[arg(long)]
-    pub base: Option<String>,
-    /// Where to write the cloud when the viewer is not built in.
-    #[arg(long)]
+    pub recording: PathBuf,
+    /// The cloud, streamed as it grows; the extension selects the format as for `map`
+    /// (`.ply`, `.las`, `.laz`). Required when built without the `viewer` feature.
+    #[arg(long, value_parser = parse_cloud_path)]
     pub out: Option<PathBuf>,
+    /// Log the trajectory and the cloud to this rerun recording instead of a spawned
+    /// rerun viewer (`viewer` feature).
+    #[arg(long)]
+    pub rrd: Option<PathBuf>,
 }
 
 /// `scantwin sweep`: the grid of runs.

@@ -26,10 +26,6 @@ fn main() -> ExitCode {
     match cmd::run(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
-            if let Some(not_yet) = err.downcast_ref::<cmd::NotImplemented>() {
-                eprintln!("scantwin: {not_yet}");
-                return ExitCode::from(2);
-            }
             if let Some(usage) = err.downcast_ref::<cmd::UsageError>() {
                 eprintln!("scantwin: {usage} (see --help)");
                 return ExitCode::from(2);
@@ -57,13 +53,18 @@ fn usage_error(err: &clap::Error) -> ExitCode {
         _ => {}
     }
     let text = err.render().to_string();
-    let first = text
-        .lines()
-        .find(|l| !l.trim().is_empty())
-        .unwrap_or("invalid arguments");
+    let mut lines = text.lines().map(str::trim).filter(|l| !l.is_empty());
+    let first = lines.next().unwrap_or("invalid arguments");
+    // "the following required arguments were not provided:" lists them below.
+    let line = if first.ends_with(':') {
+        let items: Vec<&str> = lines.take_while(|l| !l.starts_with("Usage:")).collect();
+        format!("{first} {}", items.join(", "))
+    } else {
+        first.to_owned()
+    };
     eprintln!(
         "scantwin: {} (see --help)",
-        first.trim_start_matches("error: ")
+        line.trim_start_matches("error: ")
     );
     ExitCode::from(2)
 }

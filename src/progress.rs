@@ -53,3 +53,13 @@ fn styled(total: u64, message: &str, template: &str) -> ProgressBar {
     bar.set_message(message.to_owned());
     bar
 }
+
+/// A spinner with a message the caller keeps current (work of unknown length).
+pub fn spinner(message: &str) -> ProgressBar {
+    let bar = ProgressBar::new_spinner();
+    let style = ProgressStyle::with_template("{spinner} {msg}")
+        .unwrap_or_else(|_| ProgressStyle::default_spinner());
+    bar.set_style(style);
+    bar.set_message(message.to_owned());
+    bar
+}

@@ -1,6 +1,6 @@
-//! The command-line contract: subcommands exist, unimplemented ones say so with exit
-//! code 2 and write nothing, bad arguments fail with one line (`sweep`'s own are in
-//! `tests/sweep.rs`).
+//! The command-line contract: subcommands exist, bad arguments fail with one line and
+//! write nothing (`sweep`'s own are in `tests/sweep.rs`, `record`'s in
+//! `tests/hw_pty.rs`).
 
 // A test crate: its helpers panic on purpose, like the tests that call them.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -60,24 +60,70 @@ fn unknown_scene_is_one_line_error() {
 }
 
 #[test]
-fn unimplemented_subcommands_exit_2_and_write_nothing() {
-    // `live` is the last one (`sweep` is done: tests/sweep.rs).
+fn live_refuses_bad_ports_in_one_line_and_writes_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let cloud = dir.path().join("live.ply");
-    let args = [
-        "live",
-        "--lidar",
-        "/dev/null",
-        "--out",
+    let rec = dir.path().join("live.mcap");
+    let rrd = dir.path().join("live.rrd");
+    let (cloud, rec, rrd) = (
         cloud.to_str().unwrap(),
-    ];
-    let out = scantwin().args(args).output().unwrap();
-    assert_eq!(out.status.code(), Some(2), "{args:?}: {out:?}");
-    let err = String::from_utf8(out.stderr).unwrap();
-    assert!(err.contains("not implemented yet"), "{err}");
-    assert_eq!(
-        std::fs::read_dir(dir.path()).unwrap().count(),
-        0,
-        "files written"
+        rec.to_str().unwrap(),
+        rrd.to_str().unwrap(),
     );
+    // (arguments, exit code, what the line names)
+    let cases: [(&[&str], i32, &str); 4] = [
+        (&["--recording", rec, "--out", cloud], 2, "--lidar"),
+        (
+            &[
+                "--lidar",
+                "/dev/no_such_lidar",
+                "--recording",
+                rec,
+                "--out",
+                cloud,
+                "--rrd",
+                rrd,
+            ],
+            1,
+            "--lidar /dev/no_such_lidar",
+        ),
+        (
+            &[
+                "--lidar",
+                "/dev/null",
+                "--imu",
+                "/dev/no_such_imu",
+                "--recording",
+                rec,
+                "--out",
+                cloud,
+            ],
+            1,
+            "--imu /dev/no_such_imu",
+        ),
+        (
+            &[
+                "--lidar",
+                "/dev/null",
+                "--recording",
+                rec,
+                "--out",
+                "live.xyz",
+            ],
+            2,
+            "--out",
+        ),
+    ];
+    for (args, code, names) in cases {
+        let out = scantwin().arg("live").args(args).output().unwrap();
+        assert_eq!(out.status.code(), Some(code), "{args:?}: {out:?}");
+        let err = String::from_utf8(out.stderr).unwrap();
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains(names), "{args:?}: {err}");
+        assert_eq!(
+            std::fs::read_dir(dir.path()).unwrap().count(),
+            0,
+            "{args:?}: files written"
+        );
+    }
 }

@@ -1,7 +1,8 @@
-//! `scantwin emulate` → ptys → `scantwin record` through the real serial drivers, in
-//! real time: the recording matches the simulation within the X4's quantisation, the
-//! robot obeys the base board's commands, an unplugged lidar is reported and comes back,
-//! and a killed `record` leaves a readable file. Each test takes a few seconds of wall
+//! `scantwin emulate` → ptys → `scantwin record` / `scantwin live` through the real
+//! serial drivers, in real time: the recording matches the simulation within the X4's
+//! quantisation, the robot obeys the base board's commands, an unplugged lidar is
+//! reported and comes back, a killed `record` leaves a readable file, and `live` maps
+//! the cloud `map` makes from its recording. Each test takes a few seconds of wall
 //! time; they run one at a time (a lock here, the `serial` group in nextest) so that the
 //! real-time simulations do not starve each other.
 
@@ -428,4 +429,131 @@ fn an_interrupted_record_stops_the_devices_and_finishes_its_recording() {
     assert!(!truncated, "SIGINT finishes the recording");
     assert!(scans(&messages).len() >= 12);
     assert!(output_text(&result).contains("interrupted"));
+}
+
+fn scantwin(sub: &str, args: &[&str]) -> Command {
+    let mut cmd = Command::new(bin());
+    cmd.arg(sub).args(args);
+    cmd
+}
+
+fn run_ok(mut cmd: Command) -> String {
+    let out = cmd.output().unwrap();
+    let text = output_text(&out);
+    assert!(out.status.success(), "{cmd:?}: {text}");
+    text
+}
+
+/// Whether `dir` holds a file named `*.partial`.
+fn partial_files(dir: &Path) -> Vec<PathBuf> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "partial"))
+        .collect()
+}
+
+/// `live` through the emulated devices, the lab's plan driven, stopped by SIGINT:
+/// its PLY is complete, its recording readable and finished, and `map` of that
+/// recording gives the same points (the online collator releases the messages in the
+/// order the stamp-sorted reader yields them; see src/cmd/live.rs).
+#[test]
+fn live_maps_online_the_cloud_map_makes_from_its_recording_and_stops_cleanly_on_sigint() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempdir();
+    let (lidar, imu, base) = (
+        dir.path().join("lidar"),
+        dir.path().join("imu"),
+        dir.path().join("base"),
+    );
+    let emu = emulate(
+        "lab",
+        &[
+            ("--lidar-pty", &lidar),
+            ("--imu-pty", &imu),
+            ("--base-pty", &base),
+        ],
+    );
+    let (rec, cloud, rrd) = (
+        dir.path().join("live.mcap"),
+        dir.path().join("live.ply"),
+        dir.path().join("live.rrd"),
+    );
+    let live = scantwin(
+        "live",
+        &[
+            "--lidar",
+            lidar.to_str().unwrap(),
+            "--imu",
+            imu.to_str().unwrap(),
+            "--base",
+            base.to_str().unwrap(),
+            "--drive",
+            "lab",
+            "--recording",
+            rec.to_str().unwrap(),
+            "--out",
+            cloud.to_str().unwrap(),
+            "--rrd",
+            rrd.to_str().unwrap(),
+        ],
+    )
+    .stdout(Stdio::piped())
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
+    std::thread::sleep(Duration::from_millis(4500));
+    let _ = Command::new("kill")
+        .args(["-INT", &live.id().to_string()])
+        .status();
+    let result = live.wait_with_output().unwrap();
+    stop(emu);
+    let text = output_text(&result);
+    assert!(result.status.success(), "{text}");
+    assert!(text.contains("interrupted"), "{text}");
+    println!("{text}");
+    assert!(partial_files(dir.path()).is_empty(), "{text}");
+    let (messages, truncated) = read(&rec);
+    assert!(!truncated, "SIGINT finishes the recording");
+    assert!(scans(&messages).len() >= 20, "{text}");
+    assert!(
+        std::fs::metadata(&rrd).unwrap().len() > 10_000,
+        "the rerun recording is empty"
+    );
+    assert!(text.contains(" 0 messages too late"), "{text}");
+
+    let mapped = dir.path().join("map.ply");
+    run_ok(scantwin(
+        "map",
+        &[rec.to_str().unwrap(), "--out", mapped.to_str().unwrap()],
+    ));
+    let online = scantwin_core::cloud_io::read_ply(&cloud).unwrap().points;
+    let offline = scantwin_core::cloud_io::read_ply(&mapped).unwrap().points;
+    println!(
+        "live: {} points, map: {} points",
+        online.len(),
+        offline.len()
+    );
+    // ≈ 700 valid beams a revolution.
+    assert!(online.len() > 15_000, "{} points", online.len());
+    assert_eq!(online.len(), offline.len());
+    // Same computation on the same inputs: equal to the bit (f32 positions, f64 times).
+    let differing = online.iter().zip(&offline).filter(|(a, b)| a != b).count();
+    assert_eq!(differing, 0, "{differing} points differ");
+
+    // A scan's points appear about a reorder window after its last beam
+    // (src/cmd/live.rs).
+    let median_lag_s: f64 = text
+        .split("points appeared ")
+        .nth(1)
+        .and_then(|t| t.split(' ').next())
+        .and_then(|t| t.parse().ok())
+        .expect("a lag figure");
+    let window_s: f64 = text
+        .split("reorder window ")
+        .nth(1)
+        .and_then(|t| t.split(' ').next())
+        .and_then(|t| t.parse().ok())
+        .expect("a window figure");
+    assert!(median_lag_s <= window_s + 0.1, "{text}");
 }

@@ -2,6 +2,7 @@
 
 use std::path::Path;
 
+use scantwin_core::assemble::CloudPoint;
 use scantwin_core::cloud_io::PlyWriter;
 
 use super::{CloudFormat, LasWriter};
@@ -37,6 +38,14 @@ impl CloudWriter {
             }
             Self::Las(las) => las.push(position_m, time_s, scan),
         }
+    }
+
+    /// Appends an assembled point as `map` writes it: beam time `stamp_ns × 1e-9` s, the
+    /// scan index (saturating at `u32::MAX`).
+    pub fn push_point(&mut self, point: &CloudPoint) -> anyhow::Result<()> {
+        let time_s = point.stamp_ns as f64 * 1e-9;
+        let scan = u32::try_from(point.scan_index).unwrap_or(u32::MAX);
+        self.push(point.position_m, time_s, scan)
     }
 
     /// Whether no point was pushed.

@@ -9,24 +9,13 @@ pub(crate) mod calibrate;
 mod demo;
 mod devices;
 mod emulate;
+mod live;
 pub(crate) mod map;
 pub(crate) mod measure;
 mod record;
 mod scenes;
 pub(crate) mod simulate;
 mod sweep;
-
-/// A subcommand whose issue is not done yet: reported with exit code 2, nothing written.
-#[derive(Debug)]
-pub struct NotImplemented(pub &'static str);
-
-impl fmt::Display for NotImplemented {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "`{}` is not implemented yet", self.0)
-    }
-}
-
-impl std::error::Error for NotImplemented {}
 
 /// Arguments that parse but do not fit together (`--seeds` with `--param seed=…`, a
 /// parameter given twice): one line, exit code 2 like clap's own usage errors, nothing
@@ -53,7 +42,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Measure(args) => measure::run(args),
         Command::Record(args) => record::run(args),
         Command::Emulate(args) => emulate::run(args),
-        Command::Live(_) => Err(NotImplemented("live").into()),
+        Command::Live(args) => live::run(args),
         Command::Sweep(args) => sweep::run(args),
         Command::Bench(args) => bench::run(args),
     }
