@@ -129,6 +129,12 @@ pub struct MapArgs {
     /// them (loop closures included) and assemble again with the corrected trajectory.
     #[arg(long)]
     pub refine: bool,
+    /// Score against the simulation behind emulated devices (`emulate --truth-out
+    /// SIM.mcap`), for a recording made through them: scans paired by their wire
+    /// content, each point against the true hit of its beam, the trajectory against the
+    /// true poses shifted by the clock offset of the paired scans.
+    #[arg(long, value_name = "SIM.mcap")]
+    pub truth_from: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -186,6 +192,11 @@ pub struct EmulateArgs {
     /// Where to create the base board's pseudo-terminal link.
     #[arg(long)]
     pub base_pty: Option<PathBuf>,
+    /// Also write the simulation's own recording here, with its truth (`/truth/pose`,
+    /// `/truth/hits`), stamped on the simulation's clock: `map REC.mcap --truth-from
+    /// SIM.mcap` scores a recording made through the devices against it.
+    #[arg(long, value_name = "SIM.mcap")]
+    pub truth_out: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]

@@ -15,6 +15,7 @@ mod output;
 mod pipeline;
 mod progress;
 mod sweep;
+mod truth_align;
 mod viewer;
 
 fn main() -> ExitCode {

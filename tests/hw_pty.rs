@@ -1,8 +1,9 @@
 //! `scantwin emulate` → ptys → `scantwin record` / `scantwin live` through the real
 //! serial drivers, in real time: the recording matches the simulation within the X4's
 //! quantisation, the robot obeys the base board's commands, an unplugged lidar is
-//! reported and comes back, a killed `record` leaves a readable file, and `live` maps
-//! the cloud `map` makes from its recording. Each test takes a few seconds of wall
+//! reported and comes back, a killed `record` leaves a readable file, `live` maps the
+//! cloud `map` makes from its recording, and a recording made through the drivers maps
+//! within twice the cloud error of the simulation's own. Each test takes a few seconds of wall
 //! time; they run one at a time (a lock here, the `serial` group in nextest) so that the
 //! real-time simulations do not starve each other.
 
@@ -18,6 +19,7 @@ use std::time::{Duration, Instant};
 
 use scantwin_core::recording::RecordingReader;
 use scantwin_core::sensor::{ImuSample, LidarScan, Message};
+use scantwin_hw::x4::{AngleCorrection, EncodeConfig, ScanConfig, encode_scan};
 use scantwin_scenes::Scene;
 use scantwin_sim::{SimConfig, Simulation};
 
@@ -444,6 +446,11 @@ fn run_ok(mut cmd: Command) -> String {
     text
 }
 
+/// `map`'s report as JSON.
+fn report(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
 /// Whether `dir` holds a file named `*.partial`.
 fn partial_files(dir: &Path) -> Vec<PathBuf> {
     std::fs::read_dir(dir)
@@ -556,4 +563,182 @@ fn live_maps_online_the_cloud_map_makes_from_its_recording_and_stops_cleanly_on_
         .and_then(|t| t.parse().ok())
         .expect("a window figure");
     assert!(median_lag_s <= window_s + 0.1, "{text}");
+}
+
+/// emulate (writing the simulation's own recording, truth included) → ptys →
+/// `record --drive` through the real drivers → `map --truth-from`. Every recorded
+/// revolution is a simulated one: the same beam grid (angles equal), ranges within
+/// half the X4's ¼ mm word. On the wire, a sample's angle is within 1/64° of its beam
+/// only where the X4's format can carry it (see below); every sample lands in its
+/// own bin. The cloud's error against truth is within 2× that of `map` on the
+/// simulation's recording: host-clock stamping is the difference.
+#[test]
+fn a_pty_recording_maps_within_twice_the_cloud_error_of_the_simulations_own() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempdir();
+    let (lidar, imu, base) = (
+        dir.path().join("lidar"),
+        dir.path().join("imu"),
+        dir.path().join("base"),
+    );
+    let sim_rec = dir.path().join("sim.mcap");
+    let emu = emulate(
+        "lab",
+        &[
+            ("--lidar-pty", &lidar),
+            ("--imu-pty", &imu),
+            ("--base-pty", &base),
+            ("--truth-out", &sim_rec),
+        ],
+    );
+    let hw_rec = dir.path().join("hw.mcap");
+    let recorded = record(&[
+        "--lidar",
+        lidar.to_str().unwrap(),
+        "--imu",
+        imu.to_str().unwrap(),
+        "--base",
+        base.to_str().unwrap(),
+        "--out",
+        hw_rec.to_str().unwrap(),
+        "--duration",
+        "5",
+        "--drive",
+        "lab",
+    ])
+    .output()
+    .unwrap();
+    stop(emu);
+    assert!(recorded.status.success(), "{}", output_text(&recorded));
+
+    // Revolutions: the recorded ones against the simulation's own.
+    let (hw_messages, _) = read(&hw_rec);
+    let (sim_messages, sim_truncated) = read(&sim_rec);
+    assert!(!sim_truncated, "SIGINT finishes the simulation's recording");
+    let hw_scans = scans(&hw_messages);
+    let sim_scans = scans(&sim_messages);
+    assert!(hw_scans.len() >= 30, "{} scans", hw_scans.len());
+    let first = sim_scans
+        .iter()
+        .position(|s| {
+            let (worst, mismatched) = compare(s, hw_scans[0]);
+            s.len() == hw_scans[0].len() && worst <= 0.000_125 && mismatched == 0
+        })
+        .expect("the first recorded scan is a simulated one");
+    let mut max_range_m: f32 = 0.0;
+    for (k, scan) in hw_scans.iter().enumerate() {
+        let sim = sim_scans[first + k];
+        assert_eq!(scan.len(), sim.len(), "revolution {k}");
+        assert_eq!(
+            (scan.angle_min_rad, scan.angle_increment_rad),
+            (sim.angle_min_rad, sim.angle_increment_rad),
+            "revolution {k}"
+        );
+        let (worst, mismatched) = compare(scan, sim);
+        assert_eq!(mismatched, 0, "revolution {k}");
+        max_range_m = max_range_m.max(worst);
+    }
+    assert!(max_range_m <= 0.000_125, "{max_range_m}");
+
+    // The samples on the wire: the emulator's packets of these revolutions (its encoder
+    // is deterministic), decoded as the host decodes them.
+    let robot = scantwin_core::robot::RobotDescription::default();
+    let scan_config = ScanConfig::for_lidar_spec(&robot.lidar);
+    let encode = EncodeConfig {
+        scan: scan_config,
+        ..Default::default()
+    };
+    let bin_deg = 360.0 / scan_config.bins_per_rev as f64;
+    // Samples within 1/64°, 1/32°, 1/16°, 1/8° of their beam.
+    let limits_deg = [1.0 / 64.0, 1.0 / 32.0, 1.0 / 16.0, 1.0 / 8.0];
+    let (mut worst_deg, mut within, mut returns) = (0.0_f64, [0_usize; 4], 0_usize);
+    for sim in &sim_scans[first..first + hw_scans.len()] {
+        let mut k = 0;
+        for p in encode_scan(sim, &encode).unwrap() {
+            for i in 0..p.packet.len() {
+                if sim.is_valid(k) {
+                    let got = p.packet.sample_angle_deg(i, AngleCorrection::Triangulation);
+                    let want = scan_config.device_angle_deg(sim.beam_angle_rad(k));
+                    let e = ((got - want + 180.0).rem_euclid(360.0) - 180.0).abs();
+                    worst_deg = worst_deg.max(e);
+                    for (count, limit) in within.iter_mut().zip(limits_deg) {
+                        *count += usize::from(e <= limit + 1e-9);
+                    }
+                    returns += 1;
+                }
+                k += 1;
+            }
+        }
+    }
+    let share = within.map(|n| format!("{:.1} %", 100.0 * n as f64 / returns as f64));
+    println!(
+        "{} revolutions: beam angles equal to the simulation's, ranges within {:.4} mm; \
+         on the wire, of {returns} samples, within 1/64°, 1/32°, 1/16°, 1/8° of their beam: \
+         {}; worst {worst_deg:.4}° (a bin is {bin_deg:.4}°)",
+        hw_scans.len(),
+        max_range_m * 1000.0,
+        share.join(", "),
+    );
+    // Not all within 1/64°: a packet carries its angles as one line, FSA + k·step
+    // (1/64° words), and the host adds each sample's triangulation correction c(d) of
+    // its own range. The simulator casts its beams on a uniform grid of *corrected*
+    // angles, so a packet would have to carry φ_k − c(d_k), which bends with every
+    // range; at 1/128° that needs packets of ~3 samples, more header bytes than 128000
+    // baud leaves for 5 kHz of samples, so the emulator cuts at a tolerance doubled up to
+    // a quarter of a bin until the revolution fits the wire. A real X4 measures at
+    // uniform uncorrected angles, which the line carries within 1/128°. Every sample
+    // still lands in its own bin, so the recorded scans' angles are the simulation's.
+    assert!(worst_deg <= 0.25 * bin_deg + 1e-9, "{worst_deg}°");
+
+    // The clouds against truth. The simulation's recording also holds the seconds before
+    // `record` started scanning and after it stopped (the robot still): points easier to
+    // place, so its figure is if anything the lower one.
+    let (hw_cloud, hw_report) = (dir.path().join("hw.ply"), dir.path().join("hw.json"));
+    let (sim_cloud, sim_report) = (dir.path().join("sim.ply"), dir.path().join("sim.json"));
+    let hw_text = run_ok(scantwin(
+        "map",
+        &[
+            hw_rec.to_str().unwrap(),
+            "--truth-from",
+            sim_rec.to_str().unwrap(),
+            "--out",
+            hw_cloud.to_str().unwrap(),
+            "--report",
+            hw_report.to_str().unwrap(),
+        ],
+    ));
+    run_ok(scantwin(
+        "map",
+        &[
+            sim_rec.to_str().unwrap(),
+            "--out",
+            sim_cloud.to_str().unwrap(),
+            "--report",
+            sim_report.to_str().unwrap(),
+        ],
+    ));
+    assert!(partial_files(dir.path()).is_empty());
+    let (hw, sim) = (report(&hw_report), report(&sim_report));
+    let alignment = &hw["truth_alignment"];
+    assert_eq!(
+        alignment["matched_scans"], alignment["scans"],
+        "every recorded scan is paired: {hw_text}"
+    );
+    let rms = |r: &serde_json::Value| r["cloud_error"]["rms_m"].as_f64().unwrap();
+    let count = |r: &serde_json::Value| r["cloud_error"]["count"].as_u64().unwrap();
+    let traj = |r: &serde_json::Value| r["trajectory_error"]["rms_position_m"].as_f64().unwrap();
+    let (hw_rms, sim_rms) = (rms(&hw), rms(&sim));
+    println!(
+        "cloud RMS against truth: {hw_rms:.4} m through the drivers ({} points; trajectory RMS \
+         {:.4} m; clock offset spread ±{:.1} ms) vs {sim_rms:.4} m from the simulation's \
+         recording ({} points; trajectory RMS {:.4} m): ratio {:.2}",
+        count(&hw),
+        traj(&hw),
+        alignment["clock_offset_spread_ns"].as_f64().unwrap() * 1e-6,
+        count(&sim),
+        traj(&sim),
+        hw_rms / sim_rms
+    );
+    assert!(count(&hw) as f64 > 0.9 * hw["points"].as_f64().unwrap());
+    assert!(hw_rms <= 2.0 * sim_rms, "{hw_rms} vs {sim_rms}");
 }

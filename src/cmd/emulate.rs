@@ -10,12 +10,18 @@
 //! act a revolution and the margin late, ≈ 0.19 s) and stays still until the first;
 //! without one it follows the scene's plan, as in `simulate`. SIGINT or SIGTERM stop it
 //! and remove the links.
+//!
+//! `--truth-out SIM.mcap` also writes every message the simulation made, truth included,
+//! as `simulate` would, on the simulation's clock (a chunk closed every simulated second,
+//! so a killed `emulate` leaves it readable): the truth a recording made through the
+//! devices is scored against (`map --truth-from`).
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use anyhow::Context;
+use scantwin_core::recording::RecordingWriter;
 use scantwin_core::sensor::Message;
 use scantwin_hw::port::Clock;
 use scantwin_hw::pty::Pty;
@@ -73,6 +79,11 @@ pub fn run(args: EmulateArgs) -> anyhow::Result<()> {
         }
         None => None,
     };
+    let mut truth_out = match &args.truth_out {
+        Some(path) => Some(RecordingWriter::create(path, &robot, Some(&sim.truth()))?),
+        None => None,
+    };
+    let mut truth_flushed_s = 0.0;
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(signal, Arc::clone(&stop))?;
@@ -118,6 +129,9 @@ pub fn run(args: EmulateArgs) -> anyhow::Result<()> {
                 sim_over = true;
             }
             for message in messages.drain(..) {
+                if let Some(writer) = &mut truth_out {
+                    writer.write(&message)?;
+                }
                 match message {
                     Message::Scan(scan) => lidar.emulator.push_scan(&scan)?,
                     Message::Imu(sample) => {
@@ -136,6 +150,12 @@ pub fn run(args: EmulateArgs) -> anyhow::Result<()> {
         }
         if stepped && ((sim.time_s() * 1e9) as i64) < now {
             late_steps += 1;
+        }
+        if let Some(writer) = &mut truth_out
+            && sim.time_s() >= truth_flushed_s + 1.0
+        {
+            writer.flush()?;
+            truth_flushed_s = sim.time_s();
         }
         let now = clock.now_ns();
         lidar.emulator.poll_transmit(now, &mut out);
@@ -173,6 +193,14 @@ pub fn run(args: EmulateArgs) -> anyhow::Result<()> {
             next = next.min(due);
         }
         clock.sleep_until(next, TICK);
+    }
+    if let (Some(writer), Some(path)) = (truth_out, &args.truth_out) {
+        let summary = writer.finish()?;
+        println!(
+            "wrote the simulation's recording ({} messages, truth included) to {}",
+            summary.total_messages(),
+            path.display()
+        );
     }
     let c = lidar.emulator.counters();
     println!(

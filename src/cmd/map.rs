@@ -25,6 +25,7 @@ use crate::cloud_out::{CloudFormat, CloudWriter};
 use crate::cmd::UsageError;
 use crate::output::Staged;
 use crate::progress;
+use crate::truth_align::TruthAlignment;
 
 /// Above this many points the density is computed on an even subsample.
 const DENSITY_MAX_POINTS: usize = 4_000_000;
@@ -104,6 +105,9 @@ pub struct MapSummary {
     /// What `--refine` did, when asked.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub refine: Option<RefineSummary>,
+    /// How `--truth-from`'s truth was paired with the recording, when given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub truth_alignment: Option<TruthAlignment>,
 }
 
 pub fn run(args: MapArgs) -> anyhow::Result<()> {
@@ -120,14 +124,39 @@ pub fn run(args: MapArgs) -> anyhow::Result<()> {
     {
         bail!("--voxel {voxel}: expected a positive size in metres");
     }
-    let (summary, estimated) = map_recording_with(
-        &args.recording,
+    // With --truth-from, the recording is mapped through a copy with the aligned truth
+    // (crate::truth_align), removed at the end.
+    let aligned = match &args.truth_from {
+        Some(simulation) => {
+            let mut name = args.out.file_name().unwrap_or_default().to_os_string();
+            name.push(".truth.mcap");
+            let staged = Staged::new(args.out.with_file_name(name));
+            let alignment =
+                crate::truth_align::write_aligned(&args.recording, simulation, staged.staging())?;
+            Some((staged, alignment))
+        }
+        None => None,
+    };
+    let recording = aligned
+        .as_ref()
+        .map_or(args.recording.as_path(), |(staged, _)| staged.staging());
+    let (mut summary, estimated) = map_recording_with(
+        recording,
         calibration.map(|c| c.angles()),
         args.fusion,
         args.voxel,
         &args.out,
         args.refine,
     )?;
+    if let Some((_, alignment)) = &aligned {
+        let staging = recording.display().to_string();
+        let original = args.recording.display().to_string();
+        summary.recording.clone_from(&original);
+        for warning in &mut summary.warnings {
+            *warning = warning.replace(&staging, &original);
+        }
+        summary.truth_alignment = Some(alignment.clone());
+    }
     for warning in &summary.warnings {
         tracing::warn!("{warning}");
     }
@@ -142,12 +171,24 @@ pub fn run(args: MapArgs) -> anyhow::Result<()> {
         staged.commit()?;
     }
     if let Some(path) = &args.rrd {
-        crate::viewer::write_map_rrd(path, &args.recording, &args.out, &estimated)?;
+        crate::viewer::write_map_rrd(path, recording, &args.out, &estimated)?;
     }
     Ok(())
 }
 
 fn print_summary(summary: &MapSummary) {
+    if let Some(a) = &summary.truth_alignment {
+        println!(
+            "truth from {}: {} of {} scans paired by content ({} ambiguous, {} off the clock), clock offset {:.4} s (±{:.1} ms)",
+            a.truth_from,
+            a.matched_scans,
+            a.scans,
+            a.ambiguous_scans,
+            a.rejected_scans,
+            a.clock_offset_ns as f64 * 1e-9,
+            a.clock_offset_spread_ns as f64 * 1e-6
+        );
+    }
     println!(
         "{} points ({} fusion), density d̄ = {}",
         summary.points,
@@ -423,6 +464,7 @@ pub fn map_recording_with(
         warnings,
         report,
         refine,
+        truth_alignment: None,
     };
     Ok((summary, mapper.estimated_poses().to_vec()))
 }
