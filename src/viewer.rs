@@ -122,12 +122,17 @@ mod enabled {
                         .with_context(|| format!("{}: cannot create", path.display()))?;
                     (rec, Some(staged))
                 }
-                None => (
-                    builder.spawn().context(
-                        "cannot spawn the rerun viewer (`pip install rerun-sdk==0.36.3` puts `rerun` on PATH); give --rrd FILE to log to a file instead",
-                    )?,
-                    None,
-                ),
+                None => {
+                    let rec = builder.spawn().map_err(|e| {
+                        // rerun's text spans lines (install hints): keep its first.
+                        let why = e.to_string();
+                        anyhow::anyhow!(
+                            "cannot spawn the rerun viewer ({}): `pip install rerun-sdk==0.36.3` puts `rerun` on PATH, or give --rrd FILE",
+                            why.lines().next().unwrap_or_default().trim().trim_end_matches('.')
+                        )
+                    })?;
+                    (rec, None)
+                }
             };
             rec.log_static(
                 "world/robot/heading",
