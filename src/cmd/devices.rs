@@ -209,7 +209,7 @@ pub struct Session {
 /// How a session ended: a line per device and what the drivers reported.
 #[derive(Debug)]
 pub struct Closing {
-    /// One line of counters per device (lidar, imu, base).
+    /// One line of counters per device (lidar, base, imu).
     pub devices: Vec<String>,
     /// Lost ports, warnings, dropped messages.
     pub tally: Tally,

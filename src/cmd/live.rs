@@ -144,7 +144,7 @@ pub fn run(args: LiveArgs) -> anyhow::Result<()> {
     lags_ns.sort_unstable();
     let lag = match (lags_ns.get(lags_ns.len() / 2), lags_ns.last()) {
         (Some(median), Some(max)) => format!(
-            "points appeared {:.2} s after their beams (median over pushes; max {:.2} s; reorder window {window_s:.2} s)",
+            "points appeared {:.2} s after their beams (median; max {:.2} s; reorder window {window_s:.2} s)",
             *median as f64 * 1e-9,
             *max as f64 * 1e-9
         ),
