@@ -135,6 +135,12 @@ pub struct MapArgs {
     /// them (loop closures included) and assemble again with the corrected trajectory.
     #[arg(long)]
     pub refine: bool,
+    /// Score against the simulation behind emulated devices (`emulate --truth-out
+    /// SIM.mcap`), for a recording made through them: scans paired by their wire
+    /// content, each point against the true hit of its beam, the trajectory against the
+    /// true poses shifted by the clock offset of the paired scans.
+    #[arg(long, value_name = "SIM.mcap")]
+    pub truth_from: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -149,8 +155,9 @@ pub struct MeasureArgs {
     pub report: PathBuf,
 }
 
+/// The devices `record` and `live` drive.
 #[derive(Debug, Args)]
-pub struct RecordArgs {
+pub struct DeviceArgs {
     /// Serial port of the lidar.
     #[arg(long)]
     pub lidar: String,
@@ -160,15 +167,21 @@ pub struct RecordArgs {
     /// Serial port of the base board.
     #[arg(long)]
     pub base: Option<String>,
-    /// The recording to write.
-    #[arg(long)]
-    pub out: PathBuf,
     /// Stop after this many seconds (default: until interrupted).
     #[arg(long)]
     pub duration: Option<f64>,
     /// Drive a plan: a scene name or file whose plan the base board follows.
     #[arg(long)]
     pub drive: Option<String>,
+}
+
+#[derive(Debug, Args)]
+pub struct RecordArgs {
+    #[command(flatten)]
+    pub devices: DeviceArgs,
+    /// The recording to write.
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 #[derive(Debug, Args)]
@@ -185,22 +198,28 @@ pub struct EmulateArgs {
     /// Where to create the base board's pseudo-terminal link.
     #[arg(long)]
     pub base_pty: Option<PathBuf>,
+    /// Also write the simulation's own recording here, with its truth (`/truth/pose`,
+    /// `/truth/hits`), stamped on the simulation's clock: `map REC.mcap --truth-from
+    /// SIM.mcap` scores a recording made through the devices against it.
+    #[arg(long, value_name = "SIM.mcap")]
+    pub truth_out: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
 pub struct LiveArgs {
-    /// Serial port of the lidar.
+    #[command(flatten)]
+    pub devices: DeviceArgs,
+    /// The recording to write (as `record --out` does): `map` makes the same cloud from it.
     #[arg(long)]
-    pub lidar: String,
-    /// Serial port of the IMU.
-    #[arg(long)]
-    pub imu: Option<String>,
-    /// Serial port of the base board.
-    #[arg(long)]
-    pub base: Option<String>,
-    /// Where to write the cloud when the viewer is not built in.
-    #[arg(long)]
+    pub recording: PathBuf,
+    /// The cloud, streamed as it grows; the extension selects the format as for `map`
+    /// (`.ply`, `.las`, `.laz`). Required when built without the `viewer` feature.
+    #[arg(long, value_parser = parse_cloud_path)]
     pub out: Option<PathBuf>,
+    /// Log the trajectory and the cloud to this rerun recording instead of a spawned
+    /// rerun viewer (`viewer` feature).
+    #[arg(long)]
+    pub rrd: Option<PathBuf>,
 }
 
 /// `scantwin sweep`: the grid of runs.
