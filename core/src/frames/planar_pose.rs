@@ -8,7 +8,15 @@ use super::LidarMount;
 
 /// Wraps an angle to (−π, π].
 pub fn wrap_angle(angle_rad: f64) -> f64 {
-    let wrapped = (angle_rad + PI).rem_euclid(TAU) - PI;
+    let shifted = angle_rad + PI;
+    // `rem_euclid` returns a value already in [0, 2π) unchanged (fmod is exact there):
+    // skip the call, the hot path of every per-beam interpolation.
+    let reduced = if (0.0..TAU).contains(&shifted) {
+        shifted
+    } else {
+        shifted.rem_euclid(TAU)
+    };
+    let wrapped = reduced - PI;
     if wrapped <= -PI {
         wrapped + TAU
     } else {
@@ -93,6 +101,36 @@ mod tests {
     use std::f64::consts::FRAC_PI_2;
 
     const EPS: f64 = 1e-12;
+
+    /// The fast path gives the bits of the plain `rem_euclid` formula.
+    #[test]
+    fn wrap_angle_equals_the_rem_euclid_formula_to_the_bit() {
+        let reference = |a: f64| {
+            let wrapped = (a + PI).rem_euclid(TAU) - PI;
+            if wrapped <= -PI {
+                wrapped + TAU
+            } else {
+                wrapped
+            }
+        };
+        let mut values = vec![0.0, -0.0, PI, -PI, TAU, -TAU, 3.0 * PI, f64::MAX, f64::MIN];
+        values.extend(
+            [PI, -PI, TAU]
+                .iter()
+                .flat_map(|&v: &f64| [v.next_up(), v.next_down(), -v.next_up(), -v.next_down()]),
+        );
+        let mut x = 0x2545_f491_4f6c_dd1d_u64;
+        for _ in 0..100_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            values.push((x >> 11) as f64 / (1_u64 << 53) as f64 * 40.0 - 20.0);
+        }
+        for a in values {
+            assert_eq!(wrap_angle(a).to_bits(), reference(a).to_bits(), "{a:e}");
+        }
+        assert!(wrap_angle(f64::NAN).is_nan());
+    }
 
     #[test]
     fn wrap_angle_maps_into_half_open_interval() {
