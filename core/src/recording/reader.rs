@@ -165,6 +165,19 @@ struct State {
     seen_data: bool,
     end: Option<End>,
     stats: ReadStats,
+    /// The zstd context for every chunk, made at the first.
+    decompressor: Option<ZstdDecompressor>,
+    /// The last chunk's decompressed bytes (the allocation is reused).
+    chunk_buffer: Vec<u8>,
+}
+
+/// `zstd::bulk::Decompressor` is not `Debug`.
+struct ZstdDecompressor(zstd::bulk::Decompressor<'static>);
+
+impl std::fmt::Debug for ZstdDecompressor {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("ZstdDecompressor")
+    }
 }
 
 impl RecordingReader<BufReader<File>> {
@@ -205,6 +218,8 @@ impl<R: Read> RecordingReader<R> {
                 seen_data: false,
                 end: None,
                 stats: ReadStats::default(),
+                decompressor: None,
+                chunk_buffer: Vec::new(),
             },
         };
         while reader.state.end.is_none() && !reader.state.seen_data {
@@ -382,13 +397,27 @@ impl State {
     }
 
     fn on_chunk(&mut self, header: mcap::records::ChunkHeader, data: &[u8]) {
+        // Decode the whole chunk first: its messages count only if its CRC checks. The
+        // fast path decompresses with the reader's own zstd context (one for the file,
+        // not one per chunk) and reads the records in place; a chunk it does not take
+        // whole (other compression, oversized, any error) goes through mcap's chunk
+        // reader, which decides what is wrong with it.
+        let mut buffer = std::mem::take(&mut self.chunk_buffer);
+        if let Some(records) = self.chunk_fast_path(&header, data, &mut buffer) {
+            self.stats.chunks += 1;
+            for record in records {
+                self.on_inner_record(record);
+            }
+            self.chunk_buffer = buffer;
+            return;
+        }
+        self.chunk_buffer = buffer;
         let chunk_index = self.stats.chunks + self.stats.corrupt_chunks;
         let corrupt = |source| RecordingError::CorruptChunk {
             path: self.path.clone(),
             chunk_index,
             source,
         };
-        // Decode the whole chunk first: its messages count only if its CRC checks.
         let records: Result<Vec<Record<'_>>, _> =
             mcap::read::ChunkReader::new(header, data).and_then(|records| records.collect());
         match records {
@@ -404,6 +433,54 @@ impl State {
                 self.errors.push_back(error);
             }
         }
+    }
+
+    /// The records of a chunk that decompresses (zstd or none) to its stated size, with
+    /// a matching CRC and complete record framing; `None` for anything else.
+    fn chunk_fast_path<'b>(
+        &mut self,
+        header: &mcap::records::ChunkHeader,
+        data: &'b [u8],
+        buffer: &'b mut Vec<u8>,
+    ) -> Option<Vec<Record<'b>>> {
+        let size = usize::try_from(header.uncompressed_size)
+            .ok()
+            .filter(|&size| size <= RECORD_LENGTH_LIMIT)?;
+        let uncompressed: &[u8] = match header.compression.as_str() {
+            "" => data,
+            "zstd" => {
+                let decompressor = match &mut self.decompressor {
+                    Some(d) => &mut d.0,
+                    slot => {
+                        &mut slot
+                            .insert(ZstdDecompressor(zstd::bulk::Decompressor::new().ok()?))
+                            .0
+                    }
+                };
+                buffer.clear();
+                buffer.reserve(size);
+                decompressor.decompress_to_buffer(data, buffer).ok()?;
+                buffer
+            }
+            _ => return None,
+        };
+        if uncompressed.len() != size
+            || (header.uncompressed_crc != 0
+                && crc32fast::hash(uncompressed) != header.uncompressed_crc)
+        {
+            return None;
+        }
+        let mut records = Vec::new();
+        let mut rest = uncompressed;
+        while !rest.is_empty() {
+            let (&opcode, after) = rest.split_first()?;
+            let (length, after) = after.split_first_chunk::<8>()?;
+            let length = usize::try_from(u64::from_le_bytes(*length)).ok()?;
+            let (body, after) = after.split_at_checked(length)?;
+            records.push(mcap::parse_record(opcode, body).ok()?);
+            rest = after;
+        }
+        Some(records)
     }
 
     fn on_inner_record(&mut self, record: Record<'_>) {
