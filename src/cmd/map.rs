@@ -539,6 +539,8 @@ struct EvenSample {
     capacity: usize,
     stride: usize,
     seen: usize,
+    /// The next multiple of `stride` to keep (no division per point).
+    next_kept: usize,
     points: Vec<[f64; 3]>,
 }
 
@@ -548,12 +550,13 @@ impl EvenSample {
             capacity: capacity.max(1),
             stride: 1,
             seen: 0,
+            next_kept: 0,
             points: Vec::new(),
         }
     }
 
     fn push(&mut self, point: [f64; 3]) {
-        if self.seen.is_multiple_of(self.stride) {
+        if self.seen == self.next_kept {
             if self.points.len() == self.capacity {
                 let mut index = 0;
                 self.points.retain(|_| {
@@ -561,9 +564,13 @@ impl EvenSample {
                     index % 2 == 1
                 });
                 self.stride *= 2;
+                if !self.seen.is_multiple_of(self.stride) {
+                    self.next_kept += self.stride / 2;
+                }
             }
-            if self.seen.is_multiple_of(self.stride) {
+            if self.seen == self.next_kept {
                 self.points.push(point);
+                self.next_kept += self.stride;
             }
         }
         self.seen += 1;
