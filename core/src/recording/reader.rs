@@ -436,7 +436,8 @@ impl State {
     }
 
     /// The records of a chunk that decompresses (zstd or none) to its stated size, with
-    /// a matching CRC and complete record framing; `None` for anything else.
+    /// a matching CRC, complete record framing and only schemas, channels and messages
+    /// inside; `None` for anything else.
     fn chunk_fast_path<'b>(
         &mut self,
         header: &mcap::records::ChunkHeader,
@@ -474,6 +475,11 @@ impl State {
         let mut rest = uncompressed;
         while !rest.is_empty() {
             let (&opcode, after) = rest.split_first()?;
+            // A chunk holds schemas, channels and messages; anything else is left to
+            // mcap's reader to judge.
+            if ![op::SCHEMA, op::CHANNEL, op::MESSAGE].contains(&opcode) {
+                return None;
+            }
             let (length, after) = after.split_first_chunk::<8>()?;
             let length = usize::try_from(u64::from_le_bytes(*length)).ok()?;
             let (body, after) = after.split_at_checked(length)?;
