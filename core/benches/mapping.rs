@@ -1,5 +1,9 @@
 //! Mapping throughput: assembly (points/s, goal ≥ 10 M per core) and density on 1 M
-//! points (Open3D: 0.95 s on this machine).
+//! points, uniform in a box and on the faces of a room (the cloud of
+//! `/work/shared/tools/open3d_baselines.py`, to set beside Open3D's
+//! `compute_nearest_neighbor_distance` on the same machine). Measured side by side on
+//! the shared 2-core machine: room 1 M, 0.60 s here against 2.1 s for Open3D 0.20
+//! (`open3d-cpu`, `OMP_NUM_THREADS=1`; 2.3 s with both cores while another job ran).
 
 use std::hint::black_box;
 
@@ -76,12 +80,36 @@ fn density(c: &mut Criterion) {
             ]
         })
         .collect();
+    let room = room_cloud(1_000_000);
     let mut group = c.benchmark_group("density");
     group.sample_size(10);
     group.bench_function("mean_nearest_neighbour_1M", |b| {
         b.iter(|| black_box(mean_nearest_neighbour_distance(black_box(&points))))
     });
+    group.bench_function("mean_nearest_neighbour_room_1M", |b| {
+        b.iter(|| black_box(mean_nearest_neighbour_distance(black_box(&room))))
+    });
     group.finish();
+}
+
+/// The cloud of `/work/shared/tools/open3d_baselines.py` (its default, to compare with
+/// Open3D's `compute_nearest_neighbor_distance`): points on the six inner faces of a
+/// 10.33 × 5.85 × 2.35 m room, with 1 cm of Gaussian noise on every axis.
+fn room_cloud(count: usize) -> Vec<[f64; 3]> {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let size = [10.33, 5.85, 2.35];
+    fn gauss(rng: &mut ChaCha8Rng) -> f64 {
+        let (u, v): (f64, f64) = (1.0 - rng.random::<f64>(), rng.random());
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+    (0..count)
+        .map(|_| {
+            let face = rng.random_range(0..6_usize);
+            let mut p: [f64; 3] = std::array::from_fn(|k| rng.random::<f64>() * size[k]);
+            p[face / 2] = if face % 2 == 0 { 0.0 } else { size[face / 2] };
+            p.map(|x| x + 0.01 * gauss(&mut rng))
+        })
+        .collect()
 }
 
 criterion_group!(benches, assembly, density);
