@@ -630,9 +630,7 @@ fn emit(
     if error.is_some() {
         return;
     }
-    let time_s = point.stamp_ns as f64 * 1e-9;
-    let scan = u32::try_from(point.scan_index).unwrap_or(u32::MAX);
-    if let Err(err) = cloud.push(point.position_m, time_s, scan) {
+    if let Err(err) = cloud.push_point(point) {
         *error = Some(err);
         return;
     }
