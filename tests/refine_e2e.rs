@@ -64,7 +64,8 @@ fn a_drive_without_revisit_maps_and_says_no_loop_was_closed() {
 }
 
 /// The lab's closed loop with 5 % slip: the refined trajectory is at least 3× better
-/// than the EKF's, loops are closed, and the cloud gets closer to the lidar's own noise.
+/// than the EKF's, loops are closed, the plane fit ran on the room's walls, floor and
+/// ceiling, and the cloud is within 1.2× the lidar's own noise.
 #[test]
 fn the_lab_loop_refined_is_three_times_better_than_the_ekf() {
     let dir = tempfile::tempdir().unwrap();
@@ -86,8 +87,23 @@ fn the_lab_loop_refined_is_three_times_better_than_the_ekf() {
     );
     assert!(after * 3.0 <= before, "before {before}, after {after}");
     assert!(refine["loops_closed"].as_u64().unwrap() > 0, "{refine:#}");
+    let cloud_after = refine["cloud_error_after"]["rms_m"].as_f64().unwrap();
+    assert!(cloud_after < refine["cloud_error_before"]["rms_m"].as_f64().unwrap());
+    // The bound: the refined cloud within 1.2× the lidar's own noise (the
+    // same beams placed with the true trajectory).
+    let floor = refine["cloud_error_true_trajectory"]["rms_m"]
+        .as_f64()
+        .unwrap();
     assert!(
-        refine["cloud_error_after"]["rms_m"].as_f64().unwrap()
-            < refine["cloud_error_before"]["rms_m"].as_f64().unwrap()
+        cloud_after <= 1.2 * floor,
+        "cloud RMS {cloud_after} against the noise floor {floor}"
+    );
+    assert_eq!(
+        refine["plane_fit"]["fitted"]["planes"]
+            .as_u64()
+            .map(|n| n >= 6),
+        Some(true),
+        "{:#}",
+        refine["plane_fit"]
     );
 }

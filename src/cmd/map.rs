@@ -13,7 +13,8 @@ use scantwin_core::ekf::FusionMode;
 use scantwin_core::frames::{MountAngles, PlanarPose};
 use scantwin_core::recording::RecordingReader;
 use scantwin_core::refine::{
-    CorrectedAnchor, Pose2, RefineConfig, RefineReport, move_points, refine_trajectory,
+    CorrectedAnchor, PlaneFitConfig, PlaneFitReport, PlaneFitSkipped, Pose2, RefineConfig,
+    RefineReport, fit_to_planes, move_points, refine_trajectory,
 };
 use scantwin_core::sensor::{Message, Topic};
 use scantwin_core::trajectory::{StampedPose, TrajectoryError, trajectory_error};
@@ -227,12 +228,30 @@ fn print_summary(summary: &MapSummary) {
         if let (Some(before), Some(after)) = (&r.trajectory_error_before, &r.trajectory_error_after)
         {
             println!(
-                "refine: trajectory RMS {:.4} m before, {:.4} m smoothed, {:.4} m after",
+                "refine: trajectory RMS {:.4} m before, {:.4} m smoothed, {:.4} m registered, {:.4} m after the plane fit",
                 before.rms_position_m,
                 r.trajectory_error_smoothed
                     .map_or(f64::NAN, |e| e.rms_position_m),
+                r.trajectory_error_registered
+                    .map_or(f64::NAN, |e| e.rms_position_m),
                 after.rms_position_m
             );
+        }
+        match &r.plane_fit {
+            PlaneFitOutcome::Fitted(f) => println!(
+                "refine: plane fit: {} planes, {} beams, range RMS {:.4} m → {:.4} m, corrections up to {:.4} m and {:.2} mrad ({} rounds{})",
+                f.planes,
+                f.assigned_beams,
+                f.rms_before_m,
+                f.rms_after_m,
+                f.max_position_correction_m,
+                f.max_heading_correction_rad * 1e3,
+                f.rounds,
+                if f.converged { "" } else { ", not converged" }
+            ),
+            PlaneFitOutcome::Skipped(why) => {
+                println!("refine: plane fit skipped: {why:?}")
+            }
         }
     }
 }
@@ -261,8 +280,13 @@ pub struct RefineSummary {
     /// The estimator's trajectory smoothed (Rauch–Tung–Striebel) against truth: the
     /// starting point of the pose graph.
     pub trajectory_error_smoothed: Option<TrajectoryError>,
-    /// The refined trajectory against truth.
+    /// The smoothed trajectory corrected by the pose graph (before the plane fit)
+    /// against truth.
+    pub trajectory_error_registered: Option<TrajectoryError>,
+    /// The refined trajectory (graph, then plane fit) against truth.
     pub trajectory_error_after: Option<TrajectoryError>,
+    /// The last stage: the trajectory fitted to the room's large planes, or why not.
+    pub plane_fit: PlaneFitOutcome,
     /// The cloud assembled with the estimator's trajectory against the true hits.
     pub cloud_error_before: Option<CloudError>,
     /// The refined cloud against the true hits.
@@ -276,6 +300,16 @@ pub struct RefineSummary {
     /// Each anchor: stamp, estimated and corrected `world_from_anchor`, and with truth
     /// the planar position error before and after, m.
     pub anchors: Vec<AnchorSummary>,
+}
+
+/// What the plane fit of `--refine` did.
+#[derive(Debug, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlaneFitOutcome {
+    /// The trajectory was fitted: rounds, planes, beams, residuals, corrections.
+    Fitted(PlaneFitReport),
+    /// The trajectory was left as the pose graph made it, and why.
+    Skipped(PlaneFitSkipped),
 }
 
 /// One anchor of the pose graph.
@@ -351,25 +385,37 @@ pub fn map_recording_with(
         };
         let points = move_points(points, filtered, &base);
         let outcome = refine_trajectory(&base, &points, &RefineConfig::default());
-        drop(points);
-        let corrected: Vec<StampedPose> = base
+        let registered: Vec<StampedPose> = base
             .iter()
             .map(|p| StampedPose {
                 pose: outcome.correction.apply(p.stamp_ns, &p.pose),
                 ..*p
             })
             .collect();
+        let points = move_points(points, &base, &registered);
+        let plane_fit = fit_to_planes(
+            &registered,
+            &points,
+            &config.mount,
+            &PlaneFitConfig::default(),
+        );
+        drop(points);
+        let (corrected, plane_fit) = match plane_fit {
+            Ok((poses, report)) => (poses, PlaneFitOutcome::Fitted(report)),
+            Err(skipped) => (registered.clone(), PlaneFitOutcome::Skipped(skipped)),
+        };
         let truth = first.truth_poses();
         let smoothed_error = trajectory_error(&base, truth);
+        let registered_error = trajectory_error(&registered, truth);
         let anchors = anchor_summaries(outcome.correction.anchors(), truth);
         let time_s = started.elapsed().as_secs_f64();
         // Scoring only (truth), not part of the refinement's time.
         let noise_floor = noise_floor(recording, &robot, config, &base, truth)?;
         refined = Some((
             before,
-            smoothed_error,
+            (smoothed_error, registered_error),
             noise_floor,
-            outcome.report,
+            (outcome.report, plane_fit),
             anchors,
             time_s,
         ));
@@ -438,11 +484,20 @@ pub fn map_recording_with(
     let sample = positions.points;
     let density_m = mean_nearest_neighbour_distance(&sample);
     let refine = refined.map(
-        |(before, smoothed, noise_floor, refine_report, anchors, time_s)| RefineSummary {
+        |(
+            before,
+            (smoothed, registered),
+            noise_floor,
+            (refine_report, plane_fit),
+            anchors,
+            time_s,
+        )| RefineSummary {
             time_s,
             cloud_error_true_trajectory: noise_floor,
             trajectory_error_before: before.trajectory_error,
             trajectory_error_smoothed: smoothed,
+            trajectory_error_registered: registered,
+            plane_fit,
             trajectory_error_after: report.trajectory_error,
             cloud_error_before: before.cloud_error,
             cloud_error_after: report.cloud_error,

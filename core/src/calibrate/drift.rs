@@ -78,6 +78,17 @@ impl TrajectoryBasis {
     /// The basis over `beams` with knots every `spacing_s`; `None` when the beams span
     /// less than two knot intervals (nothing to correct).
     pub(crate) fn new(beams: &[PosedBeam], spacing_s: f64) -> Option<Self> {
+        Self::with_path(beams, spacing_s, true)
+    }
+
+    /// As [`Self::new`]; with `reintegrate` false the uncorrected path is the beams' own
+    /// positions (`q = 0` changes nothing), not the path re-integrated along the heading.
+    /// The correction terms are the same.
+    pub(crate) fn with_path(
+        beams: &[PosedBeam],
+        spacing_s: f64,
+        reintegrate: bool,
+    ) -> Option<Self> {
         let mut order: Vec<usize> = (0..beams.len()).collect();
         order.sort_by_key(|&i| beams[i].stamp_ns);
         let (&first, &last) = (order.first()?, order.last()?);
@@ -124,7 +135,11 @@ impl TrajectoryBasis {
             accumulated[k + 1] += f * step;
             let (knot, fraction) = locate(beams[i].stamp_ns);
             basis[i] = BeamBasis {
-                relative: path,
+                relative: if reintegrate {
+                    path
+                } else {
+                    position(i) - origin
+                },
                 knot,
                 fraction,
                 partial: [accumulated[knot], accumulated[knot + 1]],
@@ -194,14 +209,7 @@ impl TrajectoryBasis {
 
     /// Beam `i` (the same beam as at construction) under the correction `q`.
     pub(crate) fn correct(&self, i: usize, beam: &PosedBeam, q: &[f64]) -> PosedBeam {
-        let basis = &self.beams[i];
-        let (k, f) = (basis.knot, basis.fraction);
-        let delta = (1.0 - f) * Self::heading(q, k) + f * Self::heading(q, k + 1);
-        let shift = (0..=k + 1).fold(Vector2::zeros(), |sum, j| {
-            let h = self.h(basis, j);
-            sum + q[Self::scale_index(j)] * h + Self::heading(q, j) * quarter(h)
-        });
-        let p = self.origin + basis.relative + shift;
+        let (p, delta) = self.corrected_position(i, q);
         let w = &beam.world_from_base;
         PosedBeam {
             world_from_base: Isometry3::from_parts(
@@ -210,6 +218,18 @@ impl TrajectoryBasis {
             ),
             ..*beam
         }
+    }
+
+    /// Beam `i`'s base position `p'(t)` and heading correction `δ(t)` under `q`.
+    pub(crate) fn corrected_position(&self, i: usize, q: &[f64]) -> (Vector2<f64>, f64) {
+        let basis = &self.beams[i];
+        let (k, f) = (basis.knot, basis.fraction);
+        let delta = (1.0 - f) * Self::heading(q, k) + f * Self::heading(q, k + 1);
+        let shift = (0..=k + 1).fold(Vector2::zeros(), |sum, j| {
+            let h = self.h(basis, j);
+            sum + q[Self::scale_index(j)] * h + Self::heading(q, j) * quarter(h)
+        });
+        (self.origin + basis.relative + shift, delta)
     }
 
     /// `∂e/∂q` of beam `i` from its residual's pose derivative `∂e/∂(x, y, θ)`, into

@@ -21,6 +21,9 @@ pub(crate) struct DriftPrior {
     pub(crate) scale_step_sigma: f64,
     /// σ of the heading change between neighbouring knots, rad.
     pub(crate) step_sigma_rad: f64,
+    /// Hold the mount angles where they start (mapping with a known mount: only the
+    /// trajectory and the planes are solved).
+    pub(crate) fix_angles: bool,
 }
 
 /// One plane's share of the normal equations over `(globals, plane)`.
@@ -342,6 +345,16 @@ impl<'a> DriftProblem<'a> {
             s += &block.gg - &block.gp * c_inv * block.gp.transpose();
             grad += &block.grad_g - &block.gp * (c_inv * block.grad_p);
         }
+        if self.prior.fix_angles {
+            // The angles' rows become `1 · Δ = 0`: they do not move and nothing
+            // couples to them.
+            for k in 0..3 {
+                s.row_mut(k).fill(0.0);
+                s.column_mut(k).fill(0.0);
+                s[(k, k)] = 1.0;
+                grad[k] = 0.0;
+            }
+        }
         (s, grad)
     }
 
@@ -377,7 +390,13 @@ impl<'a> DriftProblem<'a> {
                 self.x = &x0 + &dx;
                 let trial = self.cost();
                 if trial <= cost {
-                    accepted = Some((trial, dg.rows(0, 3).amax()));
+                    // With the angles held, the step of the correction itself.
+                    let moved = if self.prior.fix_angles {
+                        dg.amax()
+                    } else {
+                        dg.rows(0, 3).amax()
+                    };
+                    accepted = Some((trial, moved));
                     lambda = (lambda / 3.0).max(1e-9);
                     break;
                 }

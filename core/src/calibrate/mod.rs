@@ -21,8 +21,8 @@
 //! costs. `CalibrationConfig::trajectory_knot_s = None` trusts the trajectory as given.
 
 mod correspond;
-mod drift;
-mod drift_solve;
+pub(crate) mod drift;
+pub(crate) mod drift_solve;
 mod error;
 mod joint;
 mod planar;
@@ -30,8 +30,8 @@ mod posed_beam;
 mod problem;
 mod report;
 mod residual;
-mod rng;
-mod segment;
+pub(crate) mod rng;
+pub(crate) mod segment;
 mod solve;
 
 pub use error::CalibrationError;

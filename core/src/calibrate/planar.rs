@@ -324,6 +324,7 @@ fn refine_with_trajectory(
         scale_sigma: config.trajectory_scale_sigma,
         scale_step_sigma: config.scale_walk_per_sqrt_s * basis.spacing_s.sqrt(),
         step_sigma_rad: config.heading_walk_rad_per_sqrt_s * basis.spacing_s.sqrt(),
+        fix_angles: false,
     };
     let mut q = vec![0.0; basis.parameters()];
     let mut converged = false;

@@ -12,6 +12,7 @@
 mod correction;
 mod icp;
 mod plane_cloud;
+mod plane_fit;
 mod pose2;
 mod pose_graph;
 mod refiner;
@@ -24,6 +25,7 @@ mod tests;
 pub use correction::{CorrectedAnchor, TrajectoryCorrection};
 pub use icp::{IcpConfig, IcpFailure, Registration, register_planar};
 pub use plane_cloud::PlaneCloud;
+pub use plane_fit::{PlaneFitConfig, PlaneFitReport, PlaneFitSkipped, fit_to_planes};
 pub use pose_graph::{Edge, EdgeKind, PoseGraph, SolverConfig, SolverReport, StopReason};
 pub use pose2::Pose2;
 pub use refiner::{

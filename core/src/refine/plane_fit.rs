@@ -1,0 +1,348 @@
+//! The trajectory fitted to the room's planes: the last stage of `map --refine`.
+//!
+//! Submap registration corrects positions where the drive revisits a place, but a
+//! push-broom scan of a wall parallel to the path says little about the heading at any
+//! one instant, and the heading error the IMU's drifting yaw leaves in the filter
+//! (several mrad) turns into centimetres at the far wall. Over a whole drive, though,
+//! every beam that hits one of the room's large planes must land on it. This stage
+//! solves the calibration's joint problem ([`crate::calibrate`]'s trajectory
+//! correction) with the mount held: the planes, and a heading and distance-scale
+//! correction piecewise linear in time, the path re-integrated along the corrected
+//! heading, so a heading error shows up as the sideways drift it causes against a
+//! wall.
+//!
+//! Each round segments the planes (RANSAC) in the cloud placed with the current
+//! trajectory, assigns beams to them, solves, and starts the next round from the
+//! corrected trajectory with a gate narrowed to the residuals' robust spread.
+
+use nalgebra::{Matrix3, Point3, Vector2, Vector3};
+use serde::Serialize;
+
+use crate::calibrate::PosedBeam;
+use crate::calibrate::drift::TrajectoryBasis;
+use crate::calibrate::drift_solve::{DriftPrior, DriftProblem};
+use crate::calibrate::rng::SplitMix64;
+use crate::calibrate::segment::{AssignSettings, RansacSettings, WorldPlane, assign, ransac};
+use crate::frames::{LidarMount, wrap_angle};
+use crate::trajectory::{StampedPose, Trajectory};
+
+/// Settings of [`fit_to_planes`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlaneFitConfig {
+    /// Heading and scale knots this far apart, s.
+    pub knot_s: f64,
+    /// Beams used in the fit (an even subsample of the cloud).
+    pub max_beams: usize,
+    /// Points the RANSAC segmentation runs on.
+    pub ransac_points: usize,
+    /// RANSAC hypotheses per plane.
+    pub ransac_hypotheses: usize,
+    /// RANSAC inlier distance, m.
+    pub ransac_threshold_m: f64,
+    /// A plane needs this fraction of the RANSAC points.
+    pub min_plane_fraction: f64,
+    /// Most planes.
+    pub max_planes: usize,
+    /// First round's assignment gate, as a fraction of the predicted range.
+    pub initial_gate: f64,
+    /// The gate never narrows below this fraction.
+    pub min_gate: f64,
+    /// Later gates: this many robust σ of the relative range residual.
+    pub gate_sigmas: f64,
+    /// Rays meeting their plane at a smaller |cos(incidence)| are not used.
+    pub min_incidence_cos: f64,
+    /// Huber threshold, in robust σ of the relative range residual.
+    pub huber_threshold: f64,
+    /// Prior σ of the heading correction's random walk, rad/√s: the rate the
+    /// estimator's heading error wanders at, which is the IMU's yaw drift (the HI219
+    /// has no magnetometer fix indoors: 0.05°/√s).
+    pub heading_walk_rad_per_sqrt_s: f64,
+    /// Prior σ of the distance scale correction at the start. Tight by default: along
+    /// a loop the walls keep their offset from the path, so planes cannot tell a
+    /// longer path in a larger room from the true one, and the scale stays the
+    /// estimator's.
+    pub scale_sigma: f64,
+    /// Prior σ of the scale correction's random walk, 1/√s.
+    pub scale_walk_per_sqrt_s: f64,
+    /// Rounds of (segment, assign, solve).
+    pub rounds: usize,
+    /// Most Levenberg–Marquardt steps per round.
+    pub steps: usize,
+    /// A round whose correction moves no pose more than this (m, and rad at 1 m)
+    /// ends the fit.
+    pub tolerance: f64,
+    /// Fewest assigned beams for a fit.
+    pub min_assigned: usize,
+    /// RANSAC seed.
+    pub seed: u64,
+}
+
+impl Default for PlaneFitConfig {
+    fn default() -> Self {
+        Self {
+            knot_s: 4.0,
+            max_beams: 150_000,
+            ransac_points: 30_000,
+            ransac_hypotheses: 300,
+            ransac_threshold_m: 0.05,
+            min_plane_fraction: 0.02,
+            max_planes: 12,
+            initial_gate: 0.08,
+            min_gate: 0.02,
+            gate_sigmas: 4.0,
+            min_incidence_cos: 0.2,
+            huber_threshold: 1.345,
+            heading_walk_rad_per_sqrt_s: 0.05_f64.to_radians(),
+            scale_sigma: 1e-4,
+            scale_walk_per_sqrt_s: 1e-5,
+            rounds: 6,
+            steps: 10,
+            tolerance: 5e-4,
+            min_assigned: 1000,
+            seed: 0x91a_4e5f,
+        }
+    }
+}
+
+/// What [`fit_to_planes`] did.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PlaneFitReport {
+    /// Rounds run.
+    pub rounds: usize,
+    /// Planes of the last round.
+    pub planes: usize,
+    /// Beams assigned to them in the last round.
+    pub assigned_beams: usize,
+    /// Heading and scale knots.
+    pub knots: usize,
+    /// RMS range residual of the assigned beams before the first round's solve, m.
+    pub rms_before_m: f64,
+    /// The same after the last round's solve, m.
+    pub rms_after_m: f64,
+    /// Largest position correction of a pose, m.
+    pub max_position_correction_m: f64,
+    /// Largest heading correction of a pose, rad.
+    pub max_heading_correction_rad: f64,
+    /// Whether the last round moved the trajectory less than the tolerance.
+    pub converged: bool,
+}
+
+/// Why [`fit_to_planes`] left the trajectory as it was.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlaneFitSkipped {
+    /// The drive is shorter than two knot intervals.
+    TooShort,
+    /// Fewer beams fell on large planes than [`PlaneFitConfig::min_assigned`].
+    TooFewOnPlanes,
+}
+
+/// Fits `poses` (time order) to the large planes of `points` (world positions placed
+/// with `poses`, with their beam times) under `mount`; returns the corrected poses
+/// (same stamps, roll and pitch kept) and the report.
+pub fn fit_to_planes(
+    poses: &[StampedPose],
+    points: &[([f64; 3], i64)],
+    mount: &LidarMount,
+    config: &PlaneFitConfig,
+) -> Result<(Vec<StampedPose>, PlaneFitReport), PlaneFitSkipped> {
+    let mut trajectory = Trajectory::new();
+    for pose in poses {
+        trajectory.push(*pose);
+    }
+    let rotation: Matrix3<f64> = *mount.angles.rotation().matrix();
+    let lever = mount.lever_arm();
+    let step = points.len().div_ceil(config.max_beams.max(1)).max(1);
+    let mut cursor = trajectory.cursor();
+    // The fit's beams first, then one zero-range beam per pose: the basis integrates
+    // the path through all of them and corrects the poses as it corrects the beams.
+    let mut beams: Vec<PosedBeam> = points
+        .iter()
+        .step_by(step)
+        .filter_map(|(p, stamp_ns)| {
+            let world_from_base = cursor.pose_at(*stamp_ns)?.world_from_base();
+            let in_base = world_from_base.inverse_transform_point(&Point3::from(*p));
+            Some(PosedBeam {
+                world_from_base,
+                point_in_lidar: Point3::from(rotation.transpose() * (in_base.coords - lever)),
+                stamp_ns: *stamp_ns,
+            })
+        })
+        .collect();
+    let fit_beams = beams.len();
+    beams.extend(poses.iter().map(|p| PosedBeam {
+        world_from_base: p.pose.world_from_base(),
+        point_in_lidar: Point3::origin(),
+        stamp_ns: p.stamp_ns,
+    }));
+
+    let mut rng = SplitMix64::new(config.seed);
+    let mut gate = config.initial_gate;
+    let mut report = PlaneFitReport {
+        rounds: 0,
+        planes: 0,
+        assigned_beams: 0,
+        knots: 0,
+        rms_before_m: f64::NAN,
+        rms_after_m: f64::NAN,
+        max_position_correction_m: 0.0,
+        max_heading_correction_rad: 0.0,
+        converged: false,
+    };
+    // One basis over the input trajectory and one correction `q` that every round
+    // refines, so the priors hold the total correction, not each round's increment.
+    let basis = TrajectoryBasis::with_path(&beams, config.knot_s, false)
+        .ok_or(PlaneFitSkipped::TooShort)?;
+    let mut q = vec![0.0; basis.parameters()];
+    let mut previous: Vec<(Vector2<f64>, f64)> = (fit_beams..beams.len())
+        .map(|i| basis.corrected_position(i, &q))
+        .collect();
+    for round in 0..config.rounds.max(1) {
+        let current = DriftProblem::corrected(&basis, &beams[..fit_beams], &q);
+        let planes = segment(&current, &rotation, &lever, config, &mut rng);
+        let settings = AssignSettings {
+            gate,
+            min_incidence_cos: config.min_incidence_cos,
+        };
+        let assigned = assign(&current, &rotation, &lever, &planes, &settings);
+        if assigned.len() < config.min_assigned {
+            if round == 0 {
+                return Err(PlaneFitSkipped::TooFewOnPlanes);
+            }
+            break;
+        }
+        let prior = DriftPrior {
+            scale_sigma: config.scale_sigma,
+            scale_step_sigma: config.scale_walk_per_sqrt_s * basis.spacing_s.sqrt(),
+            step_sigma_rad: config.heading_walk_rad_per_sqrt_s * basis.spacing_s.sqrt(),
+            fix_angles: true,
+        };
+        let ones = vec![1.0; assigned.len()];
+        let unweighted = DriftProblem::new(
+            &beams,
+            &basis,
+            &assigned,
+            &ones,
+            lever,
+            mount.angles,
+            &q,
+            &planes,
+            prior,
+        );
+        let residuals = unweighted.raw_residuals();
+        let relative: Vec<f64> = residuals
+            .iter()
+            .zip(&assigned)
+            .map(|(r, a)| r / a.range_m)
+            .collect();
+        let sigma = (1.4826 * median(relative.iter().map(|u| u.abs()).collect())).max(1e-12);
+        let threshold = config.huber_threshold * sigma;
+        let weights: Vec<f64> = relative
+            .iter()
+            .zip(&assigned)
+            .map(|(u, a)| {
+                let huber = if u.abs() <= threshold {
+                    1.0
+                } else {
+                    threshold / u.abs()
+                };
+                huber / (a.range_m * a.range_m)
+            })
+            .collect();
+        if round == 0 {
+            report.rms_before_m = rms(&residuals);
+        }
+        let mut problem = DriftProblem::new(
+            &beams,
+            &basis,
+            &assigned,
+            &weights,
+            lever,
+            mount.angles,
+            &q,
+            &planes,
+            prior,
+        );
+        problem.solve(config.steps, 0.0);
+        q = problem.q();
+        report.rms_after_m = rms(&problem.raw_residuals());
+        report.rounds = round + 1;
+        report.planes = planes.len();
+        report.assigned_beams = assigned.len();
+        report.knots = basis.knot_headings(&q).len();
+        // How far this round moved the poses (m, and the heading in rad at 1 m).
+        let mut moved: f64 = 0.0;
+        for (slot, i) in (fit_beams..beams.len()).enumerate() {
+            let now = basis.corrected_position(i, &q);
+            let (was, was_heading) = previous[slot];
+            moved = moved.max((now.0 - was).norm().max((now.1 - was_heading).abs()));
+            previous[slot] = now;
+        }
+        gate = (config.gate_sigmas * sigma).clamp(config.min_gate, config.initial_gate);
+        if moved < config.tolerance {
+            report.converged = true;
+            break;
+        }
+    }
+    let corrected_beams = DriftProblem::corrected(&basis, &beams, &q);
+    let corrected: Vec<StampedPose> = poses
+        .iter()
+        .zip(&corrected_beams[fit_beams..])
+        .map(|(p, b)| {
+            let t = b.world_from_base.translation.vector;
+            let yaw = b.world_from_base.rotation.euler_angles().2;
+            let heading_change = wrap_angle(yaw - p.pose.yaw_rad);
+            report.max_heading_correction_rad =
+                report.max_heading_correction_rad.max(heading_change.abs());
+            report.max_position_correction_m = report
+                .max_position_correction_m
+                .max((t.x - p.pose.x_m).hypot(t.y - p.pose.y_m));
+            StampedPose {
+                pose: crate::frames::PlanarPose {
+                    x_m: t.x,
+                    y_m: t.y,
+                    yaw_rad: wrap_angle(p.pose.yaw_rad + heading_change),
+                    ..p.pose
+                },
+                ..*p
+            }
+        })
+        .collect();
+    Ok((corrected, report))
+}
+
+/// Large planes of the cloud of `beams`.
+fn segment(
+    beams: &[PosedBeam],
+    rotation: &Matrix3<f64>,
+    lever: &Vector3<f64>,
+    config: &PlaneFitConfig,
+    rng: &mut SplitMix64,
+) -> Vec<WorldPlane> {
+    let step = beams.len().div_ceil(config.ransac_points.max(1)).max(1);
+    let points: Vec<Vector3<f64>> = beams
+        .iter()
+        .step_by(step)
+        .map(|b| b.point_in_world(rotation, lever).coords)
+        .collect();
+    let settings = RansacSettings {
+        threshold_m: config.ransac_threshold_m,
+        hypotheses: config.ransac_hypotheses,
+        min_inliers: ((config.min_plane_fraction * points.len() as f64).ceil() as usize).max(3),
+        max_planes: config.max_planes,
+    };
+    ransac(&points, &settings, rng)
+}
+
+fn median(mut values: Vec<f64>) -> f64 {
+    if values.is_empty() {
+        return f64::NAN;
+    }
+    let mid = values.len() / 2;
+    values.select_nth_unstable_by(mid, f64::total_cmp);
+    values[mid]
+}
+
+fn rms(values: &[f64]) -> f64 {
+    (values.iter().map(|v| v * v).sum::<f64>() / values.len().max(1) as f64).sqrt()
+}
