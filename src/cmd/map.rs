@@ -239,7 +239,7 @@ fn print_summary(summary: &MapSummary) {
         }
         match &r.plane_fit {
             PlaneFitOutcome::Fitted(f) => println!(
-                "refine: plane fit: {} planes, {} beams, range RMS {:.4} m → {:.4} m, corrections up to {:.4} m and {:.2} mrad ({} rounds{})",
+                "refine: plane fit: {} planes, {} beams, range RMS {:.4} m (first round) → {:.4} m (last round, narrower gate), corrections up to {:.4} m and {:.2} mrad ({} rounds{})",
                 f.planes,
                 f.assigned_beams,
                 f.rms_before_m,

@@ -1,12 +1,16 @@
 //! Drift correction: the estimator's trajectory cut into rigid submaps, registered to
 //! each other where their clouds overlap (planar point-to-plane ICP with checks), a
-//! pose graph over the submap anchors, and the correction of every pose.
+//! pose graph over the submap anchors, and the correction of every pose; then the
+//! corrected trajectory fitted to the room's large planes ([`fit_to_planes`]).
 //!
 //! ```text
 //!  poses + points ─► build_submaps ─► overlap candidates ─► register_planar (ICP)
 //!                                                              │ checks: inliers, RMS,
 //!                                                              │ degeneracy, χ² vs EKF
 //!  TrajectoryCorrection ◄── PoseGraph::optimize ◄── odometry + registration edges
+//!          │
+//!          ▼
+//!  fit_to_planes: RANSAC planes ─► assign beams ─► planes + heading correction (LM)
 //! ```
 
 mod correction;

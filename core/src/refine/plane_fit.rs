@@ -115,9 +115,11 @@ pub struct PlaneFitReport {
     pub assigned_beams: usize,
     /// Heading and scale knots.
     pub knots: usize,
-    /// RMS range residual of the assigned beams before the first round's solve, m.
+    /// RMS range residual of the beams the first round assigned (gate
+    /// [`PlaneFitConfig::initial_gate`]), before its solve, m.
     pub rms_before_m: f64,
-    /// The same after the last round's solve, m.
+    /// RMS range residual of the beams the last round assigned (a gate narrowed to the
+    /// residuals' spread, so not the same beams), after its solve, m.
     pub rms_after_m: f64,
     /// Largest position correction of a pose, m.
     pub max_position_correction_m: f64,
@@ -345,4 +347,154 @@ fn median(mut values: Vec<f64>) -> f64 {
 
 fn rms(values: &[f64]) -> f64 {
     (values.iter().map(|v| v * v).sum::<f64>() / values.len().max(1) as f64).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::frames::{MountAngles, PlanarPose, wrap_angle};
+    use nalgebra::Isometry3;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    const ROOM_MIN: [f64; 3] = [0.0, 0.0, 0.0];
+    const ROOM_MAX: [f64; 3] = [10.0, 6.0, 2.5];
+    /// The lidar's range noise, a fraction of the range (the X4's figure).
+    const RANGE_SIGMA: f64 = 0.01;
+
+    /// Distance from `origin` (inside the room) along unit `dir` to the room's box.
+    fn hit_distance(origin: &Vector3<f64>, dir: &Vector3<f64>) -> f64 {
+        (0..3)
+            .filter(|&k| dir[k].abs() > 1e-12)
+            .map(|k| {
+                let wall = if dir[k] > 0.0 {
+                    ROOM_MAX[k]
+                } else {
+                    ROOM_MIN[k]
+                };
+                (wall - origin[k]) / dir[k]
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// A loop 8 m × 4 m around the room at 0.3 m/s, turning in place at 0.5 rad/s at
+    /// the corners, sampled every 10 ms: `(stamp, x, y, heading)`.
+    fn true_loop() -> Vec<(i64, f64, f64, f64)> {
+        let (dt, v, w) = (0.01, 0.3, 0.5);
+        let mut plan = Vec::new();
+        for side in [8.0, 4.0, 8.0, 4.0] {
+            plan.push((side / v, v, 0.0));
+            plan.push((std::f64::consts::FRAC_PI_2 / w, 0.0, w));
+        }
+        let (mut x, mut y, mut th, mut t) = (1.0, 1.0, 0.0, 0.0);
+        let mut out = vec![(0, x, y, th)];
+        for (duration, v, w) in plan {
+            for _ in 0..(duration / dt).round() as usize {
+                x += v * dt * (th + 0.5 * w * dt).cos();
+                y += v * dt * (th + 0.5 * w * dt).sin();
+                th += w * dt;
+                t += dt;
+                out.push(((t * 1e9).round() as i64, x, y, th));
+            }
+        }
+        out
+    }
+
+    fn stamped(samples: &[(i64, f64, f64, f64)]) -> Vec<StampedPose> {
+        samples
+            .iter()
+            .map(|&(t, x, y, th)| StampedPose::exact(t, PlanarPose::new(x, y, th)))
+            .collect()
+    }
+
+    #[test]
+    fn a_drifting_heading_is_pulled_back_onto_the_walls() {
+        let truth = true_loop();
+        // The estimator's heading drifts by up to 6 mrad (as the IMU's yaw does), and
+        // its path is integrated along that heading, so the positions drift too.
+        let drift =
+            |stamp_ns: i64| 0.006 * (std::f64::consts::TAU * stamp_ns as f64 * 1e-9 / 50.0).sin();
+        let mut estimated = vec![truth[0]];
+        for pair in truth.windows(2) {
+            let ((t0, x0, y0, _), (t1, x1, y1, th1)) = (pair[0], pair[1]);
+            let &(_, ex, ey, _) = estimated.last().unwrap();
+            let (sin, cos) = (0.5 * (drift(t0) + drift(t1))).sin_cos();
+            let (dx, dy) = (x1 - x0, y1 - y0);
+            estimated.push((
+                t1,
+                ex + cos * dx - sin * dy,
+                ey + sin * dx + cos * dy,
+                th1 + drift(t1),
+            ));
+        }
+        let (truth, estimated) = (stamped(&truth), stamped(&estimated));
+        let mount = LidarMount::new(MountAngles::default(), [0.15, 0.0, 0.3]);
+        let rotation: Matrix3<f64> = *mount.angles.rotation().matrix();
+        let lever = mount.lever_arm();
+        let (mut true_trajectory, mut estimated_trajectory) =
+            (Trajectory::new(), Trajectory::new());
+        for (t, e) in truth.iter().zip(&estimated) {
+            true_trajectory.push(*t);
+            estimated_trajectory.push(*e);
+        }
+        // A 7 Hz scan of 180 beams over the whole circle, each at its own time, placed
+        // with the estimated pose as the mapper places it.
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let end_ns = truth.last().unwrap().stamp_ns;
+        let mut points = Vec::new();
+        let (scan_ns, beams) = (1e9 / 7.0, 180);
+        for scan in 0.. {
+            let start = (scan as f64 * scan_ns) as i64;
+            if start + scan_ns as i64 >= end_ns {
+                break;
+            }
+            for i in 0..beams {
+                let stamp_ns = start + (i as f64 * scan_ns / beams as f64) as i64;
+                let angle = std::f64::consts::TAU * i as f64 / beams as f64;
+                let direction_in_base = rotation * Vector3::new(0.0, angle.cos(), angle.sin());
+                let world_from_true: Isometry3<f64> =
+                    true_trajectory.pose_at(stamp_ns).unwrap().world_from_base();
+                let origin = world_from_true * Point3::from(lever);
+                let range = hit_distance(
+                    &origin.coords,
+                    &(world_from_true.rotation * direction_in_base),
+                );
+                // Box–Muller.
+                let (u, v): (f64, f64) = (rng.random(), rng.random());
+                let noise = (-2.0 * (1.0 - u).ln()).sqrt() * (std::f64::consts::TAU * v).cos();
+                let range = range * (1.0 + RANGE_SIGMA * noise);
+                let in_base = Point3::from(lever + direction_in_base * range);
+                let p = estimated_trajectory
+                    .pose_at(stamp_ns)
+                    .unwrap()
+                    .world_from_base()
+                    * in_base;
+                points.push(([p.x, p.y, p.z], stamp_ns));
+            }
+        }
+        let (fitted, report) =
+            fit_to_planes(&estimated, &points, &mount, &PlaneFitConfig::default()).unwrap();
+        let error = |poses: &[StampedPose]| {
+            let n = poses.len() as f64;
+            let (mut position, mut heading) = (0.0, 0.0);
+            for (p, t) in poses.iter().zip(&truth) {
+                position += (p.pose.x_m - t.pose.x_m).powi(2) + (p.pose.y_m - t.pose.y_m).powi(2);
+                heading += wrap_angle(p.pose.yaw_rad - t.pose.yaw_rad).powi(2);
+            }
+            ((position / n).sqrt(), (heading / n).sqrt())
+        };
+        let (before, after) = (error(&estimated), error(&fitted));
+        println!("{report:?}\nbefore {before:?}, after {after:?}");
+        assert_eq!(report.planes, 6, "the room's four walls, floor and ceiling");
+        // ~140 k beams at 1 % of a few metres: each knot's heading is known to a
+        // fraction of a mrad, far below the 4.2 mrad RMS injected.
+        assert!(
+            after.1 < before.1 / 4.0,
+            "heading RMS {before:?} -> {after:?}"
+        );
+        assert!(
+            after.0 < before.0 / 2.0,
+            "position RMS {before:?} -> {after:?}"
+        );
+    }
 }
