@@ -10,30 +10,70 @@ pub(crate) fn squared_distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     dx * dx + dy * dy + dz * dz
 }
 
-const LEAF_SIZE: usize = 20;
+/// Most points in a leaf; a split leaves at least half of this on each side.
+const LEAF_SIZE: usize = 32;
 
+/// A node and the bounding box of the points under it (their own coordinates, so the
+/// box is as tight as the points: on a scanned surface it is a thin slab).
 #[derive(Debug, Clone, Copy)]
-enum Node {
-    Leaf {
-        start: u32,
-        end: u32,
-    },
-    Split {
-        axis: u8,
-        value: f64,
-        left: u32,
-        right: u32,
-    },
+struct Node {
+    low: [f64; 3],
+    high: [f64; 3],
+    /// The node's points are `start..end` in tree order.
+    start: u32,
+    end: u32,
+    /// The right child; 0 for a leaf. The left child is the next node.
+    right: u32,
+}
+
+impl Node {
+    fn is_leaf(&self) -> bool {
+        self.right == 0
+    }
+
+    fn range(&self) -> std::ops::Range<usize> {
+        self.start as usize..self.end as usize
+    }
+}
+
+/// How far `x` lies outside `[low, high]` (0 inside), in floating point: every
+/// coordinate `p` in the interval gives `|x - p| ≥` this, as computed (subtraction
+/// rounds monotonically in both arguments).
+#[inline]
+fn gap(x: f64, low: f64, high: f64) -> f64 {
+    // Branch-free (the branches of the three cases mispredict): inside the interval
+    // both differences are ≤ 0; outside, the one on the far side is negative.
+    (low - x).max(x - high).max(0.0)
+}
+
+/// A lower bound of [`squared_distance`] from `query` to any point in `node`'s box,
+/// summed in the same order, so it never exceeds a distance as computed there.
+#[inline]
+fn point_box_bound(query: &[f64; 3], node: &Node) -> f64 {
+    let g0 = gap(query[0], node.low[0], node.high[0]);
+    let g1 = gap(query[1], node.low[1], node.high[1]);
+    let g2 = gap(query[2], node.low[2], node.high[2]);
+    g0 * g0 + g1 * g1 + g2 * g2
+}
+
+/// A lower bound of [`squared_distance`] between any point in box `a` and any point in
+/// box `b`, exact in the same sense as [`point_box_bound`].
+#[inline]
+fn box_box_bound(a: &Node, b: &Node) -> f64 {
+    let gaps: [f64; 3] =
+        std::array::from_fn(|k| (b.low[k] - a.high[k]).max(a.low[k] - b.high[k]).max(0.0));
+    gaps[0] * gaps[0] + gaps[1] * gaps[1] + gaps[2] * gaps[2]
 }
 
 /// A kd-tree over points in 3D, split at the median of the widest axis, with buckets of
-/// up to 20 points at the leaves. Points must be finite.
+/// up to 32 points at the leaves and the bounding box of its points at every node.
+/// Points must be finite.
 ///
-/// Pruning is exact in floating point: a subtree is skipped only when the squared
-/// distance to its cell (per-axis offsets to the splitting planes, squared and summed
-/// in the order of the point distance) is at least the best found; every point in the
-/// cell is at least that far in the same arithmetic (rounding is monotonic), so the
-/// minimum found is the minimum a brute-force scan computes.
+/// Pruning is exact in floating point: a subtree is skipped only when a lower bound of
+/// the squared distance to its box (per-axis gaps, squared and summed in the order of
+/// the point distance) is at least the best found; every point in the box is at least
+/// that far in the same arithmetic (rounding is monotonic), so the minimum found is the
+/// minimum a brute-force scan computes.
 ///
 /// ```
 /// use scantwin_core::density::KdTree;
@@ -44,13 +84,15 @@ enum Node {
 /// ```
 #[derive(Debug, Clone)]
 pub struct KdTree {
-    /// Points in tree order.
-    points: Vec<[f64; 3]>,
+    /// Coordinates in tree order, one array per axis (leaf scans read them in a row).
+    coords: [Vec<f64>; 3],
     /// Original index of each point in tree order.
     indices: Vec<u32>,
     /// Tree position of each original index.
     slots: Vec<u32>,
     nodes: Vec<Node>,
+    /// The leaves' node indices, in tree order.
+    leaves: Vec<u32>,
 }
 
 impl KdTree {
@@ -61,150 +103,243 @@ impl KdTree {
             .enumerate()
             .map(|(i, p)| (*p, i as u32))
             .collect();
-        let mut nodes = Vec::with_capacity(2 * points.len() / LEAF_SIZE + 1);
+        let mut nodes = Vec::with_capacity(4 * points.len() / LEAF_SIZE + 1);
+        let mut leaves = Vec::with_capacity(2 * points.len() / LEAF_SIZE + 1);
         if !order.is_empty() {
-            build(&mut order, 0, &mut nodes);
+            build(&mut order, 0, &mut nodes, &mut leaves);
         }
         let mut slots = vec![0_u32; order.len()];
         for (slot, (_, index)) in order.iter().enumerate() {
             slots[*index as usize] = slot as u32;
         }
         Self {
-            points: order.iter().map(|(p, _)| *p).collect(),
+            coords: std::array::from_fn(|k| order.iter().map(|(p, _)| p[k]).collect()),
             indices: order.iter().map(|(_, i)| *i).collect(),
             slots,
             nodes,
+            leaves,
         }
     }
 
     /// Number of points.
     pub fn len(&self) -> usize {
-        self.points.len()
+        self.indices.len()
     }
 
     /// Whether the tree is empty.
     pub fn is_empty(&self) -> bool {
-        self.points.is_empty()
+        self.indices.is_empty()
+    }
+
+    fn point(&self, slot: usize) -> [f64; 3] {
+        [
+            self.coords[0][slot],
+            self.coords[1][slot],
+            self.coords[2][slot],
+        ]
     }
 
     /// The nearest point to point `index` other than itself: `(index, squared
     /// distance)`; `None` with fewer than two points or an index out of range.
     pub fn nearest_other(&self, index: usize) -> Option<(usize, f64)> {
         let slot = *self.slots.get(index)? as usize;
-        self.nearest_other_slot(slot)
-            .map(|(i, d2)| (self.indices[i] as usize, d2))
+        if self.len() < 2 {
+            return None;
+        }
+        let mut best = (usize::MAX, f64::INFINITY);
+        self.search(0, &self.point(slot), slot, &mut best);
+        (best.0 != usize::MAX).then(|| (self.indices[best.0] as usize, best.1))
+    }
+
+    /// Searches the subtree `node`, nearer child first, skipping a child whose
+    /// [`point_box_bound`] is at least the best so far.
+    fn search(&self, node: usize, query: &[f64; 3], skip: usize, best: &mut (usize, f64)) {
+        let n = &self.nodes[node];
+        if n.is_leaf() {
+            for slot in n.range() {
+                let d2 = squared_distance(query, &self.point(slot));
+                if d2 < best.1 && slot != skip {
+                    *best = (slot, d2);
+                }
+            }
+            return;
+        }
+        let (left, right) = (node + 1, n.right as usize);
+        let left_bound = point_box_bound(query, &self.nodes[left]);
+        let right_bound = point_box_bound(query, &self.nodes[right]);
+        let (near, near_bound, far, far_bound) = if left_bound <= right_bound {
+            (left, left_bound, right, right_bound)
+        } else {
+            (right, right_bound, left, left_bound)
+        };
+        if near_bound < best.1 {
+            self.search(near, query, skip, best);
+        }
+        if far_bound < best.1 {
+            self.search(far, query, skip, best);
+        }
     }
 
     /// Squared distance from every point to its nearest other point, indexed as the
-    /// input (queries run in tree order for locality).
+    /// input; `+∞` for a lone point.
+    ///
+    /// Leaf by leaf: the distances within the leaf bound every query's answer from
+    /// above by `reach` (their maximum); one descent from the root collects the leaves
+    /// whose box comes closer than `reach` to the leaf's box ([`box_box_bound`]), nearest
+    /// first; each query then scans those of them its own bound does not rule out.
     pub fn nearest_other_squared_distances(&self) -> Vec<f64> {
-        let mut out = vec![f64::INFINITY; self.points.len()];
-        if self.points.len() < 2 {
+        let mut out = vec![f64::INFINITY; self.len()];
+        if self.len() < 2 {
             return out;
         }
-        for slot in 0..self.points.len() {
-            if let Some((_, d2)) = self.nearest_other_slot(slot) {
-                out[self.indices[slot] as usize] = d2;
+        let [xs, ys, zs] = &self.coords;
+        let mut best = Vec::with_capacity(LEAF_SIZE);
+        let mut candidates: Vec<(f64, u32)> = Vec::new();
+        let mut stack: Vec<u32> = Vec::new();
+        for &leaf in &self.leaves {
+            let node = &self.nodes[leaf as usize];
+            let range = node.range();
+            // Within the leaf: each pair once (the distance is symmetric to the bit).
+            best.clear();
+            best.resize(range.len(), f64::INFINITY);
+            for (a, slot) in range.clone().enumerate() {
+                let query = self.point(slot);
+                let mut nearest = best[a];
+                for (b, other) in best.iter_mut().enumerate().skip(a + 1) {
+                    let d2 = squared_distance(&query, &self.point(range.start + b));
+                    // Selects, not branches (they mispredict); no NaN among finite points.
+                    nearest = nearest.min(d2);
+                    *other = other.min(d2);
+                }
+                best[a] = nearest;
+            }
+            let reach = best.iter().copied().fold(0.0, f64::max);
+            candidates.clear();
+            stack.push(0);
+            while let Some(other) = stack.pop() {
+                if other == leaf {
+                    continue;
+                }
+                let other_node = &self.nodes[other as usize];
+                let bound = box_box_bound(node, other_node);
+                if bound >= reach {
+                    continue;
+                }
+                if other_node.is_leaf() {
+                    candidates.push((bound, other));
+                } else {
+                    stack.push(other_node.right);
+                    stack.push(other + 1);
+                }
+            }
+            candidates.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+            for (a, slot) in range.enumerate() {
+                let query = self.point(slot);
+                let mut nearest = best[a];
+                for &(bound, other) in &candidates {
+                    if bound >= nearest {
+                        break;
+                    }
+                    let other_node = &self.nodes[other as usize];
+                    if point_box_bound(&query, other_node) >= nearest {
+                        continue;
+                    }
+                    let r = other_node.range();
+                    nearest = nearest.min(min_squared_distance(
+                        &query,
+                        &xs[r.clone()],
+                        &ys[r.clone()],
+                        &zs[r],
+                    ));
+                }
+                out[self.indices[slot] as usize] = nearest;
             }
         }
         out
     }
+}
 
-    fn nearest_other_slot(&self, slot: usize) -> Option<(usize, f64)> {
-        if self.points.len() < 2 {
-            return None;
-        }
-        let mut best = (usize::MAX, f64::INFINITY);
-        self.search(0, &self.points[slot], slot, [0.0; 3], &mut best);
-        (best.0 != usize::MAX).then_some(best)
+/// The least [`squared_distance`] from `query` to the points `(xs[i], ys[i], zs[i])`
+/// (`+∞` for none): the same arithmetic per point, and the minimum does not depend on
+/// the order.
+#[inline]
+fn min_squared_distance(query: &[f64; 3], xs: &[f64], ys: &[f64], zs: &[f64]) -> f64 {
+    let mut best = f64::INFINITY;
+    for ((x, y), z) in xs.iter().zip(ys).zip(zs) {
+        let dx = query[0] - x;
+        let dy = query[1] - y;
+        let dz = query[2] - z;
+        let d2 = dx * dx + dy * dy + dz * dz;
+        best = if d2 < best { d2 } else { best };
     }
+    best
+}
 
-    /// Searches the subtree `node`, whose cell lies at least `offset` (per axis) from
-    /// the query. The bound `offset·offset` is summed in the order of
-    /// [`squared_distance`], so it never exceeds the squared distance of a point in the
-    /// cell as computed there: pruning is exact.
-    fn search(
-        &self,
-        node: usize,
-        query: &[f64; 3],
-        skip: usize,
-        offset: [f64; 3],
-        best: &mut (usize, f64),
-    ) {
-        match self.nodes[node] {
-            Node::Leaf { start, end } => {
-                for slot in start as usize..end as usize {
-                    let d2 = squared_distance(query, &self.points[slot]);
-                    if d2 < best.1 && slot != skip {
-                        *best = (slot, d2);
-                    }
-                }
-            }
-            Node::Split {
-                axis,
-                value,
-                left,
-                right,
-            } => {
-                let axis = axis as usize;
-                let diff = query[axis] - value;
-                let (near, far) = if diff < 0.0 {
-                    (left, right)
-                } else {
-                    (right, left)
-                };
-                self.search(near as usize, query, skip, offset, best);
-                let mut far_offset = offset;
-                far_offset[axis] = diff;
-                let bound = far_offset[0] * far_offset[0]
-                    + far_offset[1] * far_offset[1]
-                    + far_offset[2] * far_offset[2];
-                if bound < best.1 {
-                    self.search(far as usize, query, skip, far_offset, best);
-                }
-            }
+/// The bounding box of every `stride`-th point of `points` (of all with stride 1).
+fn bounding_box(points: &[([f64; 3], u32)], stride: usize) -> ([f64; 3], [f64; 3]) {
+    let mut low = [f64::INFINITY; 3];
+    let mut high = [f64::NEG_INFINITY; 3];
+    for (p, _) in points.iter().step_by(stride) {
+        for k in 0..3 {
+            low[k] = if p[k] < low[k] { p[k] } else { low[k] };
+            high[k] = if p[k] > high[k] { p[k] } else { high[k] };
         }
     }
+    (low, high)
 }
 
 /// Builds the subtree over `points` (which sit at `offset` in tree order); returns its
-/// node index.
-fn build(points: &mut [([f64; 3], u32)], offset: usize, nodes: &mut Vec<Node>) -> u32 {
+/// node index. Leaves are appended to `leaves` in tree order.
+///
+/// The split is at the median of the widest axis of an even sample of ~64 points (a
+/// pass over every point at every level cost as much as the median selection); the
+/// boxes stored are the points' own: a leaf's from its points, a split's the union of
+/// its children's. The choice of split affects only the speed, never the result.
+fn build(
+    points: &mut [([f64; 3], u32)],
+    offset: usize,
+    nodes: &mut Vec<Node>,
+    leaves: &mut Vec<u32>,
+) -> u32 {
     let node = nodes.len() as u32;
     if points.len() <= LEAF_SIZE {
-        nodes.push(Node::Leaf {
+        let (low, high) = bounding_box(points, 1);
+        nodes.push(Node {
+            low,
+            high,
             start: offset as u32,
             end: (offset + points.len()) as u32,
+            right: 0,
         });
+        leaves.push(node);
         return node;
     }
-    let mut low = [f64::INFINITY; 3];
-    let mut high = [f64::NEG_INFINITY; 3];
-    for (p, _) in points.iter() {
-        for k in 0..3 {
-            low[k] = low[k].min(p[k]);
-            high[k] = high[k].max(p[k]);
-        }
-    }
+    // The box is the union of the children's, filled in below.
+    nodes.push(Node {
+        low: [f64::INFINITY; 3],
+        high: [f64::NEG_INFINITY; 3],
+        start: offset as u32,
+        end: (offset + points.len()) as u32,
+        right: 0,
+    });
+    let stride = (points.len() / 64).max(1);
+    let (sample_low, sample_high) = bounding_box(points, stride);
     let mut axis = 0;
     for k in 1..3 {
-        if high[k] - low[k] > high[axis] - low[axis] {
+        if sample_high[k] - sample_low[k] > sample_high[axis] - sample_low[axis] {
             axis = k;
         }
     }
     let mid = points.len() / 2;
     points.select_nth_unstable_by(mid, |a, b| a.0[axis].total_cmp(&b.0[axis]));
-    let value = points[mid].0[axis];
-    nodes.push(Node::Leaf { start: 0, end: 0 });
     let (left_points, right_points) = points.split_at_mut(mid);
-    let left = build(left_points, offset, nodes);
-    let right = build(right_points, offset + mid, nodes);
-    nodes[node as usize] = Node::Split {
-        axis: axis as u8,
-        value,
-        left,
-        right,
-    };
+    let left = build(left_points, offset, nodes, leaves) as usize;
+    let right = build(right_points, offset + mid, nodes, leaves);
+    let (l, r) = (nodes[left], nodes[right as usize]);
+    let n = &mut nodes[node as usize];
+    n.low = std::array::from_fn(|k| l.low[k].min(r.low[k]));
+    n.high = std::array::from_fn(|k| l.high[k].max(r.high[k]));
+    n.right = right;
     node
 }
 
@@ -230,12 +365,20 @@ mod tests {
         assert_eq!(points[neighbour], [6.0, 5.0, 5.0]);
         assert_eq!(d2, 0.75 * 0.75);
         assert_eq!(tree.nearest_other(0).unwrap().1, 1.0);
+        let all = tree.nearest_other_squared_distances();
+        assert_eq!(all[moved], 0.75 * 0.75);
+        assert_eq!(all[moved + 100], 0.75 * 0.75);
+        assert_eq!(all[0], 1.0);
     }
 
     #[test]
     fn degenerate_inputs() {
         assert!(KdTree::new(&[]).nearest_other(0).is_none());
         assert!(KdTree::new(&[[1.0, 2.0, 3.0]]).nearest_other(0).is_none());
+        assert_eq!(
+            KdTree::new(&[[1.0, 2.0, 3.0]]).nearest_other_squared_distances(),
+            vec![f64::INFINITY]
+        );
         let same = vec![[1.0, 1.0, 1.0]; 40];
         let tree = KdTree::new(&same);
         assert!(
