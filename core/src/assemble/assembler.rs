@@ -2,11 +2,11 @@
 
 use std::collections::VecDeque;
 
-use nalgebra::{Matrix3, Rotation3, Vector3};
+use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
 
 use super::CloudPoint;
-use crate::frames::{LidarMount, PlanarPose};
+use crate::frames::{LidarMount, PlanarPose, wrap_angle};
 use crate::sensor::LidarScan;
 use crate::trajectory::Trajectory;
 
@@ -166,14 +166,18 @@ impl Assembler {
     ) -> u64 {
         self.angles.update(scan);
         self.stats.scans += 1;
-        let scan_pose = match self.mode {
+        // Per scan: one pose, at t = 0 of a segment that does not move.
+        let mut placer = match self.mode {
             PoseMode::PerBeam => None,
-            PoseMode::PerScan => trajectory.pose_at(scan.stamp_ns),
+            PoseMode::PerScan => trajectory
+                .pose_at(scan.stamp_ns)
+                .map(|pose| SegmentPlacer::new(usize::MAX, &pose, &pose)),
         };
         let mut cursor = trajectory.cursor();
         let r = &self.lidar_from_rotation;
-        let (r1, r2) = (r.column(1).into_owned(), r.column(2).into_owned());
-        let lever = self.mount.lever_arm();
+        // Plain arrays: nalgebra's vector arithmetic was not inlined in this loop.
+        let (r1, r2): ([f64; 3], [f64; 3]) = (r.column(1).into(), r.column(2).into());
+        let lever = self.mount.lever_arm_m;
         let mut emitted = 0;
         for i in 0..scan.len() {
             if !scan.is_valid(i) {
@@ -181,20 +185,31 @@ impl Assembler {
                 continue;
             }
             let stamp_ns = scan.beam_stamp_ns(i);
-            let pose = match self.mode {
-                PoseMode::PerBeam => cursor.pose_at(stamp_ns),
-                PoseMode::PerScan => scan_pose,
+            let fraction = match self.mode {
+                PoseMode::PerBeam => {
+                    let Some(segment) = cursor.segment_at(stamp_ns) else {
+                        self.stats.beams_without_pose += 1;
+                        continue;
+                    };
+                    if placer.as_ref().is_none_or(|p| p.index != segment.index) {
+                        let end = segment.end.unwrap_or(segment.start);
+                        placer = Some(SegmentPlacer::new(segment.index, segment.start, end));
+                    }
+                    segment.fraction
+                }
+                PoseMode::PerScan => 0.0,
             };
-            let Some(pose) = pose else {
+            let Some(placer) = placer.as_ref() else {
                 self.stats.beams_without_pose += 1;
                 continue;
             };
             let range_m = f64::from(scan.ranges_m[i]);
             let (sin, cos) = self.angles.sin_cos[i];
             // R p_L + T1 with p_L = (0, ρ cos, ρ sin).
-            let point_in_base = (range_m * cos) * r1 + (range_m * sin) * r2 + lever;
+            let (a, b) = (range_m * cos, range_m * sin);
+            let point_in_base: [f64; 3] = std::array::from_fn(|k| a * r1[k] + b * r2[k] + lever[k]);
             sink(CloudPoint {
-                position_m: world_point(&pose, &point_in_base),
+                position_m: placer.point_in_world(fraction, &point_in_base),
                 stamp_ns,
                 scan_index,
                 beam_index: i as u32,
@@ -206,19 +221,112 @@ impl Assembler {
     }
 }
 
-/// `A p_B` for a pose, with a fast path for level poses.
-fn world_point(pose: &PlanarPose, point_in_base: &Vector3<f64>) -> [f64; 3] {
-    if pose.roll_rad == 0.0 && pose.pitch_rad == 0.0 {
-        let (sin, cos) = pose.yaw_rad.sin_cos();
-        [
-            pose.x_m + cos * point_in_base.x - sin * point_in_base.y,
-            pose.y_m + sin * point_in_base.x + cos * point_in_base.y,
-            point_in_base.z,
-        ]
+/// One angle along a trajectory segment, `θ(t) = θ₀ + Δ t` with `Δ` the shorter way
+/// round ([`PlanarPose::interpolate`]), as the sine and cosine of `θ₀` and `Δ`.
+#[derive(Debug, Clone, Copy)]
+struct AngleSegment {
+    sin: f64,
+    cos: f64,
+    delta_rad: f64,
+}
+
+impl AngleSegment {
+    fn new(start_rad: f64, end_rad: f64) -> Self {
+        let (sin, cos) = start_rad.sin_cos();
+        Self {
+            sin,
+            cos,
+            delta_rad: wrap_angle(end_rad - start_rad),
+        }
+    }
+
+    /// `(sin θ(t), cos θ(t))` by the angle-addition formulas:
+    /// `sin(θ₀ + x) = sin θ₀ cos x + cos θ₀ sin x`, `cos(θ₀ + x) = cos θ₀ cos x − sin θ₀ sin x`.
+    #[inline]
+    fn sin_cos_at(&self, t: f64) -> (f64, f64) {
+        let (sin_x, cos_x) = small_sin_cos(self.delta_rad * t);
+        (
+            self.sin * cos_x + self.cos * sin_x,
+            self.cos * cos_x - self.sin * sin_x,
+        )
+    }
+}
+
+/// `(sin x, cos x)`: for |x| ≤ 1/32 rad (a segment's turn between poses at 150 Hz is
+/// ~1e-3) by the Taylor series to x⁷ and x⁸, whose remainders (below 1e-19 of x and
+/// 1e-21) are far under an ulp; by the library beyond.
+#[inline]
+fn small_sin_cos(x: f64) -> (f64, f64) {
+    if x.abs() <= 1.0 / 32.0 {
+        let x2 = x * x;
+        let sin = x + x * x2 * (-1.0 / 6.0 + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0)));
+        let cos = 1.0 + x2 * (-0.5 + x2 * (1.0 / 24.0 + x2 * (-1.0 / 720.0 + x2 / 40320.0)));
+        (sin, cos)
     } else {
-        let rotation = Rotation3::from_euler_angles(pose.roll_rad, pose.pitch_rad, pose.yaw_rad);
-        let p = rotation * point_in_base;
-        [pose.x_m + p.x, pose.y_m + p.y, p.z]
+        x.sin_cos()
+    }
+}
+
+/// `A(t) p_B` along one trajectory segment for the ~30 beams that share it (5 kHz of
+/// beams, ~150 Hz of poses): the pose interpolated as [`PlanarPose::interpolate`]
+/// does, the rotation `Rz(yaw) Ry(pitch) Rx(roll)` from the angles' sines and cosines
+/// at the segment's start and the sine and cosine of the small turn since
+/// ([`AngleSegment`]), instead of three library `sin_cos` per beam. Equal to
+/// [`PlanarPose::beam_point_in_world`] to ~1e-15 m (the last bits differ).
+#[derive(Debug, Clone, Copy)]
+struct SegmentPlacer {
+    /// The segment's start in the trajectory ([`crate::trajectory::PoseSegment::index`]).
+    index: usize,
+    x_m: f64,
+    dx_m: f64,
+    y_m: f64,
+    dy_m: f64,
+    yaw: AngleSegment,
+    roll: AngleSegment,
+    pitch: AngleSegment,
+    /// Roll and pitch zero at both ends: only the yaw turns.
+    level: bool,
+}
+
+impl SegmentPlacer {
+    fn new(index: usize, start: &PlanarPose, end: &PlanarPose) -> Self {
+        Self {
+            index,
+            x_m: start.x_m,
+            dx_m: end.x_m - start.x_m,
+            y_m: start.y_m,
+            dy_m: end.y_m - start.y_m,
+            yaw: AngleSegment::new(start.yaw_rad, end.yaw_rad),
+            roll: AngleSegment::new(start.roll_rad, end.roll_rad),
+            pitch: AngleSegment::new(start.pitch_rad, end.pitch_rad),
+            level: [start.roll_rad, start.pitch_rad, end.roll_rad, end.pitch_rad] == [0.0; 4],
+        }
+    }
+
+    /// The world point of `point_in_base` at `fraction` ∈ [0, 1) of the segment.
+    #[inline]
+    fn point_in_world(&self, fraction: f64, point_in_base: &[f64; 3]) -> [f64; 3] {
+        let [px, py, pz] = *point_in_base;
+        let (sin_yaw, cos_yaw) = self.yaw.sin_cos_at(fraction);
+        let (x, y, z) = if self.level {
+            (px, py, pz)
+        } else {
+            // Rx(roll), then Ry(pitch).
+            let (sin_roll, cos_roll) = self.roll.sin_cos_at(fraction);
+            let (sin_pitch, cos_pitch) = self.pitch.sin_cos_at(fraction);
+            let y = cos_roll * py - sin_roll * pz;
+            let z = sin_roll * py + cos_roll * pz;
+            (
+                cos_pitch * px + sin_pitch * z,
+                y,
+                cos_pitch * z - sin_pitch * px,
+            )
+        };
+        [
+            (self.x_m + self.dx_m * fraction) + (cos_yaw * x - sin_yaw * y),
+            (self.y_m + self.dy_m * fraction) + (sin_yaw * x + cos_yaw * y),
+            z,
+        ]
     }
 }
 
@@ -312,6 +420,54 @@ mod tests {
             let got = nalgebra::Point3::from(p.position_m);
             assert!((got - expected).norm() < 1e-12, "beam {i}");
             assert_eq!(p.stamp_ns, s.beam_stamp_ns(i));
+        }
+    }
+
+    /// The small-turn path of [`SegmentPlacer`]: poses at 150 Hz turning 0.5 rad/s,
+    /// with roll and pitch, the heading crossing ±π; every beam as the reference places
+    /// it.
+    #[test]
+    fn beams_between_close_poses_match_the_reference_across_the_heading_wrap() {
+        let mut t = Trajectory::new();
+        let period_ns = 6_666_667;
+        for k in 0..40_i64 {
+            let s = k as f64 * period_ns as f64 * 1e-9;
+            t.push(StampedPose::exact(
+                k * period_ns,
+                PlanarPose {
+                    x_m: 1.0 + 0.2 * s,
+                    y_m: -2.0 + 0.05 * s,
+                    yaw_rad: wrap_angle(3.1 + 0.5 * s),
+                    roll_rad: 0.01 * (7.0 * s).sin(),
+                    pitch_rad: -0.02 + 0.003 * (k % 3) as f64,
+                },
+            ));
+        }
+        let mut assembler = Assembler::new(mount(), PoseMode::PerBeam);
+        let mut s = scan(0, (0..720).map(|i| 0.5 + (i % 50) as f32 * 0.15).collect());
+        s.angle_min_rad = -std::f32::consts::PI;
+        s.angle_increment_rad = std::f32::consts::TAU / 720.0;
+        s.time_increment_s = 2e-4;
+        let mut points = Vec::new();
+        assembler.assemble_scan(0, &s, &t, &mut |p| points.push(p));
+        assert_eq!(points.len(), 720);
+        for p in &points {
+            let i = p.beam_index as usize;
+            let pose = t.pose_at(s.beam_stamp_ns(i)).unwrap();
+            let expected =
+                pose.beam_point_in_world(&mount(), f64::from(s.ranges_m[i]), s.beam_angle_rad(i));
+            let got = nalgebra::Point3::from(p.position_m);
+            assert!((got - expected).norm() < 1e-12, "beam {i}");
+        }
+    }
+
+    #[test]
+    fn small_sin_cos_matches_the_library_within_an_ulp_or_two() {
+        for k in -1000..=1000 {
+            let x = f64::from(k) / 1000.0 / 32.0;
+            let (sin, cos) = small_sin_cos(x);
+            assert!((sin - x.sin()).abs() <= 2.0 * f64::EPSILON * x.abs(), "{x}");
+            assert!((cos - x.cos()).abs() <= 2.0 * f64::EPSILON, "{x}");
         }
     }
 

@@ -51,7 +51,7 @@ impl LidarScan {
 
     /// Time beam `i` was measured, ns.
     pub fn beam_stamp_ns(&self, i: usize) -> i64 {
-        self.stamp_ns + (i as f64 * f64::from(self.time_increment_s) * 1e9).round() as i64
+        self.stamp_ns + round_to_i64(i as f64 * f64::from(self.time_increment_s) * 1e9)
     }
 
     /// Whether beam `i` carries a valid return (finite and within the range limits).
@@ -78,6 +78,22 @@ impl LidarScan {
     }
 }
 
+/// `x.round() as i64` (half away from zero, saturating, NaN to 0) without the libm call
+/// `round` is on x86-64 without SSE4.1 (once per beam): truncate, then step away from
+/// zero if the remainder, exact in floating point, is at least a half.
+#[inline]
+fn round_to_i64(x: f64) -> i64 {
+    let truncated = x as i64;
+    let remainder = x - truncated as f64;
+    if remainder >= 0.5 {
+        truncated.saturating_add(1)
+    } else if remainder <= -0.5 {
+        truncated.saturating_sub(1)
+    } else {
+        truncated
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -100,5 +116,43 @@ mod tests {
         let valid: Vec<usize> = scan.valid_beams().map(|b| b.0).collect();
         assert_eq!(valid, vec![0, 4]);
         assert_eq!(scan.end_stamp_ns(), 1_000_800_000);
+    }
+
+    #[test]
+    fn round_to_i64_equals_round_then_cast() {
+        let mut values = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+            -2.5,
+            1e300,
+            -1e300,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            4_503_599_627_370_495.5,
+            9.3e18,
+            -9.3e18,
+        ];
+        values.extend(
+            [0.5_f64, 1.5, 2.5]
+                .iter()
+                .flat_map(|v| [v.next_up(), v.next_down()]),
+        );
+        let mut x = 0x9e37_79b9_7f4a_7c15_u64;
+        for _ in 0..100_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            values.push((x >> 11) as f64 / (1_u64 << 53) as f64 * 2e8 - 1e8);
+            values.push(f64::from((x >> 40) as u32) / 4.0 - 1e6);
+        }
+        for v in values {
+            assert_eq!(round_to_i64(v), v.round() as i64, "{v:e}");
+        }
     }
 }

@@ -6,5 +6,5 @@ mod store;
 mod trajectory_error;
 
 pub use stamped_pose::StampedPose;
-pub use store::{Trajectory, TrajectoryCursor};
+pub use store::{PoseSegment, Trajectory, TrajectoryCursor};
 pub use trajectory_error::{TrajectoryError, trajectory_error};

@@ -112,13 +112,24 @@ impl Trajectory {
     }
 
     fn interpolate_in(&self, i: usize, stamp_ns: i64) -> PlanarPose {
+        self.segment_in(i, stamp_ns).pose()
+    }
+
+    /// `stamp_ns` within the segment that starts at pose `i` (at or before it).
+    fn segment_in(&self, i: usize, stamp_ns: i64) -> PoseSegment<'_> {
         let a = &self.poses[i];
-        match self.poses.get(i + 1) {
+        let end = self.poses.get(i + 1);
+        let fraction = match end {
             Some(b) if stamp_ns > a.stamp_ns => {
-                let t = (stamp_ns - a.stamp_ns) as f64 / (b.stamp_ns - a.stamp_ns) as f64;
-                a.pose.interpolate(&b.pose, t)
+                (stamp_ns - a.stamp_ns) as f64 / (b.stamp_ns - a.stamp_ns) as f64
             }
-            _ => a.pose,
+            _ => 0.0,
+        };
+        PoseSegment {
+            index: i,
+            start: &a.pose,
+            end: end.map(|b| &b.pose),
+            fraction,
         }
     }
 
@@ -131,6 +142,32 @@ impl Trajectory {
     }
 }
 
+/// Where a stamp falls in a [`Trajectory`]: a `fraction` of the way from the pose
+/// `start` to the next one, `end` (none after the last pose); the fraction is 0 at
+/// `start`'s own stamp. [`PoseSegment::pose`] is the interpolated pose.
+#[derive(Debug, Clone, Copy)]
+pub struct PoseSegment<'a> {
+    /// Position of `start` among the poses held: the same for every stamp in the
+    /// segment, for as long as the trajectory is borrowed.
+    pub index: usize,
+    /// The pose at or before the stamp.
+    pub start: &'a PlanarPose,
+    /// The pose after it, if any.
+    pub end: Option<&'a PlanarPose>,
+    /// In [0, 1).
+    pub fraction: f64,
+}
+
+impl PoseSegment<'_> {
+    /// The pose at the stamp ([`PlanarPose::interpolate`]; `start` itself at its stamp).
+    pub fn pose(&self) -> PlanarPose {
+        match self.end {
+            Some(end) if self.fraction > 0.0 => self.start.interpolate(end, self.fraction),
+            _ => *self.start,
+        }
+    }
+}
+
 /// Look-ups at non-decreasing stamps in a [`Trajectory`]; see [`Trajectory::cursor`].
 #[derive(Debug, Clone)]
 pub struct TrajectoryCursor<'a> {
@@ -138,10 +175,16 @@ pub struct TrajectoryCursor<'a> {
     index: usize,
 }
 
-impl TrajectoryCursor<'_> {
+impl<'a> TrajectoryCursor<'a> {
     /// The pose at `stamp_ns` (as [`Trajectory::pose_at`]). A stamp older than the
     /// previous look-up falls back to a search.
     pub fn pose_at(&mut self, stamp_ns: i64) -> Option<PlanarPose> {
+        self.segment_at(stamp_ns).map(|segment| segment.pose())
+    }
+
+    /// The segment around `stamp_ns`, for callers that place many points in one
+    /// segment; `None` outside the held span.
+    pub fn segment_at(&mut self, stamp_ns: i64) -> Option<PoseSegment<'a>> {
         let poses = &self.trajectory.poses;
         let first = poses.front()?;
         let last = poses.back()?;
@@ -157,7 +200,7 @@ impl TrajectoryCursor<'_> {
         {
             self.index += 1;
         }
-        Some(self.trajectory.interpolate_in(self.index, stamp_ns))
+        Some(self.trajectory.segment_in(self.index, stamp_ns))
     }
 }
 
