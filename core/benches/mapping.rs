@@ -3,7 +3,8 @@
 //! `/work/shared/tools/open3d_baselines.py`, to set beside Open3D's
 //! `compute_nearest_neighbor_distance` on the same machine). Measured side by side on
 //! the shared 2-core machine: room 1 M, 0.60 s here against 2.1 s for Open3D 0.20
-//! (`open3d-cpu`, `OMP_NUM_THREADS=1`; 2.3 s with both cores while another job ran).
+//! (`open3d-cpu`, `OMP_NUM_THREADS=1`; 2.3 s with both cores while another job ran);
+//! 0.34 s here since the tree prunes by its points' bounding boxes (uniform 1 M, 0.38 s).
 
 use std::hint::black_box;
 
