@@ -9,7 +9,9 @@ use super::drift::TrajectoryBasis;
 use super::drift_solve::{DriftPrior, DriftProblem};
 use super::joint::{CompressedProblem, Information, JointProblem, polish, reduce};
 use super::rng::SplitMix64;
-use super::segment::{AssignSettings, Assigned, RansacSettings, WorldPlane, assign, ransac};
+use super::segment::{
+    AssignSettings, Assigned, RansacSettings, WorldPlane, assign, ransac, robust_range_weights,
+};
 use super::solve::{ANGLE_NAMES, jackknife_sigma, median, subsample, time_blocks, verdict};
 use super::{
     CalibrationConfig, CalibrationError, CalibrationReport, IterationRecord, Observability,
@@ -77,26 +79,8 @@ fn associate(
     let ones = vec![1.0; assigned.len()];
     let residuals =
         JointProblem::new(beams, &assigned, &ones, *lever, angles, planes).raw_residuals();
-    let standardised: Vec<f64> = residuals
-        .iter()
-        .zip(&assigned)
-        .map(|(r, a)| r / a.range_m)
-        .collect();
-    let relative_sigma =
-        (1.4826 * median(standardised.iter().map(|u| u.abs()).collect())).max(1e-12);
-    let threshold = config.huber_threshold * relative_sigma;
-    let weights: Vec<f64> = standardised
-        .iter()
-        .zip(&assigned)
-        .map(|(u, a)| {
-            let huber = if u.abs() <= threshold {
-                1.0
-            } else {
-                threshold / u.abs()
-            };
-            huber / (a.range_m * a.range_m)
-        })
-        .collect();
+    let (weights, relative_sigma) =
+        robust_range_weights(&residuals, &assigned, config.huber_threshold);
     let n = residuals.len() as f64;
     let record = IterationRecord {
         iteration: 0,

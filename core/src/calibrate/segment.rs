@@ -174,6 +174,38 @@ pub(crate) struct AssignSettings {
     pub(crate) min_incidence_cos: f64,
 }
 
+/// Huber weights on range residuals standardised by the noise model (a fraction of the
+/// range): `u = (ρ − ρ̂) / ρ̂`, whose robust scale `s` (1.4826 × the median |u|) sets the
+/// threshold `huber_threshold · s`; the weights are `huber(u) / ρ̂²`. Returns the weights
+/// and `s`.
+pub(crate) fn robust_range_weights(
+    residuals: &[f64],
+    assigned: &[Assigned],
+    huber_threshold: f64,
+) -> (Vec<f64>, f64) {
+    let standardised: Vec<f64> = residuals
+        .iter()
+        .zip(assigned)
+        .map(|(r, a)| r / a.range_m)
+        .collect();
+    let relative_sigma =
+        (1.4826 * super::solve::median(standardised.iter().map(|u| u.abs()).collect())).max(1e-12);
+    let threshold = huber_threshold * relative_sigma;
+    let weights = standardised
+        .iter()
+        .zip(assigned)
+        .map(|(u, a)| {
+            let huber = if u.abs() <= threshold {
+                1.0
+            } else {
+                threshold / u.abs()
+            };
+            huber / (a.range_m * a.range_m)
+        })
+        .collect();
+    (weights, relative_sigma)
+}
+
 /// Assigns each beam to the plane its ray hits (see the module's notes).
 pub(crate) fn assign(
     beams: &[PosedBeam],

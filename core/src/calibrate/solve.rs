@@ -511,7 +511,7 @@ pub(super) fn jackknife_sigma(estimates: &[[f64; 3]]) -> [f64; 3] {
     })
 }
 
-pub(super) fn median(mut values: Vec<f64>) -> f64 {
+pub(crate) fn median(mut values: Vec<f64>) -> f64 {
     if values.is_empty() {
         return f64::NAN;
     }

@@ -22,7 +22,9 @@ use crate::calibrate::PosedBeam;
 use crate::calibrate::drift::TrajectoryBasis;
 use crate::calibrate::drift_solve::{DriftPrior, DriftProblem};
 use crate::calibrate::rng::SplitMix64;
-use crate::calibrate::segment::{AssignSettings, RansacSettings, WorldPlane, assign, ransac};
+use crate::calibrate::segment::{
+    AssignSettings, RansacSettings, WorldPlane, assign, ransac, robust_range_weights,
+};
 use crate::frames::{LidarMount, wrap_angle};
 use crate::trajectory::{StampedPose, Trajectory};
 
@@ -232,25 +234,7 @@ pub fn fit_to_planes(
             prior,
         );
         let residuals = unweighted.raw_residuals();
-        let relative: Vec<f64> = residuals
-            .iter()
-            .zip(&assigned)
-            .map(|(r, a)| r / a.range_m)
-            .collect();
-        let sigma = (1.4826 * median(relative.iter().map(|u| u.abs()).collect())).max(1e-12);
-        let threshold = config.huber_threshold * sigma;
-        let weights: Vec<f64> = relative
-            .iter()
-            .zip(&assigned)
-            .map(|(u, a)| {
-                let huber = if u.abs() <= threshold {
-                    1.0
-                } else {
-                    threshold / u.abs()
-                };
-                huber / (a.range_m * a.range_m)
-            })
-            .collect();
+        let (weights, sigma) = robust_range_weights(&residuals, &assigned, config.huber_threshold);
         if round == 0 {
             report.rms_before_m = rms(&residuals);
         }
@@ -334,15 +318,6 @@ fn segment(
         max_planes: config.max_planes,
     };
     ransac(&points, &settings, rng)
-}
-
-fn median(mut values: Vec<f64>) -> f64 {
-    if values.is_empty() {
-        return f64::NAN;
-    }
-    let mid = values.len() / 2;
-    values.select_nth_unstable_by(mid, f64::total_cmp);
-    values[mid]
 }
 
 fn rms(values: &[f64]) -> f64 {
