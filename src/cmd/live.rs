@@ -95,13 +95,15 @@ pub fn run(args: LiveArgs) -> anyhow::Result<()> {
     let config = live_mapper_config(&robot);
     let mut online = Online {
         mapper: Mapper::new(&robot, config),
-        cloud,
-        viewer,
-        points: 0,
+        sinks: Sinks {
+            cloud,
+            viewer,
+            points: 0,
+            newest_point_ns: None,
+            error: None,
+        },
         scans: 0,
-        newest_point_ns: None,
         lags_ns: Vec::new(),
-        error: None,
     };
     tracing::info!(
         "recording to {} and mapping online ({})",
@@ -172,16 +174,45 @@ pub fn run(args: LiveArgs) -> anyhow::Result<()> {
 /// The online half: the mapper and where its points go.
 struct Online {
     mapper: Mapper,
-    cloud: Option<(Staged, CloudWriter)>,
-    viewer: Option<LiveViewer>,
-    points: u64,
+    sinks: Sinks,
     scans: u64,
-    newest_point_ns: Option<i64>,
     /// For each push that released points while the devices ran: the clock then less
     /// the newest point's beam time, ns.
     lags_ns: Vec<i64>,
+}
+
+/// Where the mapper's points go: the cloud file and the viewer.
+struct Sinks {
+    cloud: Option<(Staged, CloudWriter)>,
+    viewer: Option<LiveViewer>,
+    points: u64,
+    newest_point_ns: Option<i64>,
     /// The first failure of an output; the run stops at the next [`Online::check`].
     error: Option<anyhow::Error>,
+}
+
+impl Sinks {
+    /// Writes one point to each output; after the first failure, nothing more.
+    fn emit(&mut self, point: &CloudPoint) {
+        if self.error.is_some() {
+            return;
+        }
+        let result = self
+            .cloud
+            .as_mut()
+            .map_or(Ok(()), |(_, writer)| writer.push_point(point))
+            .and_then(|()| self.viewer.as_mut().map_or(Ok(()), |v| v.point(point)));
+        match result {
+            Ok(()) => {
+                self.points += 1;
+                self.newest_point_ns = Some(
+                    self.newest_point_ns
+                        .map_or(point.stamp_ns, |n| n.max(point.stamp_ns)),
+                );
+            }
+            Err(e) => self.error = Some(e),
+        }
+    }
 }
 
 /// What [`Online::finish`] wrote.
@@ -199,20 +230,10 @@ impl Online {
         if matches!(message, Message::Scan(_)) {
             self.scans += 1;
         }
-        let before = self.newest_point_ns;
-        let Self {
-            mapper,
-            cloud,
-            viewer,
-            points,
-            newest_point_ns,
-            error,
-            ..
-        } = self;
-        let mut sink =
-            |point: CloudPoint| emit(&point, cloud, viewer, points, newest_point_ns, error);
-        mapper.push(message, &mut sink);
-        if let (Some(now_ns), Some(newest)) = (now_ns.into(), self.newest_point_ns)
+        let before = self.sinks.newest_point_ns;
+        self.mapper
+            .push(message, &mut |point: CloudPoint| self.sinks.emit(&point));
+        if let (Some(now_ns), Some(newest)) = (now_ns.into(), self.sinks.newest_point_ns)
             && before != Some(newest)
         {
             self.lags_ns.push(now_ns - newest);
@@ -233,27 +254,27 @@ impl Online {
                 p.pose.yaw_rad.to_degrees()
             )
         });
-        let lag = self.newest_point_ns.map_or(String::new(), |newest| {
+        let lag = self.sinks.newest_point_ns.map_or(String::new(), |newest| {
             format!(", {:.2} s behind", (now_ns - newest) as f64 * 1e-9)
         });
         bar.set_message(format!(
             "live {:.1} s: {} scans, {} points{lag}{at}",
             now_ns as f64 * 1e-9,
             self.scans,
-            self.points
+            self.sinks.points
         ));
         bar.tick();
-        if let (Some(viewer), Some(pose)) = (self.viewer.as_mut(), pose)
-            && self.error.is_none()
+        if let (Some(viewer), Some(pose)) = (self.sinks.viewer.as_mut(), pose)
+            && self.sinks.error.is_none()
             && let Err(e) = viewer.pose(&pose)
         {
-            self.error = Some(e);
+            self.sinks.error = Some(e);
         }
     }
 
     /// The first output failure, if any.
     fn check(&mut self) -> anyhow::Result<()> {
-        match self.error.take() {
+        match self.sinks.error.take() {
             Some(e) => Err(e),
             None => Ok(()),
         }
@@ -261,21 +282,12 @@ impl Online {
 
     /// Flushes the pipeline and completes the outputs.
     fn finish(mut self) -> anyhow::Result<Outputs> {
-        let Self {
-            mapper,
-            cloud,
-            viewer,
-            points,
-            newest_point_ns,
-            error,
-            ..
-        } = &mut self;
-        let mut sink =
-            |point: CloudPoint| emit(&point, cloud, viewer, points, newest_point_ns, error);
-        let report = mapper.finish(&mut sink);
+        let report = self
+            .mapper
+            .finish(&mut |point: CloudPoint| self.sinks.emit(&point));
         self.check()?;
         let mut path = None;
-        if let Some((staged, writer)) = self.cloud.take() {
+        if let Some((staged, writer)) = self.sinks.cloud.take() {
             if writer.is_empty() {
                 bail!(
                     "no point could be placed ({} scans, {} poses): did the lidar and the base board send anything?",
@@ -286,41 +298,14 @@ impl Online {
             writer.finish()?;
             path = Some(staged.commit().context("completing the cloud")?);
         }
-        if let Some(viewer) = self.viewer.take() {
+        if let Some(viewer) = self.sinks.viewer.take() {
             viewer.finish()?;
         }
         Ok(Outputs {
             report,
-            points: self.points,
+            points: self.sinks.points,
             cloud: path,
             lags_ns: std::mem::take(&mut self.lags_ns),
         })
-    }
-}
-
-/// One point to the cloud and the viewer; the first failure is kept in `error` and
-/// nothing more is written.
-fn emit(
-    point: &CloudPoint,
-    cloud: &mut Option<(Staged, CloudWriter)>,
-    viewer: &mut Option<LiveViewer>,
-    points: &mut u64,
-    newest_point_ns: &mut Option<i64>,
-    error: &mut Option<anyhow::Error>,
-) {
-    if error.is_some() {
-        return;
-    }
-    let result = cloud
-        .as_mut()
-        .map_or(Ok(()), |(_, writer)| writer.push_point(point))
-        .and_then(|()| viewer.as_mut().map_or(Ok(()), |v| v.point(point)));
-    match result {
-        Ok(()) => {
-            *points += 1;
-            *newest_point_ns =
-                Some(newest_point_ns.map_or(point.stamp_ns, |n| n.max(point.stamp_ns)));
-        }
-        Err(e) => *error = Some(e),
     }
 }
