@@ -382,6 +382,24 @@ mod tests {
         t
     }
 
+    /// Every point where [`PlanarPose::beam_point_in_world`] puts its beam with the pose
+    /// at the beam's own time (within 1e-12 m), and stamped with that time.
+    fn assert_each_beam_placed_as_the_reference(
+        points: &[CloudPoint],
+        t: &Trajectory,
+        s: &LidarScan,
+    ) {
+        for p in points {
+            let i = p.beam_index as usize;
+            let pose = t.pose_at(s.beam_stamp_ns(i)).unwrap();
+            let expected =
+                pose.beam_point_in_world(&mount(), f64::from(s.ranges_m[i]), s.beam_angle_rad(i));
+            let got = nalgebra::Point3::from(p.position_m);
+            assert!((got - expected).norm() < 1e-12, "beam {i}");
+            assert_eq!(p.stamp_ns, s.beam_stamp_ns(i));
+        }
+    }
+
     #[test]
     fn a_known_beam_at_a_known_pose() {
         // Identity pose, nominal mount: the beam at θ = 0 (lidar +y, the base's left)
@@ -412,15 +430,7 @@ mod tests {
         assembler.push_scan(s.clone());
         assert_eq!(assembler.poll(&t, &mut |p| points.push(p)), 7);
         assert_eq!(assembler.stats().invalid_beams, 2);
-        for p in &points {
-            let i = p.beam_index as usize;
-            let pose = t.pose_at(s.beam_stamp_ns(i)).unwrap();
-            let expected =
-                pose.beam_point_in_world(&mount(), f64::from(s.ranges_m[i]), s.beam_angle_rad(i));
-            let got = nalgebra::Point3::from(p.position_m);
-            assert!((got - expected).norm() < 1e-12, "beam {i}");
-            assert_eq!(p.stamp_ns, s.beam_stamp_ns(i));
-        }
+        assert_each_beam_placed_as_the_reference(&points, &t, &s);
     }
 
     /// The small-turn path of [`SegmentPlacer`]: poses at 150 Hz turning 0.5 rad/s,
@@ -451,14 +461,7 @@ mod tests {
         let mut points = Vec::new();
         assembler.assemble_scan(0, &s, &t, &mut |p| points.push(p));
         assert_eq!(points.len(), 720);
-        for p in &points {
-            let i = p.beam_index as usize;
-            let pose = t.pose_at(s.beam_stamp_ns(i)).unwrap();
-            let expected =
-                pose.beam_point_in_world(&mount(), f64::from(s.ranges_m[i]), s.beam_angle_rad(i));
-            let got = nalgebra::Point3::from(p.position_m);
-            assert!((got - expected).norm() < 1e-12, "beam {i}");
-        }
+        assert_each_beam_placed_as_the_reference(&points, &t, &s);
     }
 
     #[test]
