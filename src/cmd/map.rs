@@ -400,13 +400,13 @@ pub fn map_recording_with(
             &PlaneFitConfig::default(),
         );
         drop(points);
-        let (corrected, plane_fit) = match plane_fit {
-            Ok((poses, report)) => (poses, PlaneFitOutcome::Fitted(report)),
-            Err(skipped) => (registered.clone(), PlaneFitOutcome::Skipped(skipped)),
-        };
         let truth = first.truth_poses();
         let smoothed_error = trajectory_error(&base, truth);
         let registered_error = trajectory_error(&registered, truth);
+        let (corrected, plane_fit) = match plane_fit {
+            Ok((poses, report)) => (poses, PlaneFitOutcome::Fitted(report)),
+            Err(skipped) => (registered, PlaneFitOutcome::Skipped(skipped)),
+        };
         let anchors = anchor_summaries(outcome.correction.anchors(), truth);
         let time_s = started.elapsed().as_secs_f64();
         // Scoring only (truth), not part of the refinement's time.
