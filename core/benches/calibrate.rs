@@ -1,6 +1,8 @@
-//! Mount calibration time per circle: one lap of the paper's circle (r = 0.83 m,
-//! 0.2 m/s, 26 s, ≈130 k beams of a 5 kHz X4) in an analytic box room, σ = 1 % of
-//! range, the paper's mount angles, from zero angles (goal < 2 s).
+//! Mount calibration time per circle, in an analytic box room, σ = 1 % of range, the
+//! paper's mount angles, from zero angles (goal < 2 s): one lap of the paper's circle
+//! (r = 0.83 m, 0.2 m/s, 26 s, ≈130 k beams of a 5 kHz X4) with the filtered
+//! trajectory's priors, and one of the wide circle (r = 1.8 m, 57 s, ≈280 k beams) with
+//! the gyro odometry's.
 
 use std::hint::black_box;
 
@@ -10,6 +12,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use scantwin_core::calibrate::{CalibrationConfig, PosedBeam, calibrate_mount};
 use scantwin_core::frames::{MountAngles, beam_point_in_lidar};
+use scantwin_core::robot::ImuSpec;
 
 const ROOM_MIN: [f64; 3] = [-3.0, -2.5, 0.0];
 const ROOM_MAX: [f64; 3] = [4.0, 3.0, 2.6];
@@ -29,7 +32,7 @@ fn cast_room(origin: &Point3<f64>, dir: &Vector3<f64>) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-fn paper_circle() -> Vec<PosedBeam> {
+fn circle(radius: f64) -> Vec<PosedBeam> {
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let truth = MountAngles {
         alpha_rad: -0.0058,
@@ -38,7 +41,7 @@ fn paper_circle() -> Vec<PosedBeam> {
     };
     let rotation = truth.rotation();
     let lever = Vector3::from(LEVER);
-    let (radius, speed, rate_hz, per_rev) = (0.83, 0.2, 5000.0, 714);
+    let (speed, rate_hz, per_rev) = (0.2, 5000.0, 714);
     let count = (std::f64::consts::TAU * radius / speed * rate_hz) as usize;
     (0..count)
         .filter_map(|i| {
@@ -66,12 +69,17 @@ fn paper_circle() -> Vec<PosedBeam> {
 }
 
 fn calibrate(c: &mut Criterion) {
-    let beams = paper_circle();
-    let config = CalibrationConfig::default();
     let mut group = c.benchmark_group("calibrate");
     group.sample_size(10);
+    let paper = circle(0.83);
+    let config = CalibrationConfig::default();
     group.bench_function("paper_circle_planes_1pct_noise", |b| {
-        b.iter(|| calibrate_mount(black_box(&beams), LEVER, &config))
+        b.iter(|| calibrate_mount(black_box(&paper), LEVER, &config))
+    });
+    let wide = circle(1.8);
+    let config = CalibrationConfig::for_gyro_odometry(&ImuSpec::default());
+    group.bench_function("wide_circle_gyro_odometry_1pct_noise", |b| {
+        b.iter(|| calibrate_mount(black_box(&wide), LEVER, &config))
     });
     group.finish();
 }

@@ -11,6 +11,7 @@ use scantwin_core::calibrate::{
     CalibrationConfig, CalibrationError, CalibrationReport, PosedBeam, calibrate_mount,
 };
 use scantwin_core::frames::{MountAngles, beam_point_in_lidar};
+use scantwin_core::robot::ImuSpec;
 
 const ROOM_MIN: [f64; 3] = [-3.0, -2.5, 0.0];
 const ROOM_MAX: [f64; 3] = [4.0, 3.0, 2.6];
@@ -325,8 +326,22 @@ fn drifting(
     truth: impl Fn(f64) -> Isometry3<f64>,
     duration_s: f64,
 ) -> impl Fn(f64) -> Isometry3<f64> {
-    let heading_error = |t: f64| 6e-3 * (1.0 - (-t / 2.0).exp()) + 2e-3 * (t / 7.0).sin();
-    let scale_error = |t: f64| 0.005 + 0.015 * (-t / 5.0).exp();
+    dead_reckoned(
+        truth,
+        duration_s,
+        |t| 6e-3 * (1.0 - (-t / 2.0).exp()) + 2e-3 * (t / 7.0).sin(),
+        |t| 0.005 + 0.015 * (-t / 5.0).exp(),
+    )
+}
+
+/// `truth`'s drive dead-reckoned with the heading off by `heading_error(t)` and the
+/// distances `1 + scale_error(t)` times the true ones.
+fn dead_reckoned(
+    truth: impl Fn(f64) -> Isometry3<f64>,
+    duration_s: f64,
+    heading_error: impl Fn(f64) -> f64,
+    scale_error: impl Fn(f64) -> f64,
+) -> impl Fn(f64) -> Isometry3<f64> {
     let dt = 1e-3;
     let steps = (duration_s / dt).ceil() as usize + 2;
     let mut table = Vec::with_capacity(steps);
@@ -351,9 +366,16 @@ fn drifting(
 /// Beams cast from the true circle, posed by the drifting estimate.
 fn drifting_drive(seed: u64) -> Vec<PosedBeam> {
     let duration = circle_duration();
-    let cast = drive(duration, circle_pose, PAPER, 0.01, seed);
-    let estimate = drifting(circle_pose, duration);
-    cast.into_iter()
+    repose(
+        drive(duration, circle_pose, PAPER, 0.01, seed),
+        drifting(circle_pose, duration),
+    )
+}
+
+/// `beams` posed by `estimate` instead.
+fn repose(beams: Vec<PosedBeam>, estimate: impl Fn(f64) -> Isometry3<f64>) -> Vec<PosedBeam> {
+    beams
+        .into_iter()
         .map(|b| PosedBeam {
             world_from_base: estimate(b.stamp_ns as f64 * 1e-9),
             ..b
@@ -401,4 +423,55 @@ fn trajectory_correction_removes_the_bias_of_a_drifting_estimate() {
         "{:?}",
         correction.heading_rad
     );
+}
+
+/// A gyro-integrated heading off by the bias its constant missed, a ramp of 0.5 mrad/s
+/// (15 mrad at the end), and wheel distances 5 % long (the slip): with the gyro
+/// odometry's priors every angle is within 3 reported σ, and the heading correction
+/// undoes the ramp to within what it trades with the yaw (the constant part of a heading
+/// error and a mount yaw differ only through the path it bends).
+#[test]
+fn a_gyro_heading_ramp_and_a_slip_are_solved_with_the_mount() {
+    let (rate, slip) = (5e-4, 0.05);
+    let duration = circle_duration();
+    let beams = repose(
+        drive(duration, circle_pose, PAPER, 0.01, 11),
+        dead_reckoned(circle_pose, duration, |t| rate * t, |_| slip),
+    );
+    let config = CalibrationConfig::for_gyro_odometry(&ImuSpec::default());
+    let report = calibrate_mount(&beams, LEVER, &config).unwrap();
+    let e = errors(&report, PAPER);
+    eprintln!(
+        "gyro ramp: error [{}] σ [{}] mrad",
+        e.map(|x| format!("{:+.3}", x * 1e3)).join(" "),
+        report
+            .sigma_rad
+            .map(|x| format!("{:.3}", x * 1e3))
+            .join(" ")
+    );
+    for k in 0..3 {
+        assert!(
+            e[k].abs() < 3.0 * report.sigma_rad[k],
+            "angle {k}: error {} vs σ {}",
+            e[k],
+            report.sigma_rad[k]
+        );
+    }
+    let correction = report.trajectory.expect("the correction is reported");
+    let solved_rate = correction.heading_rate_rad_per_s.expect("a rate is solved");
+    let last = correction.heading_rad.len() - 1;
+    let t_last = last as f64 * correction.knot_spacing_s;
+    let left = correction.heading_rad[last] + rate * t_last.min(duration);
+    assert!(
+        left.abs() < 3.0 * report.sigma_rad[0],
+        "heading left at {t_last} s: {left} rad (rate {solved_rate} rad/s)"
+    );
+    // The scale undoes the slip: distances 1/(1 + slip) of the estimate's.
+    for s in &correction.scale {
+        assert!(
+            (s - (1.0 / (1.0 + slip) - 1.0)).abs() < 0.01,
+            "{:?}",
+            correction.scale
+        );
+    }
 }

@@ -3,7 +3,10 @@
 use std::path::Path;
 
 use anyhow::Context;
-use scantwin_core::calibrate::{CalibrationConfig, CalibrationReport, PosedBeam, calibrate_mount};
+use scantwin_core::calibrate::{
+    CalibrationConfig, CalibrationReport, GyroOdometryInfo, GyroRate, PosedBeam, calibrate_mount,
+    gyro_odometry,
+};
 use scantwin_core::ekf::{Ekf, EkfConfig};
 use scantwin_core::frames::beam_point_in_lidar;
 use scantwin_core::planes::{
@@ -28,7 +31,7 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
     }
     let posed = posed_beams(&args.recording)?;
     let (beams, lever_arm_m) = (&posed.beams, posed.lever_arm_m);
-    let report = calibrate_mount(beams, lever_arm_m, &CalibrationConfig::default())
+    let report = calibrate_mount(beams, lever_arm_m, &posed.config)
         .with_context(|| format!("{}: calibration refused", args.recording.display()))?;
     let file = CalibrationFile {
         alpha_rad: report.alpha_rad,
@@ -59,6 +62,10 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
                 object.insert("truth".into(), serde_json::to_value(truth)?);
             }
             object.insert("surfaces".into(), serde_json::to_value(&surfaces)?);
+            object.insert(
+                "gyro_odometry".into(),
+                serde_json::to_value(posed.gyro_odometry)?,
+            );
         }
         let staged = Staged::new(path.clone());
         std::fs::write(
@@ -87,6 +94,15 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
             &cloud(scantwin_core::frames::MountAngles::default()),
             &cloud(report.angles()),
         )?;
+    }
+    match &posed.gyro_odometry {
+        Some(info) => println!(
+            "trajectory: gyro heading (bias {:+.3} mrad/s removed, up to {:.1} mrad from the \
+             EKF's), wheel distance",
+            info.bias_rps * 1e3,
+            info.largest_heading_change_rad * 1e3
+        ),
+        None => println!("trajectory: the EKF's (no /imu)"),
     }
     println!("angle   estimate (rad)   σ (rad)");
     for (name, value, sigma) in [
@@ -211,27 +227,31 @@ fn score_against_truth(
 /// lever arm used.
 pub fn calibrate_recording(recording: &Path) -> anyhow::Result<(CalibrationReport, [f64; 3])> {
     let posed = posed_beams(recording)?;
-    let report = calibrate_mount(
-        &posed.beams,
-        posed.lever_arm_m,
-        &CalibrationConfig::default(),
-    )
-    .with_context(|| format!("{}: calibration refused", recording.display()))?;
+    let report = calibrate_mount(&posed.beams, posed.lever_arm_m, &posed.config)
+        .with_context(|| format!("{}: calibration refused", recording.display()))?;
     Ok((report, posed.lever_arm_m))
 }
 
 /// What one pass over a circle recording gives calibration.
 struct PosedRecording {
-    /// Every valid beam, posed by the EKF trajectory at its own time.
+    /// Every valid beam, posed at its own time.
     beams: Vec<PosedBeam>,
     /// The robot description's lever arm.
     lever_arm_m: [f64; 3],
+    /// The calibration's settings, with the priors of the trajectory the beams were
+    /// posed by.
+    config: CalibrationConfig,
+    /// The gyro odometry's figures, when the beams were posed by it.
+    gyro_odometry: Option<GyroOdometryInfo>,
     /// The simulation's truth, if the recording carries it, and its true poses.
     truth: Option<SimulationTruth>,
     truth_poses: Vec<TruthPose>,
 }
 
 /// One pass over `recording`: the posed beams, and the truth to score them against.
+/// The beams are posed by the gyro odometry (`calibrate::gyro_odometry`: the gyro's
+/// heading, the wheels' distance) when the recording has `/imu`, by the EKF's trajectory
+/// otherwise.
 fn posed_beams(recording: &Path) -> anyhow::Result<PosedRecording> {
     let reader = RecordingReader::open(recording)?;
     let robot = reader.robot_description().with_context(|| {
@@ -250,11 +270,21 @@ fn posed_beams(recording: &Path) -> anyhow::Result<PosedRecording> {
     let mut ekf = Ekf::new(&robot, ekf_config);
     let mut trajectory = Trajectory::new();
     let mut scans = Vec::new();
+    let mut gyro = Vec::new();
+    let mut wheels = Vec::new();
     for message in RecordingReader::open(recording)? {
         match message? {
             Message::Scan(scan) => scans.push(scan),
             Message::TruthPose(pose) => truth_poses.push(pose),
             m @ (Message::Wheels(_) | Message::Imu(_)) => {
+                match &m {
+                    Message::Imu(imu) => gyro.push(GyroRate {
+                        stamp_ns: imu.stamp_ns,
+                        rate_rps: imu.angular_velocity_rps.z,
+                    }),
+                    Message::Wheels(state) => wheels.push(*state),
+                    _ => {}
+                }
                 ekf.push(&m);
                 for pose in ekf.poses() {
                     trajectory.push(pose);
@@ -267,6 +297,16 @@ fn posed_beams(recording: &Path) -> anyhow::Result<PosedRecording> {
     for pose in ekf.poses() {
         trajectory.push(pose);
     }
+    let (config, gyro_odometry) = match gyro_odometry(&robot.drive, &wheels, &gyro, &trajectory) {
+        Some((poses, info)) => {
+            trajectory = Trajectory::new();
+            for pose in poses {
+                trajectory.push(pose);
+            }
+            (CalibrationConfig::for_gyro_odometry(&robot.imu), Some(info))
+        }
+        None => (CalibrationConfig::default(), None),
+    };
     let beams: Vec<PosedBeam> = scans
         .iter()
         .flat_map(|scan| scan.valid_beams())
@@ -288,6 +328,8 @@ fn posed_beams(recording: &Path) -> anyhow::Result<PosedRecording> {
     Ok(PosedRecording {
         beams,
         lever_arm_m: robot.lidar_mount.lever_arm_m,
+        config,
+        gyro_odometry,
         truth,
         truth_poses,
     })

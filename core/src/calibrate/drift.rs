@@ -53,6 +53,9 @@ pub(crate) struct TrajectoryBasis {
     beams: Vec<BeamBasis>,
     /// Knot spacing, s.
     pub(crate) spacing_s: f64,
+    /// A constant heading rate `c` (the gyro bias left in a gyro-integrated heading)
+    /// is the last parameter: the heading walk's steps are taken about `c · spacing`.
+    heading_rate: bool,
 }
 
 /// One random-walk step of the prior: the parameter's index and its predecessor's
@@ -152,12 +155,26 @@ impl TrajectoryBasis {
             full: accumulated,
             beams: basis,
             spacing_s,
+            heading_rate: false,
         })
+    }
+
+    /// The same basis with a constant heading rate as its last parameter.
+    pub(crate) fn with_heading_rate(self) -> Self {
+        Self {
+            heading_rate: true,
+            ..self
+        }
+    }
+
+    /// Index of the heading rate in `q`, when it is a parameter.
+    pub(crate) fn heading_rate_index(&self) -> Option<usize> {
+        self.heading_rate.then(|| 2 * self.knots - 1)
     }
 
     /// Parameters of the correction: `s₀`, then `sⱼ, δⱼ` for each later knot.
     pub(crate) fn parameters(&self) -> usize {
-        2 * self.knots - 1
+        2 * self.knots - 1 + usize::from(self.heading_rate)
     }
 
     /// Index of `sⱼ` in `q`.

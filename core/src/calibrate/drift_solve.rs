@@ -19,8 +19,11 @@ pub(crate) struct DriftPrior {
     pub(crate) scale_sigma: f64,
     /// σ of the scale's change between neighbouring knots.
     pub(crate) scale_step_sigma: f64,
-    /// σ of the heading change between neighbouring knots, rad.
+    /// σ of the heading change between neighbouring knots, rad (about the heading
+    /// rate's share, when the basis has one).
     pub(crate) step_sigma_rad: f64,
+    /// σ of the heading rate, rad/s, when the basis has one.
+    pub(crate) rate_sigma_rad_per_s: f64,
     /// Hold the mount angles where they start (mapping with a known mount: only the
     /// trajectory and the planes are solved).
     pub(crate) fix_angles: bool,
@@ -223,12 +226,15 @@ impl<'a> DriftProblem<'a> {
             .sum()
     }
 
-    /// The prior residuals, in σ, and their parameters: each random-walk step of the
-    /// scale (`s₀` itself first) and of the heading (`δ₁` itself first).
-    fn prior_terms(&self) -> Vec<(f64, usize, Option<usize>, f64)> {
+    /// The prior residuals, in σ, each with its parameters and their coefficients (in
+    /// 1/σ): each random-walk step of the scale (`s₀` itself first) and of the heading
+    /// (`δ₁` itself first; about `c · spacing` with a heading rate `c`), and `c` itself.
+    fn prior_terms(&self) -> Vec<(f64, Vec<(usize, f64)>)> {
         let q = &self.q();
         let (scales, headings) = self.basis.walks();
-        let steps = |walk: Vec<Step>, first_sigma: f64, step_sigma: f64| {
+        let rate = self.basis.heading_rate_index();
+        let spacing = self.basis.spacing_s;
+        let steps = |walk: Vec<Step>, first_sigma: f64, step_sigma: f64, rated: bool| {
             walk.into_iter()
                 .map(move |(cur, prev)| {
                     let sigma = if prev.is_some() {
@@ -236,22 +242,37 @@ impl<'a> DriftProblem<'a> {
                     } else {
                         first_sigma
                     };
-                    let r = (q[cur] - prev.map_or(0.0, |p| q[p])) / sigma;
-                    (r, cur, prev, 1.0 / sigma)
+                    let mut terms = vec![(cur, 1.0 / sigma)];
+                    terms.extend(prev.map(|p| (p, -1.0 / sigma)));
+                    if let Some(c) = rate.filter(|_| rated) {
+                        terms.push((c, -spacing / sigma));
+                    }
+                    let r = terms.iter().map(|&(k, a)| a * q[k]).sum();
+                    (r, terms)
                 })
                 .collect::<Vec<_>>()
         };
-        let mut terms = steps(scales, self.prior.scale_sigma, self.prior.scale_step_sigma);
+        let mut terms = steps(
+            scales,
+            self.prior.scale_sigma,
+            self.prior.scale_step_sigma,
+            false,
+        );
         terms.extend(steps(
             headings,
             self.prior.step_sigma_rad,
             self.prior.step_sigma_rad,
+            true,
         ));
+        if let Some(c) = rate {
+            let inv = 1.0 / self.prior.rate_sigma_rad_per_s;
+            terms.push((inv * q[c], vec![(c, inv)]));
+        }
         terms
     }
 
     pub(crate) fn cost(&self) -> f64 {
-        self.data_cost() + self.s2 * self.prior_terms().iter().map(|t| t.0 * t.0).sum::<f64>()
+        self.data_cost() + self.s2 * self.prior_terms().iter().map(|(r, _)| r * r).sum::<f64>()
     }
 
     /// The priors' `s² JᵀJ` and `s² Jᵀr` over the globals.
@@ -259,16 +280,12 @@ impl<'a> DriftProblem<'a> {
         let g = self.globals();
         let mut h = DMatrix::zeros(g, g);
         let mut grad = DVector::zeros(g);
-        for (r, cur, prev, inv) in self.prior_terms() {
-            let (c, w) = (3 + cur, self.s2 * inv * inv);
-            h[(c, c)] += w;
-            grad[c] += self.s2 * inv * r;
-            if let Some(p) = prev {
-                let p = 3 + p;
-                h[(p, p)] += w;
-                h[(c, p)] -= w;
-                h[(p, c)] -= w;
-                grad[p] -= self.s2 * inv * r;
+        for (r, terms) in self.prior_terms() {
+            for &(i, a) in &terms {
+                grad[3 + i] += self.s2 * a * r;
+                for &(j, b) in &terms {
+                    h[(3 + i, 3 + j)] += self.s2 * a * b;
+                }
             }
         }
         (h, grad)

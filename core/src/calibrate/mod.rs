@@ -19,11 +19,23 @@
 //! distance scale piecewise linear in time, the path dead-reckoned along the heading, as
 //! a differential-drive base moves); its σ then include what the trajectory's freedom
 //! costs. `CalibrationConfig::trajectory_knot_s = None` trusts the trajectory as given.
+//!
+//! The trajectory to start from is best not the filter's: [`gyro_odometry`] dead-reckons
+//! the drive from the gyro's heading and the wheels' distance, whose errors over a minute
+//! are a heading ramp, the gyro's noise walk and a nearly constant scale — what the
+//! correction models, under the priors of [`CalibrationConfig::for_gyro_odometry`].
+//!
+//! How well yaw is determined depends on the circle: a yaw moves the points of a wall
+//! by an amount that grows with how far the lidar travels along it between the two
+//! views. With the X4's 1 % range noise the paper's r = 0.83 m circle leaves σ(α) ≈
+//! 0.7 mrad even with the true trajectory, a r = 1.8 m circle in the same room
+//! ≈ 0.25 mrad (the `calibration-wide` scene).
 
 mod correspond;
 pub(crate) mod drift;
 pub(crate) mod drift_solve;
 mod error;
+mod gyro_odometry;
 mod joint;
 mod planar;
 mod posed_beam;
@@ -35,6 +47,7 @@ pub(crate) mod segment;
 mod solve;
 
 pub use error::CalibrationError;
+pub use gyro_odometry::{GyroOdometryInfo, GyroRate, gyro_odometry};
 pub use posed_beam::{PosedBeam, View};
 pub use report::{CalibrationReport, IterationRecord, Observability, TrajectoryCorrection};
 pub use residual::{LocalPlane, PointOnPlane, PointPair, PointToPlane};

@@ -213,7 +213,14 @@ pub(super) fn calibrate_planes(
 
     let basis = config
         .trajectory_knot_s
-        .and_then(|spacing| TrajectoryBasis::new(&fit, spacing));
+        .and_then(|spacing| TrajectoryBasis::new(&fit, spacing))
+        .map(|basis| {
+            if config.heading_rate_sigma_rad_per_s.is_some() {
+                basis.with_heading_rate()
+            } else {
+                basis
+            }
+        });
     if let Some(basis) = basis {
         return refine_with_trajectory(
             &fit,
@@ -308,6 +315,7 @@ fn refine_with_trajectory(
         scale_sigma: config.trajectory_scale_sigma,
         scale_step_sigma: config.scale_walk_per_sqrt_s * basis.spacing_s.sqrt(),
         step_sigma_rad: config.heading_walk_rad_per_sqrt_s * basis.spacing_s.sqrt(),
+        rate_sigma_rad_per_s: config.heading_rate_sigma_rad_per_s.unwrap_or(f64::INFINITY),
         fix_angles: false,
     };
     let mut q = vec![0.0; basis.parameters()];
@@ -394,6 +402,7 @@ fn refine_with_trajectory(
             knot_spacing_s: basis.spacing_s,
             scale: basis.knot_scales(&q),
             heading_rad: basis.knot_headings(&q),
+            heading_rate_rad_per_s: basis.heading_rate_index().map(|i| q[i]),
         }),
     ))
 }

@@ -89,6 +89,10 @@ pub struct TrajectoryCorrection {
     pub scale: Vec<f64>,
     /// Heading correction at each knot, rad (0 at the first: the gauge).
     pub heading_rad: Vec<f64>,
+    /// The constant heading rate solved with it (the gyro bias left in a gyro-integrated
+    /// heading), rad/s; `None` when the heading walk had no rate.
+    #[serde(default)]
+    pub heading_rate_rad_per_s: Option<f64>,
 }
 
 impl CalibrationReport {

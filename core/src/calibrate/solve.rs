@@ -9,6 +9,7 @@ use super::correspond::{ViewCloud, associate, nearest_pairs};
 use super::problem::{MountProblem, Terms};
 use super::{CalibrationError, CalibrationReport, IterationRecord, Observability, PosedBeam, View};
 use crate::frames::MountAngles;
+use crate::robot::ImuSpec;
 
 /// The cost calibration minimises.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -89,9 +90,14 @@ pub struct CalibrationConfig {
     /// Planes: solve a correction of the trajectory with the angles (heading knots this
     /// far apart, s, and a distance scale); `None` trusts the trajectory as given.
     pub trajectory_knot_s: Option<f64>,
-    /// Planes: prior σ of the heading correction's random walk, rad/√s (weak: it keeps
-    /// the correction regular, the lidar determines it).
+    /// Planes: prior σ of the heading correction's random walk, rad/√s (for a filtered
+    /// trajectory weak: it keeps the correction regular, the lidar determines it; for a
+    /// gyro-integrated heading the gyro's noise, see [`Self::for_gyro_odometry`]).
     pub heading_walk_rad_per_sqrt_s: f64,
+    /// Planes: with a heading integrated from the gyro, prior σ of the constant rate its
+    /// bias leaves, rad/s (the heading walk is then taken about that rate); `None`: no
+    /// rate.
+    pub heading_rate_sigma_rad_per_s: Option<f64>,
     /// Planes: prior σ of the distance scale correction at the start.
     pub trajectory_scale_sigma: f64,
     /// Planes: prior σ of the scale correction's random walk, 1/√s.
@@ -139,11 +145,31 @@ impl Default for CalibrationConfig {
             polish_steps: 2,
             trajectory_knot_s: Some(4.0),
             heading_walk_rad_per_sqrt_s: 0.005,
+            heading_rate_sigma_rad_per_s: None,
             trajectory_scale_sigma: 0.05,
             scale_walk_per_sqrt_s: 0.01,
             trajectory_handover_rad: 1e-3,
             trajectory_rounds: 10,
             trajectory_steps: 20,
+        }
+    }
+}
+
+impl CalibrationConfig {
+    /// The defaults with the trajectory's priors for [`super::gyro_odometry`] (heading
+    /// from the gyro, distance from the wheels) on an IMU with `imu`'s figures:
+    /// - the heading walks at the gyro's rate noise integrated, `σ_ω / √rate` per √s;
+    /// - about a constant rate, σ 2 mrad/s: the bias the filter's heading slope leaves
+    ///   (a few tenths of a mrad/s over a minute), with room;
+    /// - the distance scale walks by 0.15 %/√s: on one floor the slip changes only in
+    ///   bursts (a wheel over a seam: 0.3 s of up to 30 % extra on one wheel, a few per
+    ///   minute, the simulator's figures), each a few mm of distance.
+    pub fn for_gyro_odometry(imu: &ImuSpec) -> Self {
+        Self {
+            heading_walk_rad_per_sqrt_s: imu.gyro_sigma_rps / imu.rate_hz.sqrt(),
+            heading_rate_sigma_rad_per_s: Some(2e-3),
+            scale_walk_per_sqrt_s: 1.5e-3,
+            ..Self::default()
         }
     }
 }

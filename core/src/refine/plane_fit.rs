@@ -219,6 +219,7 @@ pub fn fit_to_planes(
             scale_sigma: config.scale_sigma,
             scale_step_sigma: config.scale_walk_per_sqrt_s * basis.spacing_s.sqrt(),
             step_sigma_rad: config.heading_walk_rad_per_sqrt_s * basis.spacing_s.sqrt(),
+            rate_sigma_rad_per_s: f64::INFINITY,
             fix_angles: true,
         };
         let ones = vec![1.0; assigned.len()];
