@@ -1,7 +1,8 @@
-//! `simulate` → `calibrate` end to end on the `calibration` scene (one circle of
-//! r = 0.83 m), scored against the recording's truth: the injected mount relative to the
-//! floor-levelled base (the chassis rests pitched by ≈ 0.46 mrad on its wheels, which a
-//! calibration from planar poses sees as lidar pitch).
+//! `simulate` → `calibrate` end to end on the `calibration-wide` scene (one circle of
+//! r = 1.8 m) and the paper's `calibration` (r = 0.83 m), scored against the recording's
+//! truth: the injected mount relative to the floor-levelled base (the chassis rests
+//! pitched by ≈ 0.46 mrad on its wheels, which a calibration from planar poses sees as
+//! lidar pitch).
 
 // A test crate: its helpers panic on purpose, like the tests that call them.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -13,14 +14,20 @@ use common::{json, run_ok, s, scantwin};
 /// The paper's calibrated angles (α, β, γ), rad, injected as the true mount error.
 const PAPER: &str = "-0.0058,0.0126,0.0355";
 
-/// Simulates the calibration circle and calibrates it; returns CAL.json.
-fn calibrate(dir: &std::path::Path, seed: &str, mount: &str, extra: &[&str]) -> serde_json::Value {
-    let sim = dir.join(format!("sim-{seed}"));
+/// Simulates `scene`'s circle and calibrates it; returns CAL.json.
+fn calibrate(
+    dir: &std::path::Path,
+    scene: &str,
+    seed: &str,
+    mount: &str,
+    extra: &[&str],
+) -> serde_json::Value {
+    let sim = dir.join(format!("sim-{scene}-{seed}"));
     let mount_arg = format!("--mount-error={mount}");
     let mut args = vec![
         "simulate",
         "--scene",
-        "calibration",
+        scene,
         "--out",
         s(&sim),
         "--seed",
@@ -62,40 +69,62 @@ fn print_row(label: &str, report: &serde_json::Value) {
     );
 }
 
-/// With the default noise and 5 % slip, the paper's angles on three seeds and two more
-/// angle sets within ±3°: in every run each angle's true error is within 3 reported σ
-/// (the σ carries the trajectory correction's share). The 0.5 mrad goal is not
-/// asserted: one paper-sized circle gives σ(α) ≈ 1–2 mrad, and the closing note gives
-/// the measured errors.
-#[test]
-fn simulated_circles_calibrate_within_three_reported_sigma() {
+/// The runs, with the default noise and 5 % slip: the paper's angles on three
+/// seeds and two more angle sets within ±3°.
+const RUNS: [(&str, &str); 5] = [
+    ("1", PAPER),
+    ("2", PAPER),
+    ("3", PAPER),
+    ("4", "0.04,-0.03,-0.05"),
+    ("5", "-0.05,0.045,0.02"),
+];
+
+/// Every angle's true error within 3 reported σ (the σ carries the trajectory
+/// correction's share), and within `bound_rad` when there is one.
+fn check_runs(scene: &str, runs: &[(&str, &str)], bound_rad: Option<f64>) {
     let dir = tempfile::tempdir().unwrap();
-    let runs = [
-        ("1", PAPER),
-        ("2", PAPER),
-        ("3", PAPER),
-        ("4", "0.04,-0.03,-0.05"),
-        ("5", "-0.05,0.045,0.02"),
-    ];
-    for (seed, mount) in runs {
-        let report = calibrate(dir.path(), seed, mount, &["--slip", "0.05"]);
-        print_row(&format!("seed {seed} mount {mount}"), &report);
+    for &(seed, mount) in runs {
+        let report = calibrate(dir.path(), scene, seed, mount, &["--slip", "0.05"]);
+        print_row(&format!("{scene} seed {seed} mount {mount}"), &report);
         assert_eq!(report["converged"], true, "{report:#}");
         let sigmas = array(&report["truth"]["error_sigmas"]);
-        for (k, z) in sigmas.iter().enumerate() {
+        let errors = array(&report["truth"]["error_rad"]);
+        for k in 0..3 {
             assert!(
-                z.abs() <= 3.0,
-                "seed {seed} angle {k}: {z:+.2} σ\n{report:#}"
+                sigmas[k].abs() <= 3.0,
+                "{scene} seed {seed} angle {k}: {:+.2} σ\n{report:#}",
+                sigmas[k]
             );
+            if let Some(bound) = bound_rad {
+                assert!(
+                    errors[k].abs() < bound,
+                    "{scene} seed {seed} angle {k}: {:+.3} mrad\n{report:#}",
+                    errors[k] * 1e3
+                );
+            }
         }
     }
+}
+
+/// The wide circle: each angle within the 0.5 mrad, and within 3 σ.
+#[test]
+fn wide_circles_calibrate_within_half_a_mrad() {
+    check_runs("calibration-wide", &RUNS, Some(0.5e-3));
+}
+
+/// The paper's circle: within 3 σ. Its yaw is not asserted to 0.5 mrad: on this small
+/// circle the lidar's range noise alone leaves σ(α) ≈ 0.7 mrad, even posed with the true
+/// trajectory.
+#[test]
+fn paper_circles_calibrate_within_three_reported_sigma() {
+    check_runs("calibration", &RUNS[..3], None);
 }
 
 /// Noise off, each angle within 0.05 mrad of the truth.
 #[test]
 fn noise_free_circle_recovers_each_angle_within_0_05_mrad() {
     let dir = tempfile::tempdir().unwrap();
-    let report = calibrate(dir.path(), "1", PAPER, &["--no-noise"]);
+    let report = calibrate(dir.path(), "calibration", "1", PAPER, &["--no-noise"]);
     print_row("noise off", &report);
     for (k, e) in array(&report["truth"]["error_rad"]).iter().enumerate() {
         assert!(e.abs() < 0.05e-3, "angle {k}: {e:+.2e} rad\n{report:#}");

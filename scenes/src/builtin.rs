@@ -6,6 +6,10 @@ use crate::{Scene, SceneError};
 const BUILTINS: &[(&str, &str)] = &[
     ("lab", include_str!("../builtin/lab.toml")),
     ("calibration", include_str!("../builtin/calibration.toml")),
+    (
+        "calibration-wide",
+        include_str!("../builtin/calibration-wide.toml"),
+    ),
     ("stairwell", include_str!("../builtin/stairwell.toml")),
     ("corridor", include_str!("../builtin/corridor.toml")),
     ("example", include_str!("../builtin/example.toml")),
