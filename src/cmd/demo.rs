@@ -513,9 +513,12 @@ fn report_markdown(
         "## Mount calibration (calibration scene, one circle of r = 0.83 m)\n\n\
          The chassis rests pitched on its wheels, so what a calibration from planar poses \
          can recover is the mount relative to the floor-levelled base: the injected angles \
-         composed with the chassis' resting roll and pitch (column *true*). The angles are \
-         solved together with a correction of the EKF trajectory (heading and distance \
-         scale), and σ includes what that correction costs.\n"
+         composed with the chassis' resting roll and pitch (column *true*). The beams are \
+         posed by the gyro's heading and the wheels' distance, and the angles solved \
+         together with a correction of that trajectory (the gyro bias's heading ramp and \
+         walk, the slip's distance scale); σ includes what that correction costs. On this \
+         small circle yaw is uncertain by about 1 mrad whatever the trajectory; the \
+         `calibration-wide` scene (r = 1.8 m) pins it to about 0.4 mrad.\n"
     );
     let _ = writeln!(
         md,
