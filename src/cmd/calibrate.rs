@@ -53,6 +53,9 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
         .truth
         .as_ref()
         .and_then(|truth| score_against_truth(truth, &posed.truth_poses, &report));
+    // The surfaces and the clouds with the trajectory the angles were solved with.
+    let corrected = report.trajectory.as_ref().and_then(|c| c.apply(beams));
+    let beams = corrected.as_deref().unwrap_or(beams);
     let truth_planes = posed.truth.as_ref().map_or(&[][..], |t| &t.planes[..]);
     let surfaces = surfaces_before_after(truth_planes, beams, lever_arm_m, &report)?;
     if let Some(path) = &args.report {
@@ -123,6 +126,14 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
             "not converged"
         }
     );
+    if report.sigma_rad[0] > YAW_ADVICE_SIGMA_RAD {
+        println!(
+            "note: yaw σ {:.2} mrad. Yaw shows only through how far the lidar travels along \
+             a wall between its two views: a wider circle determines it better (the \
+             `calibration-wide` scene drives r = 1.8 m for σ ≈ 0.4 mrad)",
+            report.sigma_rad[0] * 1e3
+        );
+    }
     if surfaces.nominal.iter().any(|f| f.name.is_some()) {
         println!("surface        normal off truth (mrad)   RMS about its plane (mm)");
         println!("               nominal → calibrated      nominal → calibrated");
@@ -334,6 +345,9 @@ fn posed_beams(recording: &Path) -> anyhow::Result<PosedRecording> {
         truth_poses,
     })
 }
+
+/// Above this yaw σ, rad, `calibrate` suggests a wider circle.
+const YAW_ADVICE_SIGMA_RAD: f64 = 0.5e-3;
 
 /// Most points of each cloud in CAL.rrd.
 const RRD_POINTS: usize = 500_000;

@@ -192,6 +192,34 @@ impl TrajectoryBasis {
         (0..self.knots).map(|j| Self::heading(q, j)).collect()
     }
 
+    /// `q` from the corrections at the knots ([`Self::knot_scales`],
+    /// [`Self::knot_headings`], `δ₀` ignored) and the heading rate; `None` when the
+    /// counts do not fit this basis.
+    pub(crate) fn parameters_from(
+        &self,
+        scales: &[f64],
+        headings: &[f64],
+        rate: Option<f64>,
+    ) -> Option<Vec<f64>> {
+        if scales.len() != self.knots
+            || headings.len() != self.knots
+            || rate.is_some() != self.heading_rate
+        {
+            return None;
+        }
+        let mut q = vec![0.0; self.parameters()];
+        for j in 0..self.knots {
+            q[Self::scale_index(j)] = scales[j];
+            if j >= 1 {
+                q[2 * j] = headings[j];
+            }
+        }
+        if let (Some(i), Some(c)) = (self.heading_rate_index(), rate) {
+            q[i] = c;
+        }
+        Some(q)
+    }
+
     /// The distance scale corrections at the knots.
     pub(crate) fn knot_scales(&self, q: &[f64]) -> Vec<f64> {
         (0..self.knots).map(|j| q[Self::scale_index(j)]).collect()
@@ -365,6 +393,23 @@ mod tests {
             let expected = yaw(b) + c * target;
             assert!((yaw(&corrected) - expected).abs() < 1e-9, "{i}");
         }
+    }
+
+    /// `q` comes back from the knot values it is reported as, the rate included.
+    #[test]
+    fn parameters_round_trip_through_the_knot_values() {
+        let beams = circle(1.8, 0.2, 20.0);
+        let basis = TrajectoryBasis::new(&beams, 4.0)
+            .unwrap()
+            .with_heading_rate();
+        let q: Vec<f64> = (0..basis.parameters())
+            .map(|j| 1e-3 * (j as f64 + 1.0))
+            .collect();
+        let (scales, headings) = (basis.knot_scales(&q), basis.knot_headings(&q));
+        let rate = basis.heading_rate_index().map(|i| q[i]);
+        assert_eq!(basis.parameters_from(&scales, &headings, rate), Some(q));
+        assert_eq!(basis.parameters_from(&scales, &headings, None), None);
+        assert_eq!(basis.parameters_from(&scales[1..], &headings, rate), None);
     }
 
     /// The analytic row equals central differences of the corrected pose.

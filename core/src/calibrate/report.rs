@@ -2,7 +2,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::CostKind;
+use super::drift::TrajectoryBasis;
+use super::drift_solve::DriftProblem;
+use super::{CostKind, PosedBeam};
 use crate::frames::MountAngles;
 
 /// One outer iteration (association + LM solve): the paper's Fig. 8.
@@ -93,6 +95,21 @@ pub struct TrajectoryCorrection {
     /// heading), rad/s; `None` when the heading walk had no rate.
     #[serde(default)]
     pub heading_rate_rad_per_s: Option<f64>,
+}
+
+impl TrajectoryCorrection {
+    /// `beams` under the correction: the poses the angles were solved with. `beams` are
+    /// those calibrated, in the same order; `None` if they do not span the correction's
+    /// knots.
+    pub fn apply(&self, beams: &[PosedBeam]) -> Option<Vec<PosedBeam>> {
+        let mut basis = TrajectoryBasis::new(beams, self.knot_spacing_s)?;
+        if self.heading_rate_rad_per_s.is_some() {
+            basis = basis.with_heading_rate();
+        }
+        let q =
+            basis.parameters_from(&self.scale, &self.heading_rad, self.heading_rate_rad_per_s)?;
+        Some(DriftProblem::corrected(&basis, beams, &q))
+    }
 }
 
 impl CalibrationReport {
