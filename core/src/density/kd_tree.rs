@@ -10,7 +10,7 @@ pub(crate) fn squared_distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     dx * dx + dy * dy + dz * dz
 }
 
-/// Most points in a leaf; a split leaves at least half of this on each side.
+/// Most points in a leaf; a split leaves at least a quarter of its points on each side.
 const LEAF_SIZE: usize = 32;
 
 /// A node and the bounding box of the points under it (their own coordinates, so the
@@ -65,7 +65,7 @@ fn box_box_bound(a: &Node, b: &Node) -> f64 {
     gaps[0] * gaps[0] + gaps[1] * gaps[1] + gaps[2] * gaps[2]
 }
 
-/// A kd-tree over points in 3D, split at the median of the widest axis, with buckets of
+/// A kd-tree over points in 3D, split near the median of the widest axis, with buckets of
 /// up to 32 points at the leaves and the bounding box of its points at every node.
 /// Points must be finite.
 ///
@@ -291,10 +291,11 @@ fn bounding_box(points: &[([f64; 3], u32)], stride: usize) -> ([f64; 3], [f64; 3
 /// Builds the subtree over `points` (which sit at `offset` in tree order); returns its
 /// node index. Leaves are appended to `leaves` in tree order.
 ///
-/// The split is at the median of the widest axis of an even sample of ~64 points (a
-/// pass over every point at every level cost as much as the median selection); the
-/// boxes stored are the points' own: a leaf's from its points, a split's the union of
-/// its children's. The choice of split affects only the speed, never the result.
+/// The split is on the widest axis of an even sample of ~64 points (a pass over every
+/// point at every level cost as much as the median selection), near the median
+/// ([`split`]); the boxes stored are the points' own: a leaf's from its points, a
+/// split's the union of its children's. The choice of split affects only the speed,
+/// never the result.
 fn build(
     points: &mut [([f64; 3], u32)],
     offset: usize,
@@ -330,8 +331,7 @@ fn build(
             axis = k;
         }
     }
-    let mid = points.len() / 2;
-    points.select_nth_unstable_by(mid, |a, b| a.0[axis].total_cmp(&b.0[axis]));
+    let mid = split(points, axis, stride);
     let (left_points, right_points) = points.split_at_mut(mid);
     let left = build(left_points, offset, nodes, leaves) as usize;
     let right = build(right_points, offset + mid, nodes, leaves);
@@ -341,6 +341,39 @@ fn build(
     n.high = std::array::from_fn(|k| l.high[k].max(r.high[k]));
     n.right = right;
     node
+}
+
+/// Splits `points` in two along `axis` near its median and returns the size of the
+/// lower part: one partition pass about the median of the even sample (every
+/// `stride`-th point) when that leaves each part at least a quarter of the points, else
+/// (ties, skewed samples) the exact median by selection. A selection costs several
+/// passes; the sampled pivot's one pass is most of the build's saving.
+fn split(points: &mut [([f64; 3], u32)], axis: usize, stride: usize) -> usize {
+    let n = points.len();
+    let mut sample = [0.0_f64; 128];
+    let mut taken = 0;
+    for (p, _) in points.iter().step_by(stride).take(sample.len()) {
+        sample[taken] = p[axis];
+        taken += 1;
+    }
+    let sample = &mut sample[..taken];
+    let middle = taken / 2;
+    let (_, &mut pivot, _) = sample.select_nth_unstable_by(middle, f64::total_cmp);
+    // Lomuto's partition without branches (they would mispredict half the time):
+    // every point is swapped to the front, and the front advances past it if it is
+    // below the pivot.
+    let mut low = 0;
+    for i in 0..n {
+        let below = points[i].0[axis] < pivot;
+        points.swap(low, i);
+        low += usize::from(below);
+    }
+    if low >= n / 4 && n - low >= n / 4 {
+        return low;
+    }
+    let mid = n / 2;
+    points.select_nth_unstable_by(mid, |a, b| a.0[axis].total_cmp(&b.0[axis]));
+    mid
 }
 
 #[cfg(test)]
