@@ -104,7 +104,7 @@ fn simulated(scene: &str, seconds: f64) -> (Vec<LidarScan>, Vec<ImuSample>) {
         for m in messages.drain(..) {
             match m {
                 Message::Scan(s) => scans.push(s),
-                Message::Imu(i) => imu.push(i),
+                Message::Imu(i) => imu.push(*i),
                 _ => {}
             }
         }
@@ -154,7 +154,7 @@ fn emulated_lidar_and_imu_record_as_the_simulation_made_them() {
     let recorded_imu: Vec<&ImuSample> = messages
         .iter()
         .filter_map(|m| match m {
-            Message::Imu(i) => Some(i),
+            Message::Imu(i) => Some(&**i),
             _ => None,
         })
         .collect();

@@ -107,7 +107,7 @@ fn messages() -> Vec<Message> {
     for tick in 0..100i64 {
         let stamp = 1_700_000_000_000 * MS + tick * 10 * MS;
         let t = tick as f64 * 0.01;
-        out.push(Message::Imu(ImuSample {
+        out.push(Message::Imu(Box::new(ImuSample {
             stamp_ns: stamp,
             orientation: UnitQuaternion::from_euler_angles(0.002, -0.001, 0.3 * t),
             orientation_covariance: ImuSample::diagonal_covariance([2.7e-5, 2.7e-5, 7.6e-5]),
@@ -115,7 +115,7 @@ fn messages() -> Vec<Message> {
             angular_velocity_covariance: ImuSample::diagonal_covariance([3e-6; 3]),
             linear_acceleration_mps2: Vector3::new(0.012, -0.02, 9.806_65),
             linear_acceleration_covariance: [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-        }));
+        })));
         if tick % 2 == 0 {
             out.push(Message::Wheels(WheelState {
                 stamp_ns: stamp,

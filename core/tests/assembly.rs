@@ -151,7 +151,7 @@ fn recording(mount: &LidarMount, robot: &RobotDescription, duration_ns: i64) -> 
         if t % (10 * MS) == 5 * MS {
             timed.push((
                 t,
-                Message::Imu(ImuSample {
+                Message::Imu(Box::new(ImuSample {
                     stamp_ns: t,
                     orientation: UnitQuaternion::from_euler_angles(0.0, 0.0, pose.yaw_rad + 0.7),
                     orientation_covariance: [0.0; 9],
@@ -159,7 +159,7 @@ fn recording(mount: &LidarMount, robot: &RobotDescription, duration_ns: i64) -> 
                     angular_velocity_covariance: [0.0; 9],
                     linear_acceleration_mps2: Vector3::new(0.0, 0.0, 9.81),
                     linear_acceleration_covariance: [0.0; 9],
-                }),
+                })),
             ));
         }
         if t % (143 * MS) == 30 * MS && t + 143 * MS < duration_ns {

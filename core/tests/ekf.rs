@@ -378,7 +378,7 @@ fn odometry_mode_equals_wheel_odometry_bit_for_bit() {
     for k in 0..500 {
         let w = wheels(k * 20 * MS, left, right);
         ekf.push(&Message::Wheels(w));
-        ekf.push(&Message::Imu(imu(k * 20 * MS + 5 * MS, 1.0, 0.2)));
+        ekf.push(&Message::Imu(Box::new(imu(k * 20 * MS + 5 * MS, 1.0, 0.2))));
         let expected = odometry.update(&w);
         let got: Vec<StampedPose> = drain(&mut ekf);
         assert_eq!(got.len(), 1);

@@ -97,7 +97,7 @@ fn synthetic_drive(
             if t_ns % (10 * MS) == 3 * MS {
                 let yaw = pose.yaw_rad + yaw_zero + robot.imu.yaw_sigma_rad * gaussian(&mut rng);
                 let rate = omega + bias + robot.imu.gyro_sigma_rps * gaussian(&mut rng);
-                messages.push(Message::Imu(ImuSample {
+                messages.push(Message::Imu(Box::new(ImuSample {
                     stamp_ns: t_ns,
                     orientation: UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
                     orientation_covariance: [0.0; 9],
@@ -105,7 +105,7 @@ fn synthetic_drive(
                     angular_velocity_covariance: [0.0; 9],
                     linear_acceleration_mps2: Vector3::new(0.0, 0.0, 9.81),
                     linear_acceleration_covariance: [0.0; 9],
-                }));
+                })));
             }
             truth.push(TruthPose {
                 stamp_ns: t_ns,

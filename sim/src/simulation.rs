@@ -276,7 +276,12 @@ impl Simulation {
 
         self.imu_buffer.clear();
         self.imu.advance(&from.imu, &to.imu, &mut self.imu_buffer);
-        out.extend(self.imu_buffer.iter().cloned().map(Message::Imu));
+        out.extend(
+            self.imu_buffer
+                .iter()
+                .cloned()
+                .map(|sample| Message::Imu(Box::new(sample))),
+        );
         // The controller takes both sensors in stamp order (IMU first on a tie).
         let mut imu_fed = 0;
         while self.encoders.next_stamp_ns() < to.truth.stamp_ns {

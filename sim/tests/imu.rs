@@ -11,7 +11,7 @@ fn samples(messages: &[Message]) -> Vec<scantwin_core::sensor::ImuSample> {
     messages
         .iter()
         .filter_map(|m| match m {
-            Message::Imu(s) => Some(s.clone()),
+            Message::Imu(s) => Some((**s).clone()),
             _ => None,
         })
         .collect()

@@ -79,7 +79,9 @@ fn mapping(duration_s: f64) -> anyhow::Result<()> {
             writer.write(&Message::Wheels(drive.wheels(earliest)))?;
             next_wheel += 1;
         } else if imu_t == Some(earliest) {
-            writer.write(&Message::Imu(drive.imu(earliest, &robot, &mut noise)))?;
+            writer.write(&Message::Imu(Box::new(
+                drive.imu(earliest, &robot, &mut noise),
+            )))?;
             next_imu += 1;
         } else if scan_t == Some(earliest) {
             writer.write(&Message::Scan(drive.scan(earliest, &robot, &mut noise)))?;

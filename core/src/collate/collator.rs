@@ -184,7 +184,7 @@ mod tests {
     }
 
     fn imu(stamp_ns: i64) -> Message {
-        Message::Imu(ImuSample {
+        Message::Imu(Box::new(ImuSample {
             stamp_ns,
             orientation: UnitQuaternion::identity(),
             orientation_covariance: [0.0; 9],
@@ -192,7 +192,7 @@ mod tests {
             angular_velocity_covariance: [0.0; 9],
             linear_acceleration_mps2: Vector3::zeros(),
             linear_acceleration_covariance: [0.0; 9],
-        })
+        }))
     }
 
     fn scan(stamp_ns: i64) -> Message {

@@ -120,7 +120,7 @@ pub fn decode_message(topic: Topic, cdr: &[u8]) -> Result<Message, CdrError> {
                 intensities: r.read_f32_seq()?,
             })
         }
-        Topic::Imu => Message::Imu(ImuSample {
+        Topic::Imu => Message::Imu(Box::new(ImuSample {
             stamp_ns,
             orientation: read_quaternion(&mut r)?,
             orientation_covariance: r.read_f64_array()?,
@@ -128,7 +128,7 @@ pub fn decode_message(topic: Topic, cdr: &[u8]) -> Result<Message, CdrError> {
             angular_velocity_covariance: r.read_f64_array()?,
             linear_acceleration_mps2: read_vector(&mut r)?,
             linear_acceleration_covariance: r.read_f64_array()?,
-        }),
+        })),
         Topic::JointStates => Message::Wheels(read_wheels(&mut r, stamp_ns)?),
         Topic::TruthPose => {
             let translation = read_vector(&mut r)?;
@@ -302,7 +302,10 @@ mod tests {
             linear_acceleration_mps2: Vector3::new(0.01, 0.02, 9.81),
             linear_acceleration_covariance: [-1.0; 9],
         };
-        assert_eq!(round_trip(&Message::Imu(imu.clone())), Message::Imu(imu));
+        assert_eq!(
+            round_trip(&Message::Imu(Box::new(imu.clone()))),
+            Message::Imu(Box::new(imu))
+        );
 
         let wheels = WheelState {
             stamp_ns: 7_000_000_000,

@@ -96,7 +96,7 @@ fn sim_stream(seconds: i64, beams: usize) -> Vec<Message> {
     let mut next_scan_start = 0;
     for tick in 0..seconds * 100 {
         let stamp = tick * 10 * MS;
-        out.push(Message::Imu(imu(stamp)));
+        out.push(Message::Imu(Box::new(imu(stamp))));
         out.push(Message::TruthPose(TruthPose {
             stamp_ns: stamp,
             world_from_base: Isometry3::new(
@@ -173,7 +173,7 @@ fn every_message_type_and_both_metadata_records_round_trip() {
         hits_m: vec![[1.0, 2.0, 3.0], [f64::NAN; 3], [4.0, 5.0, 6.0]],
     };
     let messages = vec![
-        Message::Imu(imu(990 * MS)),
+        Message::Imu(Box::new(imu(990 * MS))),
         Message::Wheels(wheels(995 * MS)),
         Message::TruthPose(TruthPose {
             stamp_ns: 999 * MS,
@@ -247,9 +247,9 @@ fn out_of_order_writes_come_out_in_stamp_order() {
 fn equal_stamps_keep_file_order() {
     let messages = vec![
         Message::Wheels(wheels(5 * MS)),
-        Message::Imu(imu(5 * MS)),
+        Message::Imu(Box::new(imu(5 * MS))),
         Message::Scan(scan(5 * MS, 3)),
-        Message::Imu(imu(4 * MS)),
+        Message::Imu(Box::new(imu(4 * MS))),
     ];
     let (_, bytes) = write_all(&messages, false);
     let (_, back) = read_all(&bytes);
@@ -261,13 +261,13 @@ fn equal_stamps_keep_file_order() {
 
 #[test]
 fn a_message_later_than_the_window_is_yielded_and_counted() {
-    let late = Message::Imu(imu(1_000 * MS));
+    let late = Message::Imu(Box::new(imu(1_000 * MS)));
     let messages = vec![
-        Message::Imu(imu(500 * MS)),
-        Message::Imu(imu(4_000 * MS)),
-        Message::Imu(imu(5_000 * MS)),
+        Message::Imu(Box::new(imu(500 * MS))),
+        Message::Imu(Box::new(imu(4_000 * MS))),
+        Message::Imu(Box::new(imu(5_000 * MS))),
         late.clone(),
-        Message::Imu(imu(6_000 * MS)),
+        Message::Imu(Box::new(imu(6_000 * MS))),
     ];
     let (_, bytes) = write_all(&messages, false);
     let (reader, back) = read_all(&bytes);
@@ -284,11 +284,13 @@ fn a_message_later_than_the_window_is_yielded_and_counted() {
     let mut writer =
         RecordingWriter::new(Cursor::new(Vec::new()), "<memory>", &robot(), None).unwrap();
     for ms in [500, 4_000, 7_000] {
-        writer.write(&Message::Imu(imu(ms * MS))).unwrap();
+        writer.write(&Message::Imu(Box::new(imu(ms * MS)))).unwrap();
     }
     writer.flush().unwrap();
     writer.write(&late).unwrap();
-    writer.write(&Message::Imu(imu(8_000 * MS))).unwrap();
+    writer
+        .write(&Message::Imu(Box::new(imu(8_000 * MS))))
+        .unwrap();
     let bytes = writer.finish_into_inner().unwrap().1.into_inner();
     let (reader, back) = read_all(&bytes);
     let stamps: Vec<i64> = back.iter().map(|m| m.stamp_ns() / MS).collect();
@@ -300,7 +302,7 @@ fn a_message_later_than_the_window_is_yielded_and_counted() {
 fn negative_stamps_are_rejected_and_the_file_stays_usable() {
     let mut writer =
         RecordingWriter::new(Cursor::new(Vec::new()), "neg.mcap", &robot(), None).unwrap();
-    let err = writer.write(&Message::Imu(imu(-1))).unwrap_err();
+    let err = writer.write(&Message::Imu(Box::new(imu(-1)))).unwrap_err();
     assert!(matches!(
         err,
         RecordingError::NegativeStamp {
@@ -313,7 +315,7 @@ fn negative_stamps_are_rejected_and_the_file_stays_usable() {
         err.to_string(),
         "neg.mcap: /imu message stamped -1 ns: stamps must be >= 0"
     );
-    writer.write(&Message::Imu(imu(0))).unwrap();
+    writer.write(&Message::Imu(Box::new(imu(0)))).unwrap();
     let (summary, sink) = writer.finish_into_inner().unwrap();
     assert_eq!(summary.total_messages(), 1);
     assert_eq!(read_all(sink.get_ref()).1.len(), 1);
@@ -520,7 +522,7 @@ fn unknown_topics_are_skipped_and_counted_and_bad_channels_reported() {
         writer
             .write_to_known_channel(&header(bad_scan, 5), &[0, 1, 0, 0])
             .unwrap();
-        let imu_bytes = encode_message(&Message::Imu(imu(7))).unwrap();
+        let imu_bytes = encode_message(&Message::Imu(Box::new(imu(7)))).unwrap();
         writer
             .write_to_known_channel(&header(imu_channel, 7), &imu_bytes)
             .unwrap();
@@ -539,7 +541,7 @@ fn unknown_topics_are_skipped_and_counted_and_bad_channels_reported() {
         .filter_map(|i| i.as_ref().err().map(ToString::to_string))
         .collect();
     let messages: Vec<&Message> = items.iter().filter_map(|i| i.as_ref().ok()).collect();
-    assert_eq!(messages, vec![&Message::Imu(imu(7))]);
+    assert_eq!(messages, vec![&Message::Imu(Box::new(imu(7)))]);
     assert_eq!(errors.len(), 2, "{errors:#?}");
     assert!(
         errors[0].contains("channel /scan has schema `std_msgs/msg/String`"),

@@ -62,15 +62,17 @@ impl Topic {
 }
 
 /// One message of a recording.
-// The IMU variant is the largest (three covariances); messages move by value through
-// the collator and the estimator, so boxing it would only add an allocation per sample.
-#[allow(clippy::large_enum_variant)]
+///
+/// The IMU sample is boxed: with its three covariances it is ~300 bytes, four times the
+/// other variants, and messages move by value through the recording reader's and the
+/// collator's reorder heaps, so an unboxed sample made every message that large and
+/// every move of one a copy of it (one allocation per sample costs less).
 #[derive(Debug, Clone, PartialEq)]
 pub enum Message {
     /// A lidar revolution.
     Scan(LidarScan),
     /// An IMU sample.
-    Imu(ImuSample),
+    Imu(Box<ImuSample>),
     /// A wheel-encoder reading.
     Wheels(WheelState),
     /// The true pose of the base (simulations only).

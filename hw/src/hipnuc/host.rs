@@ -92,7 +92,8 @@ impl Device for ImuHost {
                     match self.config.to_imu_sample(stamp_ns, &frame.reading()) {
                         Ok(sample) => {
                             self.counters.samples += 1;
-                            self.events.push_back(Event::Message(Message::Imu(sample)));
+                            self.events
+                                .push_back(Event::Message(Message::Imu(Box::new(sample))));
                         }
                         Err(e) => {
                             self.counters.unconvertible += 1;
