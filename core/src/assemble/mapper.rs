@@ -74,6 +74,8 @@ pub struct MapReport {
 pub struct Mapper {
     config: MapperConfig,
     collator: Collator,
+    /// The messages the collator released on the current push (empty between pushes).
+    released: Vec<Message>,
     ekf: Ekf,
     trajectory: Trajectory,
     assembler: Assembler,
@@ -92,6 +94,7 @@ impl Mapper {
         Self {
             config,
             collator: Collator::new(config.reorder_window_ns),
+            released: Vec::new(),
             ekf: Ekf::new(robot, config.ekf),
             trajectory: Trajectory::new(),
             assembler: Assembler::new(config.mount, config.pose_mode),
@@ -150,10 +153,15 @@ impl Mapper {
 
     /// Takes one message of the recording; points it completes go to `sink`.
     pub fn push(&mut self, message: Message, sink: &mut impl FnMut(CloudPoint)) {
-        let released: Vec<Message> = self.collator.push(message).collect();
-        for message in released {
+        // The released messages go through a buffer kept between pushes (`process`
+        // needs the whole mapper while the collator lends them out): no allocation per
+        // message.
+        let mut released = std::mem::take(&mut self.released);
+        released.extend(self.collator.push(message));
+        for message in released.drain(..) {
             self.process(message);
         }
+        self.released = released;
         self.assemble(sink, false);
     }
 
