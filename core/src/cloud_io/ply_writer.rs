@@ -2,16 +2,20 @@
 
 use std::ffi::OsString;
 use std::fs::File;
-use std::io::{BufWriter, Seek, SeekFrom, Write};
+use std::io::{Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
 use super::error::CloudIoError;
-use super::layout::{MAX_POINTS, count_field, header_parts};
+use super::layout::{MAX_POINTS, POINT_SIZE, count_field, header_parts};
+
+/// Bytes of encoded points held before they are written: 256 KiB.
+const BUFFER_BYTES: usize = 256 * 1024;
 
 /// Streams points to a PLY file (DESIGN.md: binary little-endian, float `x y z`, per-point
 /// `double time` and `uint scan`; Open3D, CloudCompare, PDAL and plyfile read it).
 ///
-/// - **Streaming**: each point goes straight to a buffered file; memory does not grow.
+/// - **Streaming**: each point's 24 bytes are appended to a 256 KiB buffer written out
+///   whenever it fills; memory does not grow.
 /// - **Vertex count**: the header is written first with a fixed-width, zero-padded count
 ///   (`element vertex 0000000000`, 10 digits); [`PlyWriter::finish`] seeks back and
 ///   patches in the real count. No temporary copy of the data is needed.
@@ -40,7 +44,10 @@ use super::layout::{MAX_POINTS, count_field, header_parts};
 /// ```
 #[derive(Debug)]
 pub struct PlyWriter {
-    file: Option<BufWriter<File>>,
+    file: Option<File>,
+    /// Encoded points not yet written (a plain byte buffer: a point is one append, with
+    /// no per-write bookkeeping of a general buffered writer).
+    buffer: Vec<u8>,
     path: PathBuf,
     partial_path: PathBuf,
     count_offset: u64,
@@ -67,15 +74,14 @@ impl PlyWriter {
                 source,
             }
         };
-        let file = File::create(&partial_path).map_err(io("cannot create"))?;
-        let mut file = BufWriter::with_capacity(256 * 1024, file);
+        let mut file = File::create(&partial_path).map_err(io("cannot create"))?;
         let (head, tail) = header_parts();
-        file.write_all(head.as_bytes())
-            .and_then(|()| file.write_all(count_field(0).as_bytes()))
-            .and_then(|()| file.write_all(tail.as_bytes()))
+        let header = [head.as_str(), &count_field(0), &tail].concat();
+        file.write_all(header.as_bytes())
             .map_err(io("cannot write"))?;
         Ok(Self {
             file: Some(file),
+            buffer: Vec::with_capacity(BUFFER_BYTES),
             path,
             partial_path,
             count_offset: head.len() as u64,
@@ -108,6 +114,7 @@ impl PlyWriter {
 
     /// Appends one point: position (m, world frame), beam time (s, see the type's docs),
     /// scan (revolution) index.
+    #[inline]
     pub fn push(
         &mut self,
         x: f32,
@@ -122,30 +129,37 @@ impl PlyWriter {
                 max: MAX_POINTS,
             });
         }
-        let mut record = [0u8; 24];
+        let mut record = [0u8; POINT_SIZE];
         record[0..4].copy_from_slice(&x.to_le_bytes());
         record[4..8].copy_from_slice(&y.to_le_bytes());
         record[8..12].copy_from_slice(&z.to_le_bytes());
         record[12..20].copy_from_slice(&time.to_le_bytes());
         record[20..24].copy_from_slice(&scan.to_le_bytes());
+        self.buffer.extend_from_slice(&record);
+        self.points += 1;
+        if self.buffer.len() >= BUFFER_BYTES {
+            self.write_buffer()?;
+        }
+        Ok(())
+    }
+
+    /// Writes the buffered points to the file and empties the buffer.
+    fn write_buffer(&mut self) -> Result<(), CloudIoError> {
         let result = match &mut self.file {
-            Some(file) => file.write_all(&record),
+            Some(file) => file.write_all(&self.buffer),
             None => Err(std::io::ErrorKind::BrokenPipe.into()),
         };
-        result.map_err(|e| self.io_error("cannot write", e))?;
-        self.points += 1;
-        Ok(())
+        self.buffer.clear();
+        result.map_err(|e| self.io_error("cannot write", e))
     }
 
     /// Patches the vertex count, flushes, syncs and renames `PATH.partial` to `PATH`.
     /// Returns the number of points written.
     pub fn finish(mut self) -> Result<u64, CloudIoError> {
-        let Some(file) = self.file.take() else {
+        self.write_buffer()?;
+        let Some(mut file) = self.file.take() else {
             return Err(self.io_error("cannot write", std::io::ErrorKind::BrokenPipe.into()));
         };
-        let mut file = file
-            .into_inner()
-            .map_err(|e| self.io_error("cannot write", e.into_error()))?;
         file.seek(SeekFrom::Start(self.count_offset))
             .and_then(|_| file.write_all(count_field(self.points).as_bytes()))
             .and_then(|()| file.sync_all())
@@ -157,5 +171,16 @@ impl PlyWriter {
             source,
         })?;
         Ok(self.points)
+    }
+}
+
+impl Drop for PlyWriter {
+    /// A writer dropped before [`PlyWriter::finish`] still writes its buffered points
+    /// into the `.partial` file (whose header says 0 points), as a buffered file would;
+    /// an error here has no one to go to and the file is incomplete anyway.
+    fn drop(&mut self) {
+        if let Some(file) = &mut self.file {
+            let _ = file.write_all(&self.buffer);
+        }
     }
 }
