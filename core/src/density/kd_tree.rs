@@ -204,14 +204,16 @@ impl KdTree {
             best.resize(range.len(), f64::INFINITY);
             for (a, slot) in range.clone().enumerate() {
                 let query = self.point(slot);
-                let mut nearest = best[a];
-                for (b, other) in best.iter_mut().enumerate().skip(a + 1) {
-                    let d2 = squared_distance(&query, &self.point(range.start + b));
-                    // Selects, not branches (they mispredict); no NaN among finite points.
-                    nearest = nearest.min(d2);
-                    *other = other.min(d2);
-                }
-                best[a] = nearest;
+                let rest = slot + 1..range.end;
+                let (mine, others) = best[a..].split_at_mut(1);
+                let nearest = min_squared_distance_updating(
+                    &query,
+                    &xs[rest.clone()],
+                    &ys[rest.clone()],
+                    &zs[rest],
+                    others,
+                );
+                mine[0] = mine[0].min(nearest);
             }
             let reach = best.iter().copied().fold(0.0, f64::max);
             candidates.clear();
@@ -261,19 +263,69 @@ impl KdTree {
 
 /// The least [`squared_distance`] from `query` to the points `(xs[i], ys[i], zs[i])`
 /// (`+∞` for none): the same arithmetic per point, and the minimum does not depend on
-/// the order.
+/// the order, so it is kept in four lanes (one chain of minima would bound the loop by
+/// its latency; four independent ones vectorise) and the lanes' minimum taken last.
 #[inline]
 fn min_squared_distance(query: &[f64; 3], xs: &[f64], ys: &[f64], zs: &[f64]) -> f64 {
-    let mut best = f64::INFINITY;
-    for ((x, y), z) in xs.iter().zip(ys).zip(zs) {
-        let dx = query[0] - x;
-        let dy = query[1] - y;
-        let dz = query[2] - z;
-        let d2 = dx * dx + dy * dy + dz * dz;
-        best = if d2 < best { d2 } else { best };
+    let mut lanes = [f64::INFINITY; LANES];
+    let (x4, y4, z4) = (
+        xs.chunks_exact(LANES),
+        ys.chunks_exact(LANES),
+        zs.chunks_exact(LANES),
+    );
+    let tail = (x4.remainder(), y4.remainder(), z4.remainder());
+    for ((x, y), z) in x4.zip(y4).zip(z4) {
+        for k in 0..LANES {
+            let d2 = squared_distance(query, &[x[k], y[k], z[k]]);
+            // Selects, not branches (they mispredict); no NaN among finite points.
+            lanes[k] = if d2 < lanes[k] { d2 } else { lanes[k] };
+        }
     }
-    best
+    for ((x, y), z) in tail.0.iter().zip(tail.1).zip(tail.2) {
+        let d2 = squared_distance(query, &[*x, *y, *z]);
+        lanes[0] = if d2 < lanes[0] { d2 } else { lanes[0] };
+    }
+    lanes.into_iter().fold(f64::INFINITY, f64::min)
 }
+
+/// As [`min_squared_distance`], and lowers `best[i]` to the distance to point `i` where
+/// that is less (each pair of a leaf computed once serves both its points).
+#[inline]
+fn min_squared_distance_updating(
+    query: &[f64; 3],
+    xs: &[f64],
+    ys: &[f64],
+    zs: &[f64],
+    best: &mut [f64],
+) -> f64 {
+    let mut lanes = [f64::INFINITY; LANES];
+    let (x4, y4, z4, b4) = (
+        xs.chunks_exact(LANES),
+        ys.chunks_exact(LANES),
+        zs.chunks_exact(LANES),
+        best.chunks_exact_mut(LANES),
+    );
+    let tail = (x4.remainder(), y4.remainder(), z4.remainder());
+    let mut tail_start = 0;
+    for (((x, y), z), b) in x4.zip(y4).zip(z4).zip(b4) {
+        for k in 0..LANES {
+            let d2 = squared_distance(query, &[x[k], y[k], z[k]]);
+            lanes[k] = if d2 < lanes[k] { d2 } else { lanes[k] };
+            b[k] = if d2 < b[k] { d2 } else { b[k] };
+        }
+        tail_start += LANES;
+    }
+    let best_tail = &mut best[tail_start..];
+    for (((x, y), z), b) in tail.0.iter().zip(tail.1).zip(tail.2).zip(best_tail) {
+        let d2 = squared_distance(query, &[*x, *y, *z]);
+        lanes[0] = if d2 < lanes[0] { d2 } else { lanes[0] };
+        *b = if d2 < *b { d2 } else { *b };
+    }
+    lanes.into_iter().fold(f64::INFINITY, f64::min)
+}
+
+/// Independent minima kept by the distance scans.
+const LANES: usize = 4;
 
 /// The bounding box of every `stride`-th point of `points` (of all with stride 1).
 fn bounding_box(points: &[([f64; 3], u32)], stride: usize) -> ([f64; 3], [f64; 3]) {
