@@ -650,7 +650,9 @@ impl EvenSample {
             stride: 1,
             seen: 0,
             next_kept: 0,
-            points: Vec::new(),
+            // Reserved, not touched: pages become resident as points arrive, and the
+            // buffer is never reallocated (copied) on its way to `capacity`.
+            points: Vec::with_capacity(capacity.max(1)),
         }
     }
 
