@@ -1,11 +1,8 @@
 //! A bounded reorder window over the messages of all topics.
 
-use std::cmp::{Ordering, Reverse};
-use std::collections::BinaryHeap;
-
 use serde::Serialize;
 
-use super::TopicCounts;
+use super::{StampQueue, TopicCounts};
 use crate::sensor::Message;
 
 /// What the collator did, per topic.
@@ -18,31 +15,6 @@ pub struct CollatorStats {
     /// Messages dropped because they arrived after a newer message had been released
     /// (older than the last released stamp).
     pub dropped_late: TopicCounts,
-}
-
-/// A message waiting in the window, ordered by stamp, then by arrival.
-#[derive(Debug)]
-struct Pending {
-    stamp_ns: i64,
-    arrival: u64,
-    message: Message,
-}
-
-impl PartialEq for Pending {
-    fn eq(&self, other: &Self) -> bool {
-        self.cmp(other) == Ordering::Equal
-    }
-}
-impl Eq for Pending {}
-impl PartialOrd for Pending {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
-}
-impl Ord for Pending {
-    fn cmp(&self, other: &Self) -> Ordering {
-        (self.stamp_ns, self.arrival).cmp(&(other.stamp_ns, other.arrival))
-    }
 }
 
 /// Puts the messages of all sensors in time order.
@@ -70,7 +42,8 @@ impl Ord for Pending {
 #[derive(Debug)]
 pub struct Collator {
     window_ns: i64,
-    heap: BinaryHeap<Reverse<Pending>>,
+    /// Held messages by stamp, then arrival.
+    held: StampQueue<Message>,
     arrivals: u64,
     newest_ns: Option<i64>,
     last_released_ns: Option<i64>,
@@ -82,7 +55,7 @@ impl Collator {
     pub fn new(window_ns: i64) -> Self {
         Self {
             window_ns: window_ns.max(0),
-            heap: BinaryHeap::new(),
+            held: StampQueue::new(),
             arrivals: 0,
             newest_ns: None,
             last_released_ns: None,
@@ -105,11 +78,7 @@ impl Collator {
             self.stats.dropped_late.increment(topic);
         } else {
             self.newest_ns = Some(self.newest_ns.map_or(stamp_ns, |n| n.max(stamp_ns)));
-            self.heap.push(Reverse(Pending {
-                stamp_ns,
-                arrival: self.arrivals,
-                message,
-            }));
+            self.held.push(stamp_ns, self.arrivals, message);
             self.arrivals += 1;
         }
         let release_until_ns = self
@@ -131,7 +100,7 @@ impl Collator {
 
     /// Messages held in the window.
     pub fn held(&self) -> usize {
-        self.heap.len()
+        self.held.len()
     }
 
     /// The stamp of the last released message.
@@ -145,13 +114,13 @@ impl Collator {
     }
 
     fn pop_until(&mut self, release_until_ns: i64) -> Option<Message> {
-        if self.heap.peek()?.0.stamp_ns > release_until_ns {
+        if self.held.peek_stamp_ns()? > release_until_ns {
             return None;
         }
-        let Reverse(pending) = self.heap.pop()?;
-        self.last_released_ns = Some(pending.stamp_ns);
-        self.stats.released.increment(pending.message.topic());
-        Some(pending.message)
+        let (stamp_ns, message) = self.held.pop()?;
+        self.last_released_ns = Some(stamp_ns);
+        self.stats.released.increment(message.topic());
+        Some(message)
     }
 }
 

@@ -2,7 +2,9 @@
 //! (STYLE.md: cartographer's collator).
 
 mod collator;
+mod stamp_queue;
 mod topic_counts;
 
 pub use collator::{Collator, CollatorStats, Released};
+pub use stamp_queue::StampQueue;
 pub use topic_counts::TopicCounts;

@@ -1,7 +1,6 @@
 //! [`RecordingReader`]: a recording's messages, streamed, in stamp order.
 
-use std::cmp::{Ordering, Reverse};
-use std::collections::{BTreeMap, BinaryHeap, VecDeque};
+use std::collections::{BTreeMap, VecDeque};
 use std::fs::File;
 use std::io::{BufReader, ErrorKind, Read};
 use std::path::{Path, PathBuf};
@@ -13,6 +12,7 @@ use super::error::RecordingError;
 use super::messages::decode_message;
 use super::metadata::{ROBOT_METADATA, TRUTH_METADATA, from_record};
 use super::schemas::MESSAGE_ENCODING;
+use crate::collate::StampQueue;
 use crate::robot::RobotDescription;
 use crate::sensor::{Message, Topic};
 use crate::truth::SimulationTruth;
@@ -112,39 +112,6 @@ enum Route {
     Skip(String),
 }
 
-#[derive(Debug)]
-struct Pending {
-    stamp_ns: i64,
-    seq: u64,
-    message: Message,
-}
-
-impl Pending {
-    fn key(&self) -> (i64, u64) {
-        (self.stamp_ns, self.seq)
-    }
-}
-
-impl PartialEq for Pending {
-    fn eq(&self, other: &Self) -> bool {
-        self.key() == other.key()
-    }
-}
-
-impl Eq for Pending {}
-
-impl PartialOrd for Pending {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
-}
-
-impl Ord for Pending {
-    fn cmp(&self, other: &Self) -> Ordering {
-        self.key().cmp(&other.key())
-    }
-}
-
 /// Everything but the byte source and the MCAP state machine (split so a record borrowed
 /// from the latter can be handled while the former is updated).
 #[derive(Debug)]
@@ -152,7 +119,8 @@ struct State {
     path: PathBuf,
     schemas: BTreeMap<u16, String>,
     channels: BTreeMap<u16, Route>,
-    pending: BinaryHeap<Reverse<Pending>>,
+    /// Decoded messages by stamp, then file order.
+    pending: StampQueue<Message>,
     errors: VecDeque<RecordingError>,
     fatal: Option<RecordingError>,
     next_seq: u64,
@@ -206,7 +174,7 @@ impl<R: Read> RecordingReader<R> {
                 path: name.into(),
                 schemas: BTreeMap::new(),
                 channels: BTreeMap::new(),
-                pending: BinaryHeap::new(),
+                pending: StampQueue::new(),
                 errors: VecDeque::new(),
                 fatal: None,
                 next_seq: 0,
@@ -542,13 +510,9 @@ impl State {
             Some(Route::Skip(topic)) => *self.stats.skipped.entry(topic.clone()).or_insert(0) += 1,
             Some(&Route::Topic(topic)) => match decode_message(topic, data) {
                 Ok(message) => {
-                    let pending = Pending {
-                        stamp_ns: message.stamp_ns(),
-                        seq: self.next_seq,
-                        message,
-                    };
+                    self.pending
+                        .push(message.stamp_ns(), self.next_seq, message);
                     self.next_seq += 1;
-                    self.pending.push(Reverse(pending));
                 }
                 Err(source) => self.errors.push_back(RecordingError::Decode {
                     path: self.path.clone(),
@@ -562,27 +526,24 @@ impl State {
 
     /// The earliest pending message, if it has left the reorder window (or `drain`).
     fn pop(&mut self, drain: bool) -> Option<Message> {
-        let Reverse(top) = self.pending.peek()?;
+        let top_ns = self.pending.peek_stamp_ns()?;
         let released = self.watermark_ns.saturating_sub(REORDER_WINDOW_NS);
-        if !drain && top.stamp_ns > released {
+        if !drain && top_ns > released {
             return None;
         }
-        let Reverse(pending) = self.pending.pop()?;
-        if self
-            .last_yielded_ns
-            .is_some_and(|last| pending.stamp_ns < last)
-        {
+        let (stamp_ns, message) = self.pending.pop()?;
+        if self.last_yielded_ns.is_some_and(|last| stamp_ns < last) {
             self.stats.late += 1;
         }
         self.last_yielded_ns = Some(
             self.last_yielded_ns
-                .map_or(pending.stamp_ns, |last| last.max(pending.stamp_ns)),
+                .map_or(stamp_ns, |last| last.max(stamp_ns)),
         );
         *self
             .stats
             .message_counts
-            .entry(pending.message.topic())
+            .entry(message.topic())
             .or_insert(0) += 1;
-        Some(pending.message)
+        Some(message)
     }
 }
