@@ -10,7 +10,7 @@ pub(crate) fn squared_distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     dx * dx + dy * dy + dz * dz
 }
 
-/// Most points in a leaf; a split leaves at least half of this on each side.
+/// Most points in a leaf; a split leaves at least a quarter of its points on each side.
 const LEAF_SIZE: usize = 32;
 
 /// A node and the bounding box of the points under it (their own coordinates, so the
@@ -65,7 +65,7 @@ fn box_box_bound(a: &Node, b: &Node) -> f64 {
     gaps[0] * gaps[0] + gaps[1] * gaps[1] + gaps[2] * gaps[2]
 }
 
-/// A kd-tree over points in 3D, split at the median of the widest axis, with buckets of
+/// A kd-tree over points in 3D, split near the median of the widest axis, with buckets of
 /// up to 32 points at the leaves and the bounding box of its points at every node.
 /// Points must be finite.
 ///
@@ -204,14 +204,16 @@ impl KdTree {
             best.resize(range.len(), f64::INFINITY);
             for (a, slot) in range.clone().enumerate() {
                 let query = self.point(slot);
-                let mut nearest = best[a];
-                for (b, other) in best.iter_mut().enumerate().skip(a + 1) {
-                    let d2 = squared_distance(&query, &self.point(range.start + b));
-                    // Selects, not branches (they mispredict); no NaN among finite points.
-                    nearest = nearest.min(d2);
-                    *other = other.min(d2);
-                }
-                best[a] = nearest;
+                let rest = slot + 1..range.end;
+                let (mine, others) = best[a..].split_at_mut(1);
+                let nearest = min_squared_distance_updating(
+                    &query,
+                    &xs[rest.clone()],
+                    &ys[rest.clone()],
+                    &zs[rest],
+                    others,
+                );
+                mine[0] = mine[0].min(nearest);
             }
             let reach = best.iter().copied().fold(0.0, f64::max);
             candidates.clear();
@@ -261,19 +263,69 @@ impl KdTree {
 
 /// The least [`squared_distance`] from `query` to the points `(xs[i], ys[i], zs[i])`
 /// (`+∞` for none): the same arithmetic per point, and the minimum does not depend on
-/// the order.
+/// the order, so it is kept in four lanes (one chain of minima would bound the loop by
+/// its latency; four independent ones vectorise) and the lanes' minimum taken last.
 #[inline]
 fn min_squared_distance(query: &[f64; 3], xs: &[f64], ys: &[f64], zs: &[f64]) -> f64 {
-    let mut best = f64::INFINITY;
-    for ((x, y), z) in xs.iter().zip(ys).zip(zs) {
-        let dx = query[0] - x;
-        let dy = query[1] - y;
-        let dz = query[2] - z;
-        let d2 = dx * dx + dy * dy + dz * dz;
-        best = if d2 < best { d2 } else { best };
+    let mut lanes = [f64::INFINITY; LANES];
+    let (x4, y4, z4) = (
+        xs.chunks_exact(LANES),
+        ys.chunks_exact(LANES),
+        zs.chunks_exact(LANES),
+    );
+    let tail = (x4.remainder(), y4.remainder(), z4.remainder());
+    for ((x, y), z) in x4.zip(y4).zip(z4) {
+        for k in 0..LANES {
+            let d2 = squared_distance(query, &[x[k], y[k], z[k]]);
+            // Selects, not branches (they mispredict); no NaN among finite points.
+            lanes[k] = if d2 < lanes[k] { d2 } else { lanes[k] };
+        }
     }
-    best
+    for ((x, y), z) in tail.0.iter().zip(tail.1).zip(tail.2) {
+        let d2 = squared_distance(query, &[*x, *y, *z]);
+        lanes[0] = if d2 < lanes[0] { d2 } else { lanes[0] };
+    }
+    lanes.into_iter().fold(f64::INFINITY, f64::min)
 }
+
+/// As [`min_squared_distance`], and lowers `best[i]` to the distance to point `i` where
+/// that is less (each pair of a leaf computed once serves both its points).
+#[inline]
+fn min_squared_distance_updating(
+    query: &[f64; 3],
+    xs: &[f64],
+    ys: &[f64],
+    zs: &[f64],
+    best: &mut [f64],
+) -> f64 {
+    let mut lanes = [f64::INFINITY; LANES];
+    let (x4, y4, z4, b4) = (
+        xs.chunks_exact(LANES),
+        ys.chunks_exact(LANES),
+        zs.chunks_exact(LANES),
+        best.chunks_exact_mut(LANES),
+    );
+    let tail = (x4.remainder(), y4.remainder(), z4.remainder());
+    let mut tail_start = 0;
+    for (((x, y), z), b) in x4.zip(y4).zip(z4).zip(b4) {
+        for k in 0..LANES {
+            let d2 = squared_distance(query, &[x[k], y[k], z[k]]);
+            lanes[k] = if d2 < lanes[k] { d2 } else { lanes[k] };
+            b[k] = if d2 < b[k] { d2 } else { b[k] };
+        }
+        tail_start += LANES;
+    }
+    let best_tail = &mut best[tail_start..];
+    for (((x, y), z), b) in tail.0.iter().zip(tail.1).zip(tail.2).zip(best_tail) {
+        let d2 = squared_distance(query, &[*x, *y, *z]);
+        lanes[0] = if d2 < lanes[0] { d2 } else { lanes[0] };
+        *b = if d2 < *b { d2 } else { *b };
+    }
+    lanes.into_iter().fold(f64::INFINITY, f64::min)
+}
+
+/// Independent minima kept by the distance scans.
+const LANES: usize = 4;
 
 /// The bounding box of every `stride`-th point of `points` (of all with stride 1).
 fn bounding_box(points: &[([f64; 3], u32)], stride: usize) -> ([f64; 3], [f64; 3]) {
@@ -291,10 +343,11 @@ fn bounding_box(points: &[([f64; 3], u32)], stride: usize) -> ([f64; 3], [f64; 3
 /// Builds the subtree over `points` (which sit at `offset` in tree order); returns its
 /// node index. Leaves are appended to `leaves` in tree order.
 ///
-/// The split is at the median of the widest axis of an even sample of ~64 points (a
-/// pass over every point at every level cost as much as the median selection); the
-/// boxes stored are the points' own: a leaf's from its points, a split's the union of
-/// its children's. The choice of split affects only the speed, never the result.
+/// The split is on the widest axis of an even sample of ~64 points (a pass over every
+/// point at every level cost as much as the median selection), near the median
+/// ([`split`]); the boxes stored are the points' own: a leaf's from its points, a
+/// split's the union of its children's. The choice of split affects only the speed,
+/// never the result.
 fn build(
     points: &mut [([f64; 3], u32)],
     offset: usize,
@@ -330,8 +383,7 @@ fn build(
             axis = k;
         }
     }
-    let mid = points.len() / 2;
-    points.select_nth_unstable_by(mid, |a, b| a.0[axis].total_cmp(&b.0[axis]));
+    let mid = split(points, axis, stride);
     let (left_points, right_points) = points.split_at_mut(mid);
     let left = build(left_points, offset, nodes, leaves) as usize;
     let right = build(right_points, offset + mid, nodes, leaves);
@@ -341,6 +393,39 @@ fn build(
     n.high = std::array::from_fn(|k| l.high[k].max(r.high[k]));
     n.right = right;
     node
+}
+
+/// Splits `points` in two along `axis` near its median and returns the size of the
+/// lower part: one partition pass about the median of the even sample (every
+/// `stride`-th point) when that leaves each part at least a quarter of the points, else
+/// (ties, skewed samples) the exact median by selection. A selection costs several
+/// passes; the sampled pivot's one pass is most of the build's saving.
+fn split(points: &mut [([f64; 3], u32)], axis: usize, stride: usize) -> usize {
+    let n = points.len();
+    let mut sample = [0.0_f64; 128];
+    let mut taken = 0;
+    for (p, _) in points.iter().step_by(stride).take(sample.len()) {
+        sample[taken] = p[axis];
+        taken += 1;
+    }
+    let sample = &mut sample[..taken];
+    let middle = taken / 2;
+    let (_, &mut pivot, _) = sample.select_nth_unstable_by(middle, f64::total_cmp);
+    // Lomuto's partition without branches (they would mispredict half the time):
+    // every point is swapped to the front, and the front advances past it if it is
+    // below the pivot.
+    let mut low = 0;
+    for i in 0..n {
+        let below = points[i].0[axis] < pivot;
+        points.swap(low, i);
+        low += usize::from(below);
+    }
+    if low >= n / 4 && n - low >= n / 4 {
+        return low;
+    }
+    let mid = n / 2;
+    points.select_nth_unstable_by(mid, |a, b| a.0[axis].total_cmp(&b.0[axis]));
+    mid
 }
 
 #[cfg(test)]
