@@ -23,6 +23,12 @@ pub enum Command {
     /// Simulate a scene: writes DIR/recording.mcap and DIR/truth.json.
     Simulate(SimulateArgs),
     /// Calibrate the lidar's mount angles from a circle-drive recording.
+    ///
+    /// Drive one full circle, as wide as the room allows: the yaw shows only through how
+    /// far the lidar travels along each wall between its two views. In a 6 × 5 m room a
+    /// circle of r = 1.8 m (scene `calibration-wide`) gives σ ≈ 0.4 mrad, the paper's
+    /// r = 0.83 m about 1 mrad. With `/imu` in the recording the beams are posed by the
+    /// gyro's heading and the wheels' distance, otherwise by the EKF.
     Calibrate(CalibrateArgs),
     /// Fuse odometry and IMU and assemble the 3D cloud of a recording.
     Map(MapArgs),
