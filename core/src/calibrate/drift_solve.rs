@@ -12,6 +12,9 @@ use super::residual::{LocalPlane, MountFrame, PointOnPlane};
 use super::segment::{Assigned, WorldPlane};
 use crate::frames::MountAngles;
 
+/// Fewest residuals per thread worth a second thread for the normal equations.
+const MIN_SPLIT_RESIDUALS: usize = 20_000;
+
 /// The weak priors on the correction, as σ.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct DriftPrior {
@@ -296,18 +299,66 @@ impl<'a> DriftProblem<'a> {
     pub(crate) fn normal(
         &self,
         time_blocks: usize,
-        block_of: impl Fn(usize) -> usize,
+        block_of: impl Fn(usize) -> usize + Sync,
     ) -> DriftNormal {
+        let time_blocks = time_blocks.max(1);
+        // The residuals in two halves, summed in the same order whether the second
+        // half runs on its own thread or not, so the result does not depend on the
+        // machine's cores.
+        let m = self.assigned.len();
+        let mut blocks = if m < 2 * MIN_SPLIT_RESIDUALS {
+            self.accumulate(0..m, time_blocks, &block_of)
+        } else {
+            let second = || self.accumulate(m / 2..m, time_blocks, &block_of);
+            let (mut first, second) =
+                if std::thread::available_parallelism().map_or(1, |n| n.get()) >= 2 {
+                    std::thread::scope(|scope| {
+                        let handle = scope.spawn(second);
+                        let first = self.accumulate(0..m / 2, time_blocks, &block_of);
+                        (
+                            first,
+                            handle
+                                .join()
+                                .unwrap_or_else(|e| std::panic::resume_unwind(e)),
+                        )
+                    })
+                } else {
+                    (self.accumulate(0..m / 2, time_blocks, &block_of), second())
+                };
+            for (f, l) in first.iter_mut().flatten().zip(second.iter().flatten()) {
+                f.add(l, 1.0);
+            }
+            first
+        };
+        let g = self.globals();
+        for block in blocks.iter_mut().flatten() {
+            for r in 0..g {
+                for c in 0..r {
+                    block.gg[(r, c)] = block.gg[(c, r)];
+                }
+            }
+        }
+        DriftNormal { blocks }
+    }
+
+    /// The normal equations' upper triangles over the residuals `range`, per time
+    /// block and plane.
+    fn accumulate(
+        &self,
+        range: std::ops::Range<usize>,
+        time_blocks: usize,
+        block_of: &(impl Fn(usize) -> usize + Sync),
+    ) -> Vec<Vec<PlaneNormal>> {
         let g = self.globals();
         let planes = self.local.len();
-        let time_blocks = time_blocks.max(1);
         let mut blocks = vec![vec![PlaneNormal::zeros(g); planes]; time_blocks];
         let angles = self.angles();
         let frame = MountFrame::new(&angles);
         let rotation = frame.rotation;
         let q = self.q();
         let mut row = vec![0.0; g];
-        for (i, (a, w)) in self.assigned.iter().zip(self.weights).enumerate() {
+        for i in range {
+            let (a, w) = (&self.assigned[i], self.weights[i]);
             let s = a.plane;
             let [pa, pb, d] = self.plane_params(s);
             let n = self.local[s].normal(pa, pb);
@@ -319,31 +370,26 @@ impl<'a> DriftProblem<'a> {
             let active = 3 + self.basis.row(a.beam, pose, &mut row[3..]);
             let p = Vector3::new(six[3], six[4], six[5]);
             let block = &mut blocks[block_of(i).min(time_blocks - 1)][s];
-            for r in 0..active {
-                let wr = w * row[r];
-                if wr == 0.0 {
+            // Column by column (the matrices are column-major): the upper triangle.
+            let gg = block.gg.as_mut_slice();
+            for c in 0..active {
+                let wc = w * row[c];
+                if wc == 0.0 {
                     continue;
                 }
-                for c in r..active {
-                    block.gg[(r, c)] += wr * row[c];
+                for (x, r) in gg[c * g..=c * g + c].iter_mut().zip(&row[..=c]) {
+                    *x += wc * r;
                 }
-                block.grad_g[r] += wr * e;
+                block.grad_g[c] += wc * e;
                 for k in 0..3 {
-                    block.gp[(r, k)] += wr * p[k];
+                    block.gp[(c, k)] += wc * p[k];
                 }
             }
-            block.pp += *w * p * p.transpose();
-            block.grad_p += *w * e * p;
+            block.pp += w * p * p.transpose();
+            block.grad_p += w * e * p;
             block.count += 1;
         }
-        for block in blocks.iter_mut().flatten() {
-            for r in 0..g {
-                for c in 0..r {
-                    block.gg[(r, c)] = block.gg[(c, r)];
-                }
-            }
-        }
-        DriftNormal { blocks }
+        blocks
     }
 
     /// The globals' information with the planes eliminated and the priors added, and the
