@@ -133,6 +133,18 @@ fn all_sets() -> [MountAngles; 3] {
     [PAPER, OTHER_SETS[0], OTHER_SETS[1]]
 }
 
+/// Each angle's error within 3 of the report's σ.
+fn assert_within_three_sigma(errors: [f64; 3], report: &CalibrationReport) {
+    for k in 0..3 {
+        assert!(
+            errors[k].abs() < 3.0 * report.sigma_rad[k],
+            "angle {k}: error {} vs σ {}",
+            errors[k],
+            report.sigma_rad[k]
+        );
+    }
+}
+
 fn errors(report: &CalibrationReport, truth: MountAngles) -> [f64; 3] {
     let (e, t) = (report.angles().to_array(), truth.to_array());
     [e[0] - t[0], e[1] - t[1], e[2] - t[2]]
@@ -405,14 +417,7 @@ fn trajectory_correction_removes_the_bias_of_a_drifting_estimate() {
         "the drift should bias the fixed-trajectory estimate: {ef:?} σ {:?}",
         fixed.sigma_rad
     );
-    for k in 0..3 {
-        assert!(
-            ec[k].abs() < 3.0 * corrected.sigma_rad[k],
-            "angle {k}: error {} vs σ {}",
-            ec[k],
-            corrected.sigma_rad[k]
-        );
-    }
+    assert_within_three_sigma(ec, &corrected);
     let correction = corrected.trajectory.expect("the correction is reported");
     // The heading correction undoes the injected error (up to the constant gauge, which
     // the first knot pins): after the first seconds it is about −6 mrad ± the wander.
@@ -449,14 +454,7 @@ fn a_gyro_heading_ramp_and_a_slip_are_solved_with_the_mount() {
             .map(|x| format!("{:.3}", x * 1e3))
             .join(" ")
     );
-    for k in 0..3 {
-        assert!(
-            e[k].abs() < 3.0 * report.sigma_rad[k],
-            "angle {k}: error {} vs σ {}",
-            e[k],
-            report.sigma_rad[k]
-        );
-    }
+    assert_within_three_sigma(e, &report);
     let correction = report.trajectory.expect("the correction is reported");
     let solved_rate = correction.heading_rate_rad_per_s.expect("a rate is solved");
     let last = correction.heading_rad.len() - 1;
