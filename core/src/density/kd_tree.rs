@@ -97,24 +97,54 @@ pub struct KdTree {
 
 impl KdTree {
     /// Builds the tree (O(n log n)). At most `u32::MAX` points.
+    ///
+    /// The splits are chosen on `f32` copies of the points (16-byte records: half the
+    /// memory the partitions move at every level); a split only steers the search. The
+    /// coordinates kept and every box are the `f64` points' own.
     pub fn new(points: &[[f64; 3]]) -> Self {
-        let mut order: Vec<([f64; 3], u32)> = points
+        let mut order: Vec<BuildPoint> = points
             .iter()
             .enumerate()
-            .map(|(i, p)| (*p, i as u32))
+            .map(|(i, p)| BuildPoint {
+                position: p.map(|c| c as f32),
+                index: i as u32,
+            })
             .collect();
         let mut nodes = Vec::with_capacity(4 * points.len() / LEAF_SIZE + 1);
         let mut leaves = Vec::with_capacity(2 * points.len() / LEAF_SIZE + 1);
         if !order.is_empty() {
             build(&mut order, 0, &mut nodes, &mut leaves);
         }
-        let mut slots = vec![0_u32; order.len()];
-        for (slot, (_, index)) in order.iter().enumerate() {
-            slots[*index as usize] = slot as u32;
+        let indices: Vec<u32> = order.iter().map(|p| p.index).collect();
+        drop(order);
+        let mut coords: [Vec<f64>; 3] = std::array::from_fn(|_| Vec::with_capacity(points.len()));
+        let mut slots = vec![0_u32; indices.len()];
+        for (slot, &index) in indices.iter().enumerate() {
+            let p = &points[index as usize];
+            for (axis, c) in coords.iter_mut().enumerate() {
+                c.push(p[axis]);
+            }
+            slots[index as usize] = slot as u32;
+        }
+        // A leaf's box from its points; a split's, the union of its children's (which
+        // follow it in the node order).
+        for node in (0..nodes.len()).rev() {
+            let n = nodes[node];
+            let (low, high) = if n.is_leaf() {
+                bounding_box(&coords, n.range())
+            } else {
+                let (l, r) = (nodes[node + 1], nodes[n.right as usize]);
+                (
+                    std::array::from_fn(|k| l.low[k].min(r.low[k])),
+                    std::array::from_fn(|k| l.high[k].max(r.high[k])),
+                )
+            };
+            nodes[node].low = low;
+            nodes[node].high = high;
         }
         Self {
-            coords: std::array::from_fn(|k| order.iter().map(|(p, _)| p[k]).collect()),
-            indices: order.iter().map(|(_, i)| *i).collect(),
+            coords,
+            indices,
             slots,
             nodes,
             leaves,
@@ -327,47 +357,40 @@ fn min_squared_distance_updating(
 /// Independent minima kept by the distance scans.
 const LANES: usize = 4;
 
-/// The bounding box of every `stride`-th point of `points` (of all with stride 1).
-fn bounding_box(points: &[([f64; 3], u32)], stride: usize) -> ([f64; 3], [f64; 3]) {
+/// A point as the build sees it: `f32` coordinates and its index in the input.
+#[derive(Debug, Clone, Copy)]
+struct BuildPoint {
+    position: [f32; 3],
+    index: u32,
+}
+
+/// The bounding box of the points at `range` (tree order).
+fn bounding_box(coords: &[Vec<f64>; 3], range: std::ops::Range<usize>) -> ([f64; 3], [f64; 3]) {
     let mut low = [f64::INFINITY; 3];
     let mut high = [f64::NEG_INFINITY; 3];
-    for (p, _) in points.iter().step_by(stride) {
-        for k in 0..3 {
-            low[k] = if p[k] < low[k] { p[k] } else { low[k] };
-            high[k] = if p[k] > high[k] { p[k] } else { high[k] };
+    for (k, c) in coords.iter().enumerate() {
+        for &x in &c[range.clone()] {
+            low[k] = if x < low[k] { x } else { low[k] };
+            high[k] = if x > high[k] { x } else { high[k] };
         }
     }
     (low, high)
 }
 
 /// Builds the subtree over `points` (which sit at `offset` in tree order); returns its
-/// node index. Leaves are appended to `leaves` in tree order.
+/// node index. Leaves are appended to `leaves` in tree order; the boxes are left empty
+/// for [`KdTree::new`] to fill from the `f64` points.
 ///
 /// The split is on the widest axis of an even sample of ~64 points (a pass over every
 /// point at every level cost as much as the median selection), near the median
-/// ([`split`]); the boxes stored are the points' own: a leaf's from its points, a
-/// split's the union of its children's. The choice of split affects only the speed,
-/// never the result.
+/// ([`split`]). The choice of split affects only the speed, never the result.
 fn build(
-    points: &mut [([f64; 3], u32)],
+    points: &mut [BuildPoint],
     offset: usize,
     nodes: &mut Vec<Node>,
     leaves: &mut Vec<u32>,
 ) -> u32 {
     let node = nodes.len() as u32;
-    if points.len() <= LEAF_SIZE {
-        let (low, high) = bounding_box(points, 1);
-        nodes.push(Node {
-            low,
-            high,
-            start: offset as u32,
-            end: (offset + points.len()) as u32,
-            right: 0,
-        });
-        leaves.push(node);
-        return node;
-    }
-    // The box is the union of the children's, filled in below.
     nodes.push(Node {
         low: [f64::INFINITY; 3],
         high: [f64::NEG_INFINITY; 3],
@@ -375,8 +398,19 @@ fn build(
         end: (offset + points.len()) as u32,
         right: 0,
     });
+    if points.len() <= LEAF_SIZE {
+        leaves.push(node);
+        return node;
+    }
     let stride = (points.len() / 64).max(1);
-    let (sample_low, sample_high) = bounding_box(points, stride);
+    let mut sample_low = [f32::INFINITY; 3];
+    let mut sample_high = [f32::NEG_INFINITY; 3];
+    for p in points.iter().step_by(stride) {
+        for k in 0..3 {
+            sample_low[k] = sample_low[k].min(p.position[k]);
+            sample_high[k] = sample_high[k].max(p.position[k]);
+        }
+    }
     let mut axis = 0;
     for k in 1..3 {
         if sample_high[k] - sample_low[k] > sample_high[axis] - sample_low[axis] {
@@ -385,13 +419,9 @@ fn build(
     }
     let mid = split(points, axis, stride);
     let (left_points, right_points) = points.split_at_mut(mid);
-    let left = build(left_points, offset, nodes, leaves) as usize;
+    build(left_points, offset, nodes, leaves);
     let right = build(right_points, offset + mid, nodes, leaves);
-    let (l, r) = (nodes[left], nodes[right as usize]);
-    let n = &mut nodes[node as usize];
-    n.low = std::array::from_fn(|k| l.low[k].min(r.low[k]));
-    n.high = std::array::from_fn(|k| l.high[k].max(r.high[k]));
-    n.right = right;
+    nodes[node as usize].right = right;
     node
 }
 
@@ -400,23 +430,23 @@ fn build(
 /// `stride`-th point) when that leaves each part at least a quarter of the points, else
 /// (ties, skewed samples) the exact median by selection. A selection costs several
 /// passes; the sampled pivot's one pass is most of the build's saving.
-fn split(points: &mut [([f64; 3], u32)], axis: usize, stride: usize) -> usize {
+fn split(points: &mut [BuildPoint], axis: usize, stride: usize) -> usize {
     let n = points.len();
-    let mut sample = [0.0_f64; 128];
+    let mut sample = [0.0_f32; 128];
     let mut taken = 0;
-    for (p, _) in points.iter().step_by(stride).take(sample.len()) {
-        sample[taken] = p[axis];
+    for p in points.iter().step_by(stride).take(sample.len()) {
+        sample[taken] = p.position[axis];
         taken += 1;
     }
     let sample = &mut sample[..taken];
     let middle = taken / 2;
-    let (_, &mut pivot, _) = sample.select_nth_unstable_by(middle, f64::total_cmp);
+    let (_, &mut pivot, _) = sample.select_nth_unstable_by(middle, f32::total_cmp);
     // Lomuto's partition without branches (they would mispredict half the time):
     // every point is swapped to the front, and the front advances past it if it is
     // below the pivot.
     let mut low = 0;
     for i in 0..n {
-        let below = points[i].0[axis] < pivot;
+        let below = points[i].position[axis] < pivot;
         points.swap(low, i);
         low += usize::from(below);
     }
@@ -424,7 +454,7 @@ fn split(points: &mut [([f64; 3], u32)], axis: usize, stride: usize) -> usize {
         return low;
     }
     let mid = n / 2;
-    points.select_nth_unstable_by(mid, |a, b| a.0[axis].total_cmp(&b.0[axis]));
+    points.select_nth_unstable_by(mid, |a, b| a.position[axis].total_cmp(&b.position[axis]));
     mid
 }
 
@@ -454,6 +484,25 @@ mod tests {
         assert_eq!(all[moved], 0.75 * 0.75);
         assert_eq!(all[moved + 100], 0.75 * 0.75);
         assert_eq!(all[0], 1.0);
+    }
+
+    #[test]
+    fn points_that_one_f32_holds_are_still_told_apart() {
+        // 200 points 1e-12 m apart along x (one f32 value) on a coarse grid in y: the
+        // build splits them as ties; the distances are the f64 points' own.
+        let points: Vec<[f64; 3]> = (0..2_000)
+            .map(|i| [1.0 + f64::from(i % 200) * 1e-12, f64::from(i / 200), 0.0])
+            .collect();
+        let tree = KdTree::new(&points);
+        for (i, d2) in tree.nearest_other_squared_distances().iter().enumerate() {
+            let brute = points
+                .iter()
+                .enumerate()
+                .filter(|(j, _)| *j != i)
+                .map(|(_, q)| squared_distance(&points[i], q))
+                .fold(f64::INFINITY, f64::min);
+            assert_eq!(*d2, brute, "point {i}");
+        }
     }
 
     #[test]
