@@ -178,6 +178,10 @@ impl Assembler {
         // Plain arrays: nalgebra's vector arithmetic was not inlined in this loop.
         let (r1, r2): ([f64; 3], [f64; 3]) = (r.column(1).into(), r.column(2).into());
         let lever = self.mount.lever_arm_m;
+        // Per beam: the stamps `[start, end)` of the segment the last beam fell in, and
+        // its length; the beams after it in that span skip the look-up (a segment holds
+        // about 30 beams). The fraction is computed as the trajectory's own.
+        let mut span: Option<(i64, i64, f64)> = None;
         let mut emitted = 0;
         for i in 0..scan.len() {
             if !scan.is_valid(i) {
@@ -185,8 +189,13 @@ impl Assembler {
                 continue;
             }
             let stamp_ns = scan.beam_stamp_ns(i);
-            let fraction = match self.mode {
-                PoseMode::PerBeam => {
+            let fraction = match (self.mode, span) {
+                (PoseMode::PerBeam, Some((start, end, length)))
+                    if stamp_ns >= start && stamp_ns < end =>
+                {
+                    (stamp_ns - start) as f64 / length
+                }
+                (PoseMode::PerBeam, _) => {
                     let Some(segment) = cursor.segment_at(stamp_ns) else {
                         self.stats.beams_without_pose += 1;
                         continue;
@@ -195,9 +204,13 @@ impl Assembler {
                         let end = segment.end.unwrap_or(segment.start);
                         placer = Some(SegmentPlacer::new(segment.index, segment.start, end));
                     }
+                    span = segment.end_stamp_ns.map(|end| {
+                        let start = segment.start_stamp_ns;
+                        (start, end, (end - start) as f64)
+                    });
                     segment.fraction
                 }
-                PoseMode::PerScan => 0.0,
+                (PoseMode::PerScan, _) => 0.0,
             };
             let Some(placer) = placer.as_ref() else {
                 self.stats.beams_without_pose += 1;

@@ -129,6 +129,8 @@ impl Trajectory {
             index: i,
             start: &a.pose,
             end: end.map(|b| &b.pose),
+            start_stamp_ns: a.stamp_ns,
+            end_stamp_ns: end.map(|b| b.stamp_ns),
             fraction,
         }
     }
@@ -154,6 +156,10 @@ pub struct PoseSegment<'a> {
     pub start: &'a PlanarPose,
     /// The pose after it, if any.
     pub end: Option<&'a PlanarPose>,
+    /// `start`'s stamp, ns.
+    pub start_stamp_ns: i64,
+    /// `end`'s stamp, ns.
+    pub end_stamp_ns: Option<i64>,
     /// In [0, 1).
     pub fraction: f64,
 }
