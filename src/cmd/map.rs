@@ -523,7 +523,7 @@ pub fn map_recording_with(
         refine,
         truth_alignment: None,
     };
-    Ok((summary, mapper.estimated_poses().to_vec()))
+    Ok((summary, mapper.into_estimated_poses()))
 }
 
 /// The cloud error with the true trajectory (interpolated at the estimator's stamps):

@@ -146,6 +146,11 @@ impl Mapper {
         &self.estimated
     }
 
+    /// The estimated poses, taken out of the mapper (no copy: an hour is ~60 MB).
+    pub fn into_estimated_poses(self) -> Vec<StampedPose> {
+        self.estimated
+    }
+
     /// Every true pose so far (empty unless [`MapperConfig::keep_trajectory`]).
     pub fn truth_poses(&self) -> &[TruthPose] {
         &self.truth
