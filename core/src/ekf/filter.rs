@@ -3,13 +3,11 @@
 
 use std::collections::VecDeque;
 
-use nalgebra::{Matrix2, SMatrix};
-
 use super::motion_model::{BIAS, OFFSET, OMEGA, SCALE, THETA, X, Y};
 use super::smoother::SmootherLog;
 use super::{
-    EkfConfig, EkfStats, FusionMode, STATE_DIM, StateMatrix, StateVector, WheelIncrement,
-    predict_mean, prediction_jacobians,
+    ControlJacobian, EkfConfig, EkfStats, FusionMode, STATE_DIM, StateMatrix, StateVector,
+    WheelIncrement, predict_mean, prediction_jacobians,
 };
 use crate::frames::{PlanarPose, wrap_angle};
 use crate::robot::RobotDescription;
@@ -304,29 +302,24 @@ impl Ekf {
         let (f, g) = prediction_jacobians(&state.x, increment, self.half_track_m);
         let variance =
             |distance_m: f64| self.config.distance_sigma_fraction.powi(2) * distance_m.abs();
-        let sigma_u = Matrix2::new(
-            variance(increment.left_m),
-            0.0,
-            0.0,
-            variance(increment.right_m),
-        );
-        let mut q = g * sigma_u * g.transpose();
+        let sigma_u = [variance(increment.left_m), variance(increment.right_m)];
+        // Q's random walks, on the diagonal.
+        let mut walks = [0.0; STATE_DIM];
         if self.config.estimate_gyro_bias {
-            q[(BIAS, BIAS)] += self.config.gyro_bias_walk_rps_per_sqrt_s.powi(2) * increment.dt_s;
+            walks[BIAS] = self.config.gyro_bias_walk_rps_per_sqrt_s.powi(2) * increment.dt_s;
         }
         if self.config.estimate_yaw_offset && self.yaw_offset_initialised {
-            q[(OFFSET, OFFSET)] +=
-                self.config.yaw_offset_walk_rad_per_sqrt_s.powi(2) * increment.dt_s;
+            walks[OFFSET] = self.config.yaw_offset_walk_rad_per_sqrt_s.powi(2) * increment.dt_s;
         }
         if estimates_scale {
             let travel_m = 0.5 * (increment.left_m.abs() + increment.right_m.abs());
-            q[(SCALE, SCALE)] += self.config.odometry_scale_walk_per_sqrt_m.powi(2) * travel_m;
+            walks[SCALE] = self.config.odometry_scale_walk_per_sqrt_m.powi(2) * travel_m;
         }
-        let (filtered_x, filtered_p) = (state.x, state.p);
+        let filtered = self.smoother.is_some().then_some((state.x, state.p));
         state.x = predict_mean(&state.x, increment, self.half_track_m);
-        state.p = f * state.p * f.transpose() + q;
+        propagate_covariance(&mut state.p, &f, &g, sigma_u, walks);
         state.stamp_ns = stamp_ns;
-        if let Some(log) = self.smoother.as_mut() {
+        if let (Some(log), Some((filtered_x, filtered_p))) = (self.smoother.as_mut(), filtered) {
             log.record_prediction((&filtered_x, &filtered_p), &f, (&state.x, &state.p));
         }
     }
@@ -369,9 +362,7 @@ impl Ekf {
             return;
         }
         let innovation = wrap_angle(imu_yaw_rad - (state.x[THETA] + state.x[OFFSET]));
-        let mut h = StateRow::zeros();
-        h[THETA] = 1.0;
-        h[OFFSET] = 1.0;
+        let h = [(THETA, 1.0), (OFFSET, 1.0)];
         if scalar_update(state, &h, innovation, variance, self.config.yaw_gate_chi2) {
             state.x[OFFSET] = wrap_angle(state.x[OFFSET]);
             self.stats.yaw.accepted += 1;
@@ -385,9 +376,7 @@ impl Ekf {
             return;
         };
         let innovation = rate_rps - (state.x[OMEGA] + state.x[BIAS]);
-        let mut h = StateRow::zeros();
-        h[OMEGA] = 1.0;
-        h[BIAS] = 1.0;
+        let h = [(OMEGA, 1.0), (BIAS, 1.0)];
         let variance = self.config.gyro_sigma_rps.powi(2);
         if scalar_update(state, &h, innovation, variance, self.config.gyro_gate_chi2) {
             self.stats.gyro.accepted += 1;
@@ -424,27 +413,90 @@ impl Ekf {
     }
 }
 
-/// A measurement row `H` (1 × state).
-type StateRow = SMatrix<f64, 1, STATE_DIM>;
+// Why sparse: F is the identity but for a few entries, G has four non-zero rows and a
+// measurement row h one or two non-zeros, so the dense 7×7 products of
+// `F P Fᵀ + G Σᵤ Gᵀ + Q` and of the Joseph form spent most of their time multiplying
+// zeros. The functions below compute the same expressions over the non-zeros only,
+// each result's lower triangle mirrored into the upper, so P stays exactly symmetric.
 
-/// One scalar measurement update on the predicted state; returns `false` (and leaves
-/// the state alone) when the innovation fails the Mahalanobis gate `ν²/S ≤ gate`.
+/// `P ← F P Fᵀ + G diag(σᵤ²) Gᵀ + diag(walks)` (P symmetric), using only the non-zeros
+/// of `F`.
+fn propagate_covariance(
+    p: &mut StateMatrix,
+    f: &StateMatrix,
+    g: &ControlJacobian,
+    sigma_u: [f64; 2],
+    walks: [f64; STATE_DIM],
+) {
+    // Row i of F as its non-zero (column, value) pairs.
+    let mut rows = [[(0, 0.0); STATE_DIM]; STATE_DIM];
+    let mut lens = [0; STATE_DIM];
+    for i in 0..STATE_DIM {
+        for j in 0..STATE_DIM {
+            if f[(i, j)] != 0.0 {
+                rows[i][lens[i]] = (j, f[(i, j)]);
+                lens[i] += 1;
+            }
+        }
+    }
+    // Column i of P Fᵀ = Σⱼ F_ij P[:, j].
+    let mut pft = StateMatrix::zeros();
+    for i in 0..STATE_DIM {
+        for &(j, fij) in &rows[i][..lens[i]] {
+            for r in 0..STATE_DIM {
+                pft[(r, i)] += fij * p[(r, j)];
+            }
+        }
+    }
+    // (F P Fᵀ)_rc = Σⱼ F_rj (P Fᵀ)_jc, plus the noise terms, for r ≥ c.
+    for r in 0..STATE_DIM {
+        for c in 0..=r {
+            let mut v = sigma_u[0] * g[(r, 0)] * g[(c, 0)] + sigma_u[1] * g[(r, 1)] * g[(c, 1)];
+            for &(j, frj) in &rows[r][..lens[r]] {
+                v += frj * pft[(j, c)];
+            }
+            p[(r, c)] = v;
+            p[(c, r)] = v;
+        }
+        p[(r, r)] += walks[r];
+    }
+}
+
+/// One scalar measurement update on the predicted state, with the measurement row `h`
+/// given by its non-zeros `(index, coefficient)`; returns `false` (and leaves the state
+/// alone) when the innovation fails the Mahalanobis gate `ν²/S ≤ gate`.
 fn scalar_update(
     state: &mut EkfState,
-    h: &StateRow,
+    h: &[(usize, f64)],
     innovation: f64,
     variance: f64,
     gate_chi2: f64,
 ) -> bool {
-    let ph = state.p * h.transpose();
-    let s = (h * ph)[(0, 0)] + variance;
+    // u = P hᵀ, a sum of columns of P; h P hᵀ = h u.
+    let mut u = StateVector::zeros();
+    for &(j, hj) in h {
+        u += hj * state.p.column(j);
+    }
+    let hph: f64 = h.iter().map(|&(j, hj)| hj * u[j]).sum();
+    let s = hph + variance;
     if !s.is_finite() || s <= 0.0 || innovation * innovation / s > gate_chi2 {
         return false;
     }
-    let k = ph / s;
+    let k = u / s;
     state.x += k * innovation;
     state.x[THETA] = wrap_angle(state.x[THETA]);
-    let i_kh = StateMatrix::identity() - k * h;
-    state.p = i_kh * state.p * i_kh.transpose() + k * variance * k.transpose();
+    // Joseph form with the rank-one K H: M = (I − k h) P = P − k uᵀ (h P = uᵀ, P
+    // symmetric), M (I − k h)ᵀ = M − z kᵀ with z = M hᵀ = u − k·(h P hᵀ); plus k R kᵀ.
+    // In place: each entry of the lower triangle is read once, before it (and its
+    // mirror) is written.
+    let z = u - k * hph;
+    let p = &mut state.p;
+    for r in 0..STATE_DIM {
+        for c in 0..=r {
+            let v = p[(r, c)] - k[r] * u[c] - z[r] * k[c] + variance * k[r] * k[c];
+            p[(r, c)] = v;
+            p[(c, r)] = v;
+        }
+    }
     true
 }
