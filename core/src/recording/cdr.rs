@@ -228,6 +228,24 @@ impl<'a> CdrReader<'a> {
         Ok(slice)
     }
 
+    /// The bytes of `count` consecutive primitives of `size` bytes (aligned to `size`),
+    /// taken at once rather than one by one (a scan's ranges are hundreds), with the
+    /// error the one-by-one reads give: the first element that does not fit.
+    fn take_elements(&mut self, size: usize, count: usize) -> Result<&'a [u8], CdrError> {
+        if count == 0 {
+            return Ok(&[]);
+        }
+        self.align(size)?;
+        let fitting = self.remaining() / size;
+        if fitting < count {
+            return Err(CdrError::Truncated {
+                needed: self.pos + size * (fitting + 1),
+                available: self.bytes.len(),
+            });
+        }
+        self.take(size * count)
+    }
+
     fn take_array<const N: usize>(&mut self) -> Result<[u8; N], CdrError> {
         self.align(N)?;
         let mut out = [0; N];
@@ -296,22 +314,53 @@ impl<'a> CdrReader<'a> {
     /// A `float32[]`.
     pub fn read_f32_seq(&mut self) -> Result<Vec<f32>, CdrError> {
         let len = self.read_len(4)?;
-        (0..len).map(|_| self.read_f32()).collect()
+        let (elements, _) = self.take_elements(4, len)?.as_chunks::<4>();
+        Ok(elements.iter().map(|&b| f32::from_le_bytes(b)).collect())
     }
 
     /// A `float64[]`.
     pub fn read_f64_seq(&mut self) -> Result<Vec<f64>, CdrError> {
         let len = self.read_len(8)?;
-        (0..len).map(|_| self.read_f64()).collect()
+        let (elements, _) = self.take_elements(8, len)?.as_chunks::<8>();
+        Ok(elements.iter().map(|&b| f64::from_le_bytes(b)).collect())
+    }
+
+    /// A `float64[]` left in the message, its elements read on demand (no allocation).
+    pub fn read_f64_seq_in_place(&mut self) -> Result<F64Seq<'a>, CdrError> {
+        let len = self.read_len(8)?;
+        let (elements, _) = self.take_elements(8, len)?.as_chunks::<8>();
+        Ok(F64Seq(elements))
     }
 
     /// A fixed `float64[N]`.
     pub fn read_f64_array<const N: usize>(&mut self) -> Result<[f64; N], CdrError> {
+        let (elements, _) = self.take_elements(8, N)?.as_chunks::<8>();
         let mut out = [0.0; N];
-        for value in &mut out {
-            *value = self.read_f64()?;
+        for (value, &b) in out.iter_mut().zip(elements) {
+            *value = f64::from_le_bytes(b);
         }
         Ok(out)
+    }
+}
+
+/// A `float64[]` in place in a message ([`CdrReader::read_f64_seq_in_place`]).
+#[derive(Debug, Clone, Copy)]
+pub struct F64Seq<'a>(&'a [[u8; 8]]);
+
+impl F64Seq<'_> {
+    /// Number of elements.
+    pub fn len(&self) -> usize {
+        self.0.len()
+    }
+
+    /// Whether the sequence is empty.
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+
+    /// Element `i`, if there is one.
+    pub fn get(&self, i: usize) -> Option<f64> {
+        self.0.get(i).map(|&b| f64::from_le_bytes(b))
     }
 }
 
@@ -426,6 +475,71 @@ mod tests {
                 available: 6
             })
         );
+    }
+
+    /// The sequences and arrays are read in one piece; the result or the error (and the
+    /// position after a success) must be those of reading the elements one by one, at
+    /// every cut of a message that puts them at odd offsets.
+    #[test]
+    fn bulk_reads_equal_element_by_element_reads_at_every_cut() {
+        let mut w = CdrWriter::new();
+        w.write_u8(1);
+        w.write_f32_seq(&[1.5, -2.25, f32::from_bits(0x7fc0_1234)]);
+        w.write_f64_seq([3.5, -0.125].into_iter());
+        w.write_f64_array(&[7.0, 8.0, 9.0]);
+        w.write_f64_seq(std::iter::empty());
+        w.write_f64_seq([4.0].into_iter());
+        let bytes = w.into_bytes();
+
+        type Read<T> = Result<T, CdrError>;
+        /// f32 bits, f64 sequence, f64 array, empty sequence, the in-place element.
+        type Fields = (Vec<u32>, Vec<f64>, [f64; 3], Vec<f64>, f64);
+        fn bulk(r: &mut CdrReader<'_>) -> Read<Fields> {
+            r.read_u8()?;
+            let f32s = r.read_f32_seq()?.iter().map(|v| v.to_bits()).collect();
+            let f64s = r.read_f64_seq()?;
+            let array = r.read_f64_array::<3>()?;
+            let empty = r.read_f64_seq()?;
+            let in_place = r.read_f64_seq_in_place()?;
+            assert_eq!(in_place.len(), 1);
+            Ok((
+                f32s,
+                f64s,
+                array,
+                empty,
+                in_place.get(0).unwrap_or(f64::NAN),
+            ))
+        }
+        fn one_by_one(r: &mut CdrReader<'_>) -> Read<Fields> {
+            r.read_u8()?;
+            let n = r.read_len(4)?;
+            let f32s = (0..n)
+                .map(|_| r.read_f32().map(f32::to_bits))
+                .collect::<Read<_>>()?;
+            let n = r.read_len(8)?;
+            let f64s = (0..n).map(|_| r.read_f64()).collect::<Read<_>>()?;
+            let array = [r.read_f64()?, r.read_f64()?, r.read_f64()?];
+            let n = r.read_len(8)?;
+            let empty = (0..n).map(|_| r.read_f64()).collect::<Read<_>>()?;
+            let n = r.read_len(8)?;
+            let last = (0..n).map(|_| r.read_f64()).collect::<Read<Vec<_>>>()?;
+            Ok((f32s, f64s, array, empty, last[0]))
+        }
+        let whole = bulk(&mut CdrReader::new(&bytes).unwrap()).unwrap();
+        assert_eq!(whole.0[2], 0x7fc0_1234);
+        assert_eq!(whole.2, [7.0, 8.0, 9.0]);
+        for cut in 4..=bytes.len() {
+            let (mut a, mut b) = (
+                CdrReader::new(&bytes[..cut]).unwrap(),
+                CdrReader::new(&bytes[..cut]).unwrap(),
+            );
+            let read = bulk(&mut a);
+            assert_eq!(read, one_by_one(&mut b), "cut {cut}");
+            // (After an error the reader is dropped: where it stands then is no contract.)
+            if read.is_ok() {
+                assert_eq!(a.remaining(), b.remaining(), "cut {cut}");
+            }
+        }
     }
 
     #[test]

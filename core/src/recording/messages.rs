@@ -194,28 +194,37 @@ fn read_quaternion(r: &mut CdrReader<'_>) -> Result<UnitQuaternion<f64>, CdrErro
 }
 
 fn read_wheels(r: &mut CdrReader<'_>, stamp_ns: i64) -> Result<WheelState, CdrError> {
-    let names = r.read_string_seq()?;
-    let position = r.read_f64_seq()?;
-    let velocity = r.read_f64_seq()?;
-    let find = |joint: &str| -> Result<(f64, f64), CdrError> {
+    // Per message, without allocating: the wheels' indices among the names, and the two
+    // sequences left in place.
+    let [left, right] = WheelState::JOINT_NAMES;
+    let names_at = r.clone();
+    let (mut left_index, mut right_index) = (None, None);
+    for i in 0..r.read_len(5)? {
+        let name = r.read_string()?;
+        if name == left {
+            left_index = left_index.or(Some(i));
+        } else if name == right {
+            right_index = right_index.or(Some(i));
+        }
+    }
+    let position = r.read_f64_seq_in_place()?;
+    let velocity = r.read_f64_seq_in_place()?;
+    let find = |joint: &str, index: Option<usize>| -> Result<(f64, f64), CdrError> {
         let content = |reason: String| CdrError::Content { reason };
-        let i = names
-            .iter()
-            .position(|n| *n == joint)
-            .ok_or_else(|| content(format!("joint `{joint}` missing (names: {names:?})")))?;
+        let i = index.ok_or_else(|| {
+            let names = names_at.clone().read_string_seq().unwrap_or_default();
+            content(format!("joint `{joint}` missing (names: {names:?})"))
+        })?;
         let angle = position
             .get(i)
-            .copied()
             .ok_or_else(|| content(format!("joint `{joint}` has no position")))?;
         let rate = velocity
             .get(i)
-            .copied()
             .ok_or_else(|| content(format!("joint `{joint}` has no velocity")))?;
         Ok((angle, rate))
     };
-    let [left, right] = WheelState::JOINT_NAMES;
-    let (left_angle_rad, left_rate_rps) = find(left)?;
-    let (right_angle_rad, right_rate_rps) = find(right)?;
+    let (left_angle_rad, left_rate_rps) = find(left, left_index)?;
+    let (right_angle_rad, right_rate_rps) = find(right, right_index)?;
     Ok(WheelState {
         stamp_ns,
         left_angle_rad,
