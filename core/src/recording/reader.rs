@@ -87,6 +87,25 @@ pub struct RecordingReader<R: Read = BufReader<File>> {
     state: State,
 }
 
+/// A message record's body as [`mcap::parse_record`] reads it (`None` where that fails:
+/// shorter than its header), without its general-purpose parser: a chunk holds hundreds
+/// of messages.
+fn parse_message(body: &[u8]) -> Option<Record<'_>> {
+    let (channel_id, rest) = body.split_first_chunk::<2>()?;
+    let (sequence, rest) = rest.split_first_chunk::<4>()?;
+    let (log_time, rest) = rest.split_first_chunk::<8>()?;
+    let (publish_time, data) = rest.split_first_chunk::<8>()?;
+    Some(Record::Message {
+        header: mcap::records::MessageHeader {
+            channel_id: u16::from_le_bytes(*channel_id),
+            sequence: u32::from_le_bytes(*sequence),
+            log_time: u64::from_le_bytes(*log_time),
+            publish_time: u64::from_le_bytes(*publish_time),
+        },
+        data: std::borrow::Cow::Borrowed(data),
+    })
+}
+
 /// `LinearReader` is not `Debug`.
 struct LinearReaderDebug(LinearReader);
 
@@ -451,7 +470,11 @@ impl State {
             let (length, after) = after.split_first_chunk::<8>()?;
             let length = usize::try_from(u64::from_le_bytes(*length)).ok()?;
             let (body, after) = after.split_at_checked(length)?;
-            records.push(mcap::parse_record(opcode, body).ok()?);
+            records.push(if opcode == op::MESSAGE {
+                parse_message(body)?
+            } else {
+                mcap::parse_record(opcode, body).ok()?
+            });
             rest = after;
         }
         Some(records)
@@ -545,5 +568,37 @@ impl State {
             .entry(message.topic())
             .or_insert(0) += 1;
         Some(message)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The fast path's message parser gives what mcap's does, on every cut of a body.
+    #[test]
+    fn message_bodies_parse_as_mcap_parses_them() {
+        let mut body = Vec::new();
+        body.extend_from_slice(&7u16.to_le_bytes());
+        body.extend_from_slice(&0x0102_0304u32.to_le_bytes());
+        body.extend_from_slice(&1_234_567_891_011u64.to_le_bytes());
+        body.extend_from_slice(&(u64::MAX - 5).to_le_bytes());
+        body.extend_from_slice(b"\0\x01\0\0payload");
+        for cut in 0..=body.len() {
+            let fields = |record: Option<Record<'_>>| match record {
+                Some(Record::Message { header, data }) => Some((header, data.into_owned())),
+                Some(other) => panic!("not a message: {other:?}"),
+                None => None,
+            };
+            let ours = fields(parse_message(&body[..cut]));
+            let theirs = fields(mcap::parse_record(op::MESSAGE, &body[..cut]).ok());
+            assert_eq!(ours, theirs, "cut {cut}");
+        }
+        let Some(Record::Message { header, data }) = parse_message(&body) else {
+            panic!("not a message")
+        };
+        assert_eq!((header.channel_id, header.sequence), (7, 0x0102_0304));
+        assert_eq!(header.publish_time, u64::MAX - 5);
+        assert_eq!(&data[4..], b"payload");
     }
 }
