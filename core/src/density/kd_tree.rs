@@ -11,7 +11,7 @@ pub(crate) fn squared_distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
 }
 
 /// Most points in a leaf; a split leaves at least a quarter of its points on each side.
-const LEAF_SIZE: usize = 32;
+const LEAF_SIZE: usize = 64;
 
 /// A node and the bounding box of the points under it (their own coordinates, so the
 /// box is as tight as the points: on a scanned surface it is a thin slab).
@@ -66,7 +66,7 @@ fn box_box_bound(a: &Node, b: &Node) -> f64 {
 }
 
 /// A kd-tree over points in 3D, split near the median of the widest axis, with buckets of
-/// up to 32 points at the leaves and the bounding box of its points at every node.
+/// up to 64 points at the leaves and the bounding box of its points at every node.
 /// Points must be finite.
 ///
 /// Pruning is exact in floating point: a subtree is skipped only when a lower bound of
@@ -91,8 +91,6 @@ pub struct KdTree {
     /// Tree position of each original index.
     slots: Vec<u32>,
     nodes: Vec<Node>,
-    /// The leaves' node indices, in tree order.
-    leaves: Vec<u32>,
 }
 
 impl KdTree {
@@ -111,9 +109,8 @@ impl KdTree {
             })
             .collect();
         let mut nodes = Vec::with_capacity(4 * points.len() / LEAF_SIZE + 1);
-        let mut leaves = Vec::with_capacity(2 * points.len() / LEAF_SIZE + 1);
         if !order.is_empty() {
-            build(&mut order, 0, &mut nodes, &mut leaves);
+            build(&mut order, 0, &mut nodes);
         }
         let indices: Vec<u32> = order.iter().map(|p| p.index).collect();
         drop(order);
@@ -147,7 +144,6 @@ impl KdTree {
             indices,
             slots,
             nodes,
-            leaves,
         }
     }
 
@@ -213,31 +209,84 @@ impl KdTree {
     /// Squared distance from every point to its nearest other point, indexed as the
     /// input; `+∞` for a lone point.
     ///
-    /// Leaf by leaf: the distances within the leaf bound every query's answer from
-    /// above by `reach` (their maximum); one descent from the root collects the leaves
-    /// whose box comes closer than `reach` to the leaf's box ([`box_box_bound`]), nearest
-    /// first; each query then scans those of them its own bound does not rule out.
+    /// A dual-tree traversal: pairs of nodes (query, reference), from (root, root). A
+    /// pair is skipped when the reference's box is no nearer to the query's box
+    /// ([`box_box_bound`]) than `bound`, the largest best distance so far among the
+    /// query's points; the larger node of a pair is split, the reference's nearer child
+    /// first, so the bounds tighten before the far pairs are reached. At a pair of
+    /// leaves each query point scans the reference (within one leaf, each pair once)
+    /// unless its own bound ([`point_box_bound`]) rules it out.
     pub fn nearest_other_squared_distances(&self) -> Vec<f64> {
         let mut out = vec![f64::INFINITY; self.len()];
         if self.len() < 2 {
             return out;
         }
-        let [xs, ys, zs] = &self.coords;
-        let mut best = Vec::with_capacity(LEAF_SIZE);
-        let mut candidates: Vec<(f64, u32)> = Vec::new();
-        let mut stack: Vec<u32> = Vec::new();
-        for &leaf in &self.leaves {
-            let node = &self.nodes[leaf as usize];
-            let range = node.range();
+        let mut search = DualSearch {
+            tree: self,
+            best: vec![f64::INFINITY; self.len()],
+            bound: vec![f64::INFINITY; self.nodes.len()],
+        };
+        search.visit(0, 0);
+        for (slot, best) in search.best.iter().enumerate() {
+            out[self.indices[slot] as usize] = *best;
+        }
+        out
+    }
+}
+
+/// The state of [`KdTree::nearest_other_squared_distances`]: each point's best squared
+/// distance so far (tree order) and each node's bound.
+struct DualSearch<'a> {
+    tree: &'a KdTree,
+    best: Vec<f64>,
+    /// Per node: at least every best distance among its points.
+    bound: Vec<f64>,
+}
+
+impl DualSearch<'_> {
+    fn visit(&mut self, query: usize, reference: usize) {
+        let nodes = &self.tree.nodes;
+        let (q, r) = (&nodes[query], &nodes[reference]);
+        if box_box_bound(q, r) >= self.bound[query] {
+            return;
+        }
+        match (q.is_leaf(), r.is_leaf()) {
+            (true, true) => self.scan(query, reference),
+            (false, _) if r.is_leaf() || q.range().len() >= r.range().len() => {
+                let (left, right) = (query + 1, q.right as usize);
+                self.visit(left, reference);
+                self.visit(right, reference);
+                self.bound[query] = self.bound[left].max(self.bound[right]);
+            }
+            _ => {
+                let (left, right) = (reference + 1, r.right as usize);
+                let left_bound = box_box_bound(q, &nodes[left]);
+                let right_bound = box_box_bound(q, &nodes[right]);
+                if left_bound <= right_bound {
+                    self.visit(query, left);
+                    self.visit(query, right);
+                } else {
+                    self.visit(query, right);
+                    self.visit(query, left);
+                }
+            }
+        }
+    }
+
+    /// A pair of leaves: the query's points against the reference's.
+    fn scan(&mut self, query: usize, reference: usize) {
+        let tree = self.tree;
+        let [xs, ys, zs] = &tree.coords;
+        let q = &tree.nodes[query];
+        let range = q.range();
+        if query == reference {
             // Within the leaf: each pair once (the distance is symmetric to the bit).
-            best.clear();
-            best.resize(range.len(), f64::INFINITY);
+            let best = &mut self.best[range.clone()];
             for (a, slot) in range.clone().enumerate() {
-                let query = self.point(slot);
                 let rest = slot + 1..range.end;
                 let (mine, others) = best[a..].split_at_mut(1);
                 let nearest = min_squared_distance_updating(
-                    &query,
+                    &tree.point(slot),
                     &xs[rest.clone()],
                     &ys[rest.clone()],
                     &zs[rest],
@@ -245,49 +294,24 @@ impl KdTree {
                 );
                 mine[0] = mine[0].min(nearest);
             }
-            let reach = best.iter().copied().fold(0.0, f64::max);
-            candidates.clear();
-            stack.push(0);
-            while let Some(other) = stack.pop() {
-                if other == leaf {
+        } else {
+            let r = &tree.nodes[reference];
+            let other = r.range();
+            for slot in range.clone() {
+                let point = tree.point(slot);
+                let best = self.best[slot];
+                if point_box_bound(&point, r) >= best {
                     continue;
                 }
-                let other_node = &self.nodes[other as usize];
-                let bound = box_box_bound(node, other_node);
-                if bound >= reach {
-                    continue;
-                }
-                if other_node.is_leaf() {
-                    candidates.push((bound, other));
-                } else {
-                    stack.push(other_node.right);
-                    stack.push(other + 1);
-                }
-            }
-            candidates.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
-            for (a, slot) in range.enumerate() {
-                let query = self.point(slot);
-                let mut nearest = best[a];
-                for &(bound, other) in &candidates {
-                    if bound >= nearest {
-                        break;
-                    }
-                    let other_node = &self.nodes[other as usize];
-                    if point_box_bound(&query, other_node) >= nearest {
-                        continue;
-                    }
-                    let r = other_node.range();
-                    nearest = nearest.min(min_squared_distance(
-                        &query,
-                        &xs[r.clone()],
-                        &ys[r.clone()],
-                        &zs[r],
-                    ));
-                }
-                out[self.indices[slot] as usize] = nearest;
+                self.best[slot] = best.min(min_squared_distance(
+                    &point,
+                    &xs[other.clone()],
+                    &ys[other.clone()],
+                    &zs[other.clone()],
+                ));
             }
         }
-        out
+        self.bound[query] = self.best[range].iter().copied().fold(0.0, f64::max);
     }
 }
 
@@ -378,18 +402,13 @@ fn bounding_box(coords: &[Vec<f64>; 3], range: std::ops::Range<usize>) -> ([f64;
 }
 
 /// Builds the subtree over `points` (which sit at `offset` in tree order); returns its
-/// node index. Leaves are appended to `leaves` in tree order; the boxes are left empty
-/// for [`KdTree::new`] to fill from the `f64` points.
+/// node index. The boxes are left empty for [`KdTree::new`] to fill from the `f64`
+/// points.
 ///
 /// The split is on the widest axis of an even sample of ~64 points (a pass over every
 /// point at every level cost as much as the median selection), near the median
 /// ([`split`]). The choice of split affects only the speed, never the result.
-fn build(
-    points: &mut [BuildPoint],
-    offset: usize,
-    nodes: &mut Vec<Node>,
-    leaves: &mut Vec<u32>,
-) -> u32 {
+fn build(points: &mut [BuildPoint], offset: usize, nodes: &mut Vec<Node>) -> u32 {
     let node = nodes.len() as u32;
     nodes.push(Node {
         low: [f64::INFINITY; 3],
@@ -399,7 +418,6 @@ fn build(
         right: 0,
     });
     if points.len() <= LEAF_SIZE {
-        leaves.push(node);
         return node;
     }
     let stride = (points.len() / 64).max(1);
@@ -419,8 +437,8 @@ fn build(
     }
     let mid = split(points, axis, stride);
     let (left_points, right_points) = points.split_at_mut(mid);
-    build(left_points, offset, nodes, leaves);
-    let right = build(right_points, offset + mid, nodes, leaves);
+    build(left_points, offset, nodes);
+    let right = build(right_points, offset + mid, nodes);
     nodes[node as usize].right = right;
     node
 }
