@@ -6,8 +6,8 @@ use std::collections::VecDeque;
 use super::motion_model::{BIAS, OFFSET, OMEGA, SCALE, THETA, X, Y};
 use super::smoother::SmootherLog;
 use super::{
-    ControlJacobian, EkfConfig, EkfStats, FusionMode, STATE_DIM, StateMatrix, StateVector,
-    WheelIncrement, predict_mean, prediction_jacobians,
+    ControlJacobian, EkfConfig, EkfStats, FusionMode, STATE_DIM, StateJacobian, StateMatrix,
+    StateVector, WheelIncrement, predict_mean, prediction_jacobians,
 };
 use crate::frames::{PlanarPose, wrap_angle};
 use crate::robot::RobotDescription;
@@ -320,7 +320,11 @@ impl Ekf {
         propagate_covariance(&mut state.p, &f, &g, sigma_u, walks);
         state.stamp_ns = stamp_ns;
         if let (Some(log), Some((filtered_x, filtered_p))) = (self.smoother.as_mut(), filtered) {
-            log.record_prediction((&filtered_x, &filtered_p), &f, (&state.x, &state.p));
+            log.record_prediction(
+                (&filtered_x, &filtered_p),
+                &f.to_matrix(),
+                (&state.x, &state.p),
+            );
         }
     }
 
@@ -419,44 +423,44 @@ impl Ekf {
 // zeros. The functions below compute the same expressions over the non-zeros only,
 // each result's lower triangle mirrored into the upper, so P stays exactly symmetric.
 
-/// `P ← F P Fᵀ + G diag(σᵤ²) Gᵀ + diag(walks)` (P symmetric), using only the non-zeros
-/// of `F`.
+/// `P ← F P Fᵀ + G diag(σᵤ²) Gᵀ + diag(walks)` (P symmetric), over F's diagonal and
+/// the few off-diagonal entries the motion model gives ([`StateJacobian`]).
 fn propagate_covariance(
     p: &mut StateMatrix,
-    f: &StateMatrix,
+    f: &StateJacobian,
     g: &ControlJacobian,
     sigma_u: [f64; 2],
     walks: [f64; STATE_DIM],
 ) {
-    // Row i of F as its non-zero (column, value) pairs.
-    let mut rows = [[(0, 0.0); STATE_DIM]; STATE_DIM];
-    let mut lens = [0; STATE_DIM];
-    for i in 0..STATE_DIM {
-        for j in 0..STATE_DIM {
-            if f[(i, j)] != 0.0 {
-                rows[i][lens[i]] = (j, f[(i, j)]);
-                lens[i] += 1;
-            }
+    let diagonal = f.diagonal();
+    // P Fᵀ: column i is F_ii P[:, i] + Σ_{j≠i} F_ij P[:, j].
+    let mut pft = *p;
+    for (i, &fii) in diagonal.iter().enumerate() {
+        for r in 0..STATE_DIM {
+            pft[(r, i)] *= fii;
         }
     }
-    // Column i of P Fᵀ = Σⱼ F_ij P[:, j].
-    let mut pft = StateMatrix::zeros();
-    for i in 0..STATE_DIM {
-        for &(j, fij) in &rows[i][..lens[i]] {
-            for r in 0..STATE_DIM {
-                pft[(r, i)] += fij * p[(r, j)];
-            }
+    for ((i, j), fij) in f.off_diagonal_entries() {
+        for r in 0..STATE_DIM {
+            pft[(r, i)] += fij * p[(r, j)];
         }
     }
-    // (F P Fᵀ)_rc = Σⱼ F_rj (P Fᵀ)_jc, plus the noise terms, for r ≥ c.
-    for r in 0..STATE_DIM {
+    // Lower triangle of G Σᵤ Gᵀ + F (P Fᵀ): (F P Fᵀ)_rc = F_rr (P Fᵀ)_rc +
+    // Σ_{j≠r} F_rj (P Fᵀ)_jc. P itself is no longer read.
+    for (r, &frr) in diagonal.iter().enumerate() {
         for c in 0..=r {
-            let mut v = sigma_u[0] * g[(r, 0)] * g[(c, 0)] + sigma_u[1] * g[(r, 1)] * g[(c, 1)];
-            for &(j, frj) in &rows[r][..lens[r]] {
-                v += frj * pft[(j, c)];
-            }
-            p[(r, c)] = v;
-            p[(c, r)] = v;
+            let noise = sigma_u[0] * g[(r, 0)] * g[(c, 0)] + sigma_u[1] * g[(r, 1)] * g[(c, 1)];
+            p[(r, c)] = noise + frr * pft[(r, c)];
+        }
+    }
+    for ((r, j), frj) in f.off_diagonal_entries() {
+        for c in 0..=r {
+            p[(r, c)] += frj * pft[(j, c)];
+        }
+    }
+    for r in 0..STATE_DIM {
+        for c in 0..r {
+            p[(c, r)] = p[(r, c)];
         }
         p[(r, r)] += walks[r];
     }
@@ -499,4 +503,52 @@ fn scalar_update(
         }
     }
     true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// The sparse prediction of P equals the dense `F P Fᵀ + G Σᵤ Gᵀ + Q`, with F and G
+    /// of the motion model at random states and increments (and no interval, where F
+    /// keeps ω).
+    #[test]
+    fn covariance_prediction_equals_the_dense_products() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        for case in 0..500 {
+            let mut x = StateVector::from_fn(|_, _| rng.random_range(-3.0..3.0));
+            x[SCALE] = rng.random_range(0.9..1.1);
+            let increment = WheelIncrement {
+                left_m: rng.random_range(-0.1..0.1),
+                right_m: rng.random_range(-0.1..0.1),
+                dt_s: if case % 10 == 0 {
+                    0.0
+                } else {
+                    rng.random_range(0.001..0.2)
+                },
+            };
+            let (f, g) = prediction_jacobians(&x, &increment, 0.2);
+            let a = StateMatrix::from_fn(|_, _| rng.random_range(-1.0..1.0));
+            let p = a * a.transpose();
+            let sigma_u = [rng.random_range(0.0..1e-4), rng.random_range(0.0..1e-4)];
+            let walks = std::array::from_fn(|_| rng.random_range(0.0..1e-6));
+
+            let mut sparse = p;
+            propagate_covariance(&mut sparse, &f, &g, sigma_u, walks);
+            let dense_f = f.to_matrix();
+            let sigma = nalgebra::Matrix2::from_diagonal(&sigma_u.into());
+            let dense = dense_f * p * dense_f.transpose()
+                + g * sigma * g.transpose()
+                + StateMatrix::from_diagonal(&walks.into());
+
+            assert_eq!(sparse, sparse.transpose(), "case {case}: not symmetric");
+            let error = (sparse - dense).abs().max();
+            assert!(
+                error <= 1e-12 * dense.abs().max(),
+                "case {case}: {error:e}\n{sparse}\n{dense}"
+            );
+        }
+    }
 }

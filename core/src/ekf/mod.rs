@@ -10,7 +10,7 @@ mod stats;
 pub use config::{EkfConfig, FusionMode};
 pub use filter::{Ekf, EkfState};
 pub use motion_model::{
-    ControlJacobian, STATE_DIM, StateMatrix, StateVector, WheelIncrement, predict_mean,
-    prediction_jacobians,
+    ControlJacobian, STATE_DIM, StateJacobian, StateMatrix, StateVector, WheelIncrement,
+    predict_mean, prediction_jacobians,
 };
 pub use stats::{EkfStats, SensorCounts};

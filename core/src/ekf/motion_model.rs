@@ -48,7 +48,7 @@ pub(crate) const SCALE: usize = 6;
 pub const STATE_DIM: usize = 7;
 /// A state vector `(X, Y, θ, ω, b, o, k)`: m, m, rad, rad/s, rad/s, rad, 1.
 pub type StateVector = SVector<f64, STATE_DIM>;
-/// A state covariance (or the Jacobian `F`).
+/// A state covariance (or the Jacobian `F` as a dense matrix).
 pub type StateMatrix = SMatrix<f64, STATE_DIM, STATE_DIM>;
 /// The Jacobian `G` of the state by the wheel distances `(Δl, Δr)`.
 pub type ControlJacobian = SMatrix<f64, STATE_DIM, 2>;
@@ -122,12 +122,63 @@ fn sinc_and_derivative(h: f64) -> (f64, f64) {
     }
 }
 
-/// The Jacobians `F = ∂f/∂x` (7×7) and `G = ∂f/∂(Δl, Δr)` (7×2) at `(x, u)`.
+/// `F = ∂f/∂x` as the model makes it: the identity but for the entries held here,
+/// whatever `x` and `u`. X' and Y' move with θ (the chord turns with the heading), X',
+/// Y', θ' and ω' all scale with k, and ω' forgets ω when the interval has a length;
+/// nothing else in [`predict_mean`] depends on the state. The covariance prediction
+/// works over these entries only (`filter.rs`); [`StateJacobian::to_matrix`] gives F.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StateJacobian {
+    /// `∂ω'/∂ω`: 0 when `Δt > 0` (the wheels' rate replaces ω), else 1; the other
+    /// diagonal entries are 1.
+    pub omega_omega: f64,
+    /// The off-diagonal entries at [`StateJacobian::OFF_DIAGONAL`], in its order.
+    pub off_diagonal: [f64; 6],
+}
+
+impl StateJacobian {
+    /// `(row, column)` of the off-diagonal entries that may be non-zero, by row then
+    /// column: `∂X'/∂θ, ∂X'/∂k, ∂Y'/∂θ, ∂Y'/∂k, ∂θ'/∂k, ∂ω'/∂k`.
+    pub const OFF_DIAGONAL: [(usize, usize); 6] = [
+        (X, THETA),
+        (X, SCALE),
+        (Y, THETA),
+        (Y, SCALE),
+        (THETA, SCALE),
+        (OMEGA, SCALE),
+    ];
+
+    /// The diagonal of F.
+    pub fn diagonal(&self) -> [f64; STATE_DIM] {
+        let mut diagonal = [1.0; STATE_DIM];
+        diagonal[OMEGA] = self.omega_omega;
+        diagonal
+    }
+
+    /// The off-diagonal entries as `((row, column), value)`, by row then column.
+    pub fn off_diagonal_entries(&self) -> impl Iterator<Item = ((usize, usize), f64)> + '_ {
+        Self::OFF_DIAGONAL
+            .into_iter()
+            .zip(self.off_diagonal.iter().copied())
+    }
+
+    /// F as a dense matrix.
+    pub fn to_matrix(&self) -> StateMatrix {
+        let mut f = StateMatrix::from_diagonal(&StateVector::from(self.diagonal()));
+        for ((row, column), value) in self.off_diagonal_entries() {
+            f[(row, column)] = value;
+        }
+        f
+    }
+}
+
+/// The Jacobians `F = ∂f/∂x` (7×7, as its few non-identity entries) and
+/// `G = ∂f/∂(Δl, Δr)` (7×2) at `(x, u)`.
 pub fn prediction_jacobians(
     x: &StateVector,
     increment: &WheelIncrement,
     half_track_m: f64,
-) -> (StateMatrix, ControlJacobian) {
+) -> (StateJacobian, ControlJacobian) {
     let k = x[SCALE];
     let (ds_encoder, dtheta_encoder) = increment.arc(half_track_m);
     let (ds, dtheta) = (k * ds_encoder, k * dtheta_encoder);
@@ -146,17 +197,19 @@ pub fn prediction_jacobians(
         0.0
     };
 
-    let mut f = StateMatrix::identity();
-    f[(X, THETA)] = -chord * sin_h;
-    f[(Y, THETA)] = chord * cos_h;
-    if increment.dt_s > 0.0 {
-        f[(OMEGA, OMEGA)] = 0.0;
-    }
-    // ∂/∂k through (Δs, Δθ) = k·(Δs_enc, Δθ_enc).
-    f[(X, SCALE)] = dx[0] * ds_encoder + dx[1] * dtheta_encoder;
-    f[(Y, SCALE)] = dy[0] * ds_encoder + dy[1] * dtheta_encoder;
-    f[(THETA, SCALE)] = dtheta_encoder;
-    f[(OMEGA, SCALE)] = domega * dtheta_encoder;
+    // In the order of StateJacobian::OFF_DIAGONAL; ∂/∂k through
+    // (Δs, Δθ) = k·(Δs_enc, Δθ_enc).
+    let f = StateJacobian {
+        omega_omega: if increment.dt_s > 0.0 { 0.0 } else { 1.0 },
+        off_diagonal: [
+            -chord * sin_h,
+            dx[0] * ds_encoder + dx[1] * dtheta_encoder,
+            chord * cos_h,
+            dy[0] * ds_encoder + dy[1] * dtheta_encoder,
+            dtheta_encoder,
+            domega * dtheta_encoder,
+        ],
+    };
 
     // ∂(Δs, Δθ)/∂(Δl, Δr).
     let ds_du = [0.5 * k, 0.5 * k];
@@ -241,10 +294,17 @@ mod tests {
                     right_m: -0.1,
                     dt_s: 0.5,
                 },
+                // No interval: ω is kept.
+                WheelIncrement {
+                    left_m: 0.01,
+                    right_m: 0.02,
+                    dt_s: 0.0,
+                },
             ]
             .map(|u| (x, u))
         }) {
             let (f, g) = prediction_jacobians(x, &u, D);
+            let f = f.to_matrix();
             let (fn_, gn) = numeric(x, &u);
             assert!((f - fn_).abs().max() < 1e-8, "F {u:?}\n{f}\n{fn_}");
             assert!((g - gn).abs().max() < 1e-6, "G {u:?}\n{g}\n{gn}");
