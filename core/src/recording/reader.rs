@@ -12,7 +12,7 @@ use super::error::RecordingError;
 use super::messages::decode_message;
 use super::metadata::{ROBOT_METADATA, TRUTH_METADATA, from_record};
 use super::schemas::MESSAGE_ENCODING;
-use crate::collate::StampQueue;
+use crate::collate::{StampQueue, TopicCounts};
 use crate::robot::RobotDescription;
 use crate::sensor::{Message, Topic};
 use crate::truth::SimulationTruth;
@@ -137,7 +137,9 @@ enum Route {
 struct State {
     path: PathBuf,
     schemas: BTreeMap<u16, String>,
-    channels: BTreeMap<u16, Route>,
+    /// Each channel's route, indexed by its id (looked up per message; ids are u16, so
+    /// at most 65 536 slots).
+    channels: Vec<Option<Route>>,
     /// Decoded messages by stamp, then file order.
     pending: StampQueue<Message>,
     errors: VecDeque<RecordingError>,
@@ -151,7 +153,10 @@ struct State {
     seen_record: bool,
     seen_data: bool,
     end: Option<End>,
+    /// Everything but the per-topic counts, which are kept in `message_counts` (a
+    /// count per message without a map look-up) until [`RecordingReader::stats`].
     stats: ReadStats,
+    message_counts: TopicCounts,
     /// The zstd context for every chunk, made at the first.
     decompressor: Option<ZstdDecompressor>,
     /// The last chunk's decompressed bytes (the allocation is reused).
@@ -192,7 +197,7 @@ impl<R: Read> RecordingReader<R> {
             state: State {
                 path: name.into(),
                 schemas: BTreeMap::new(),
-                channels: BTreeMap::new(),
+                channels: Vec::new(),
                 pending: StampQueue::new(),
                 errors: VecDeque::new(),
                 fatal: None,
@@ -205,6 +210,7 @@ impl<R: Read> RecordingReader<R> {
                 seen_data: false,
                 end: None,
                 stats: ReadStats::default(),
+                message_counts: TopicCounts::default(),
                 decompressor: None,
                 chunk_buffer: Vec::new(),
             },
@@ -243,8 +249,14 @@ impl<R: Read> RecordingReader<R> {
     }
 
     /// Counts of what has been read so far.
-    pub fn stats(&self) -> &ReadStats {
-        &self.state.stats
+    pub fn stats(&self) -> ReadStats {
+        let mut stats = self.state.stats.clone();
+        stats.message_counts = Topic::ALL
+            .into_iter()
+            .map(|topic| (topic, self.state.message_counts.get(topic)))
+            .filter(|&(_, count)| count > 0)
+            .collect();
+        stats
     }
 
     /// Reads until one more top-level record has been handled, or the file ends.
@@ -496,7 +508,8 @@ impl State {
 
     fn on_channel(&mut self, channel: Channel) {
         // The summary section repeats the channels: the first definition stands.
-        if self.channels.contains_key(&channel.id) {
+        let id = usize::from(channel.id);
+        if self.channels.get(id).is_some_and(Option::is_some) {
             return;
         }
         let route = match Topic::from_name(&channel.topic) {
@@ -519,13 +532,20 @@ impl State {
                 }
             }
         };
-        self.channels.insert(channel.id, route);
+        if self.channels.len() <= id {
+            self.channels.resize_with(id + 1, || None);
+        }
+        self.channels[id] = Some(route);
     }
 
     fn on_message(&mut self, channel_id: u16, log_time_ns: u64, data: &[u8]) {
         let log_time = i64::try_from(log_time_ns).unwrap_or(i64::MAX);
         self.watermark_ns = self.watermark_ns.max(log_time);
-        match self.channels.get(&channel_id) {
+        match self
+            .channels
+            .get(usize::from(channel_id))
+            .and_then(Option::as_ref)
+        {
             None => self.errors.push_back(RecordingError::UnknownChannel {
                 path: self.path.clone(),
                 channel_id,
@@ -562,11 +582,7 @@ impl State {
             self.last_yielded_ns
                 .map_or(stamp_ns, |last| last.max(stamp_ns)),
         );
-        *self
-            .stats
-            .message_counts
-            .entry(message.topic())
-            .or_insert(0) += 1;
+        self.message_counts.increment(message.topic());
         Some(message)
     }
 }

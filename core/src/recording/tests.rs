@@ -193,6 +193,7 @@ fn every_message_type_and_both_metadata_records_round_trip() {
     assert_eq!(reader.robot_description(), Some(robot()));
     assert_eq!(reader.truth(), Some(truth()));
     assert_eq!(reader.stats().total_messages(), 5);
+    assert_eq!(reader.stats().message_counts, summary.message_counts);
     assert_eq!(back[..3], messages[..3]);
 
     let Message::Scan(scan_back) = &back[3] else {
@@ -220,6 +221,11 @@ fn a_robot_recording_has_no_truth() {
     assert_eq!(reader.robot_description(), Some(robot()));
     assert_eq!(reader.truth(), None);
     assert_eq!(back, vec![Message::Wheels(wheels(0))]);
+    // Only the topics seen are counted.
+    assert_eq!(
+        reader.stats().message_counts,
+        BTreeMap::from([(Topic::JointStates, 1)])
+    );
 }
 
 #[test]
