@@ -1,4 +1,4 @@
-//! The command-line contract of DESIGN.md ("Command line"): tests and tooling rely on it.
+//! The command-line contract (README, "Commands"): tests and tooling rely on it.
 
 use std::path::PathBuf;
 

@@ -39,7 +39,7 @@ fn main() -> ExitCode {
 }
 
 /// Help and version print as clap renders them; a usage error is one line (the
-/// contract of DESIGN.md), with clap's exit code 2.
+/// contract in the README), with clap's exit code 2.
 fn usage_error(err: &clap::Error) -> ExitCode {
     use clap::error::ErrorKind;
     match err.kind() {

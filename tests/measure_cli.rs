@@ -1,5 +1,5 @@
 //! `scantwin measure` end to end: a room cloud written with core's PlyWriter is measured
-//! against its truth (the paper's Table 3 on stdout, MEASURE.json with DESIGN.md's keys),
+//! against its truth (the paper's Table 3 on stdout, MEASURE.json with the keys of docs/formats.md),
 //! and bad input fails with one line naming the file and writes nothing.
 
 // The generators and assertion helpers outside the #[test] functions unwrap too: a

@@ -1,7 +1,6 @@
 //! Mapping throughput: assembly (points/s, goal ≥ 10 M per core) and density on 1 M
-//! points, uniform in a box and on the faces of a room (the cloud of
-//! `/work/shared/tools/open3d_baselines.py`, to set beside Open3D's
-//! `compute_nearest_neighbor_distance` on the same machine). Measured side by side on
+//! points, uniform in a box and on the faces of a room (the room cloud below, to set
+//! beside Open3D's `compute_nearest_neighbor_distance` on the same points and machine). Measured side by side on
 //! the shared 2-core machine: room 1 M, 0.60 s here against 2.1 s for Open3D 0.20
 //! (`open3d-cpu`, `OMP_NUM_THREADS=1`; 2.3 s with both cores while another job ran);
 //! 0.34 s here since the tree prunes by its points' bounding boxes (uniform 1 M, 0.38 s).
@@ -93,8 +92,7 @@ fn density(c: &mut Criterion) {
     group.finish();
 }
 
-/// The cloud of `/work/shared/tools/open3d_baselines.py` (its default, to compare with
-/// Open3D's `compute_nearest_neighbor_distance`): points on the six inner faces of a
+/// The room cloud to compare with Open3D's `compute_nearest_neighbor_distance`: points on the six inner faces of a
 /// 10.33 × 5.85 × 2.35 m room, with 1 cm of Gaussian noise on every axis.
 fn room_cloud(count: usize) -> Vec<[f64; 3]> {
     let mut rng = ChaCha8Rng::seed_from_u64(7);

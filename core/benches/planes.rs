@@ -1,6 +1,6 @@
 //! RANSAC plane fit on 1 M points, comparable with Open3D's
 //! `segment_plane(distance_threshold=0.02, ransac_n=3, num_iterations=1000)`, which takes
-//! 4.37 s on this machine (`/work/shared/tools/open3d_baselines.py`, best of 2; Open3D
+//! 4.37 s on this machine (Open3D's `segment_plane` on the same cloud, best of 2; Open3D
 //! runs the iterations on every core with OpenMP). Goal: ≤ 0.5× that.
 //!
 //! The cloud is that tool's synthetic room (10.33 × 5.85 × 2.35 m, each point on one of

@@ -10,7 +10,7 @@
 //!             └──────────────┘            caster   wheel r = 0.035
 //! ```
 //!
-//! Measured choices (DESIGN.md, re-measured here): revolute joints with velocity motors
+//! Measured choices: revolute joints with velocity motors
 //! and **ball** wheel colliders (cylinders jitter and scrub), ≥ 240 Hz steps, ≥ 4
 //! solver iterations, `contacts_enabled(false)` on the wheel joints (wheels touching the
 //! chassis make it bounce), `CoefficientCombineRule::Min` on the wheels (the floor's

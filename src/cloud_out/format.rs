@@ -5,7 +5,7 @@ use std::path::Path;
 /// A cloud file format, chosen by the file's extension (case-insensitive).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CloudFormat {
-    /// `.ply`: binary little-endian PLY (DESIGN.md's layout), the default.
+    /// `.ply`: binary little-endian PLY (the layout of `docs/formats.md`), the default.
     Ply,
     /// `.las`: ASPRS LAS 1.2, point format 1.
     Las,

@@ -1,4 +1,4 @@
-//! Point clouds as binary little-endian PLY (DESIGN.md: float `x y z`, per-point
+//! Point clouds as binary little-endian PLY (`docs/formats.md`: float `x y z`, per-point
 //! `double time` and `uint scan`), streamed in both directions.
 //!
 //! [`PlyWriter`] writes to `PATH.partial` and renames on [`PlyWriter::finish`], so an

@@ -11,7 +11,7 @@ use super::layout::{MAX_POINTS, POINT_SIZE, count_field, header_parts};
 /// Bytes of encoded points held before they are written: 256 KiB.
 const BUFFER_BYTES: usize = 256 * 1024;
 
-/// Streams points to a PLY file (DESIGN.md: binary little-endian, float `x y z`, per-point
+/// Streams points to a PLY file (`docs/formats.md`: binary little-endian, float `x y z`, per-point
 /// `double time` and `uint scan`; Open3D, CloudCompare, PDAL and plyfile read it).
 ///
 /// - **Streaming**: each point's 24 bytes are appended to a 256 KiB buffer written out

@@ -1,5 +1,5 @@
 //! One place that puts the messages of all sensors in time order before the estimator
-//! (STYLE.md: cartographer's collator).
+//! (the shape of cartographer's collator).
 
 mod collator;
 mod stamp_queue;

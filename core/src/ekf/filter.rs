@@ -51,7 +51,7 @@ struct ImuReading {
 ///   update observes it directly: yaw and gyro see it through θ and ω in every turn
 ///   (the wheels' `k·(Δr − Δl)/(2d)` against the IMU), and the cross-covariance built up
 ///   since carries the correction into the position driven with the wrong scale.
-/// * **Updates** on the *predicted* state (DESIGN.md erratum of Eq. 9):
+/// * **Updates** on the *predicted* state (the correction of the paper's Eq. 9, `docs/model.md`):
 ///   `x = x⁻ + K (z − h(x⁻))`, `K = P⁻Hᵀ(HP⁻Hᵀ + R)⁻¹`, `P = (I − KH)P⁻(I − KH)ᵀ + KRKᵀ`
 ///   (Joseph form of Eq. 10). IMU yaw: `h(x) = θ + o`, the innovation wrapped to
 ///   (−π, π]. The IMU's yaw has an arbitrary zero while the world frame is the start

@@ -1,4 +1,4 @@
-//! Fusion of wheel odometry and the IMU (paper Eqs. 5–10, with DESIGN.md's errata): an
+//! Fusion of wheel odometry and the IMU (paper Eqs. 5–10, with the corrections of `docs/model.md`): an
 //! extended Kalman filter, or wheel odometry alone behind the same interface.
 
 mod config;

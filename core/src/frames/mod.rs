@@ -1,4 +1,4 @@
-//! Frames of the scanner: lidar `L`, base `B`, world `W` (DESIGN.md, "Frames").
+//! Frames of the scanner: lidar `L`, base `B`, world `W` (`docs/model.md`).
 
 mod lidar_mount;
 mod planar_pose;

@@ -1,4 +1,4 @@
-//! Differential-drive wheel odometry with the corrected kinematics of DESIGN.md.
+//! Differential-drive wheel odometry with the corrected kinematics of `docs/model.md`.
 
 mod diff_drive;
 

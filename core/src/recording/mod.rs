@@ -1,4 +1,4 @@
-//! MCAP recordings of ROS 2 messages (DESIGN.md, "Data contracts").
+//! MCAP recordings of ROS 2 messages (`docs/formats.md`).
 //!
 //! [`RecordingWriter`] stores [`crate::sensor::Message`]s as CDR on the topics of
 //! [`crate::sensor::Topic`], with the robot description and the simulation truth as

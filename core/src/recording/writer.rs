@@ -49,7 +49,7 @@ impl RecordingSummary {
     }
 }
 
-/// Writes [`Message`]s to an MCAP recording (DESIGN.md, "Data contracts").
+/// Writes [`Message`]s to an MCAP recording (`docs/formats.md`).
 ///
 /// - profile `ros2`; one channel per [`Topic`], message encoding `cdr`, schema encoding
 ///   `ros2msg` ([`super::schemas`]); a channel is added when its first message comes, so

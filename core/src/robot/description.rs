@@ -100,7 +100,7 @@ pub struct RobotDescription {
 }
 
 impl Default for RobotDescription {
-    /// The reference robot of DESIGN.md: 35 mm wheels 0.1 m from the centre, the X4
+    /// The reference robot: 35 mm wheels 0.1 m from the centre, the X4
     /// 0.15 m ahead of the axle and 0.30 m up.
     fn default() -> Self {
         Self {

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-/// One revolution of the lidar in the lidar frame's convention (DESIGN.md): beam `i` has
+/// One revolution of the lidar in the lidar frame's convention (`docs/model.md`): beam `i` has
 /// scan angle `angle_min + i·angle_increment` about L's +x (from +y toward +z) and was
 /// measured at `stamp_ns + i·time_increment`.
 ///

@@ -3,7 +3,7 @@
 use crate::sensor::{ImuSample, LidarScan, WheelState};
 use crate::truth::{BeamHits, TruthPose};
 
-/// The topics of a recording (DESIGN.md, "Data contracts").
+/// The topics of a recording (`docs/formats.md`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Topic {
     /// `/scan`, `sensor_msgs/msg/LaserScan`.

@@ -1,4 +1,4 @@
-//! An X4 revolution → core [`LidarScan`] in DESIGN.md's lidar-frame convention.
+//! An X4 revolution → core [`LidarScan`] in the lidar-frame convention of `docs/model.md`.
 //!
 //! # Angles
 //! The device measures its angle φ in its own sense (the X4: clockwise seen from above
