@@ -42,8 +42,8 @@ pub enum Command {
     Live(LiveArgs),
     /// Run a parameter grid in parallel and write one CSV row per run.
     Sweep(SweepArgs),
-    /// List the built-in scenes.
-    Scenes,
+    /// List the built-in scenes, or write a generated room.
+    Scenes(ScenesArgs),
     /// Print performance figures.
     Bench(BenchArgs),
 }
@@ -309,6 +309,27 @@ pub struct BenchArgs {
     /// `mapping`: seconds of drive in the synthetic recording (an hour is 18 M beams).
     #[arg(long, default_value_t = 3600.0)]
     pub duration_s: f64,
+}
+
+#[derive(Debug, Args)]
+pub struct ScenesArgs {
+    /// Without one: list the built-in scenes.
+    #[command(subcommand)]
+    pub action: Option<ScenesAction>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum ScenesAction {
+    /// Write the generated room of a seed as an ordinary scene file (the scene
+    /// `generated:N` names).
+    Generate {
+        /// The seed.
+        #[arg(long)]
+        seed: u64,
+        /// The scene file to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
 }
 
 /// The benchmarks `scantwin bench` runs.

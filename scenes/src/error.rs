@@ -38,6 +38,12 @@ pub enum SceneError {
         /// What was expected.
         message: String,
     },
+    /// A `generated:` name whose seed is not a whole number.
+    #[error("`{name}`: expected generated:N with N a whole number from 0 to 2^64 − 1")]
+    GeneratedSeed {
+        /// The name asked for.
+        name: String,
+    },
     /// No built-in scene has this name, and it is not a file.
     #[error("no built-in scene `{name}` and no such file (built-ins: {known})")]
     Unknown {
@@ -66,7 +72,9 @@ impl SceneError {
         match self {
             SceneError::Parse { key, .. } => key.as_deref(),
             SceneError::Invalid { key, .. } => Some(key),
-            SceneError::Read { .. } | SceneError::Unknown { .. } => None,
+            SceneError::Read { .. }
+            | SceneError::Unknown { .. }
+            | SceneError::GeneratedSeed { .. } => None,
         }
     }
 

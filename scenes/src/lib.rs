@@ -31,6 +31,7 @@
 
 mod builtin;
 mod error;
+mod generate;
 mod geometry;
 mod load;
 mod mesh;
@@ -44,6 +45,7 @@ mod validate;
 
 pub use builtin::{builtin, builtin_names};
 pub use error::SceneError;
+pub use generate::{CLEARANCE_M, GENERATED_PREFIX, generate_toml, generated, generated_seed};
 pub use geometry::{Shape, Solid};
 pub use plan::{PlanSegment, StartPose, TurnDirection};
 pub use scene::{

@@ -69,10 +69,14 @@ impl Scene {
         Scene::from_toml_str(&text, &origin, base_dir)
     }
 
-    /// A built-in scene by name, else a scene file by path.
+    /// A built-in scene by name, a generated room by `generated:N` (see
+    /// [`crate::generated`]), else a scene file by path.
     pub fn resolve(name_or_path: &str) -> Result<Scene, SceneError> {
         if let Some(scene) = crate::builtin(name_or_path) {
             return scene;
+        }
+        if let Some(seed) = crate::generated_seed(name_or_path) {
+            return crate::generated(seed?);
         }
         let path = Path::new(name_or_path);
         if path.exists() {
@@ -80,7 +84,11 @@ impl Scene {
         }
         Err(SceneError::Unknown {
             name: name_or_path.to_owned(),
-            known: crate::builtin_names().join(", "),
+            known: format!(
+                "{}, {}N",
+                crate::builtin_names().join(", "),
+                crate::GENERATED_PREFIX
+            ),
         })
     }
 

@@ -34,7 +34,7 @@ impl std::error::Error for UsageError {}
 /// Runs one subcommand.
 pub fn run(command: Command) -> anyhow::Result<()> {
     match command {
-        Command::Scenes => scenes::run(),
+        Command::Scenes(args) => scenes::run(args),
         Command::Demo(args) => demo::run(args),
         Command::Simulate(args) => simulate::run(args),
         Command::Calibrate(args) => calibrate::run(args),

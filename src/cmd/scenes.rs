@@ -1,9 +1,23 @@
-//! `scantwin scenes`: the built-in scenes, one line each.
+//! `scantwin scenes`: the built-in scenes, one line each; `scenes generate`: a generated
+//! room written as a scene file.
+
+use std::io::Write as _;
+use std::path::Path;
 
 use anyhow::Context;
-use scantwin_scenes::{Scene, builtin_names};
+use scantwin_scenes::{GENERATED_PREFIX, Scene, builtin_names, generate_toml, generated};
 
-pub fn run() -> anyhow::Result<()> {
+use crate::cli::{ScenesAction, ScenesArgs};
+use crate::output::Staged;
+
+pub fn run(args: ScenesArgs) -> anyhow::Result<()> {
+    match args.action {
+        None => list(),
+        Some(ScenesAction::Generate { seed, out }) => write_generated(seed, &out),
+    }
+}
+
+fn list() -> anyhow::Result<()> {
     for name in builtin_names() {
         let scene = Scene::resolve(name).with_context(|| format!("built-in scene `{name}`"))?;
         let [x0, y0, z0] = scene.room.min_m;
@@ -16,5 +30,20 @@ pub fn run() -> anyhow::Result<()> {
             scene.description
         );
     }
+    println!("{GENERATED_PREFIX}N  a generated room of seed N (`scantwin scenes generate`)");
+    Ok(())
+}
+
+/// Writes the room of `seed`, staged, after checking it loads as a scene.
+fn write_generated(seed: u64, out: &Path) -> anyhow::Result<()> {
+    let scene = generated(seed)?;
+    let staged = Staged::new(out.to_path_buf());
+    let mut file = std::fs::File::create(staged.staging())
+        .with_context(|| format!("{}: cannot create", staged.staging().display()))?;
+    file.write_all(generate_toml(seed).as_bytes())
+        .and_then(|()| file.sync_all())
+        .with_context(|| format!("{}: cannot write", staged.staging().display()))?;
+    let path = staged.commit()?;
+    println!("{}: {}", path.display(), scene.description);
     Ok(())
 }
