@@ -411,11 +411,11 @@ fn imu_samples_wait_for_the_wheels_and_are_bounded() {
 }
 
 #[test]
-fn roll_and_pitch_come_from_the_imu_when_asked() {
+fn roll_and_pitch_come_from_the_imu_unless_planar() {
     let robot = robot();
     for flag in [false, true] {
         let config = EkfConfig {
-            imu_roll_pitch: flag,
+            imu_attitude: flag,
             ..EkfConfig::from_robot(&robot)
         };
         let mut ekf = Ekf::new(&robot, config);

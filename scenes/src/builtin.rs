@@ -13,6 +13,8 @@ const BUILTINS: &[(&str, &str)] = &[
     ("stairwell", include_str!("../builtin/stairwell.toml")),
     ("corridor", include_str!("../builtin/corridor.toml")),
     ("example", include_str!("../builtin/example.toml")),
+    ("ramp", include_str!("../builtin/ramp.toml")),
+    ("tilted", include_str!("../builtin/tilted.toml")),
 ];
 
 /// Mesh files of the built-in scenes, by the `path` they are given in the TOML.

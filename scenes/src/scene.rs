@@ -23,6 +23,43 @@ pub struct Room {
     pub max_m: [f64; 3],
     /// Material name (a key of `[materials]`).
     pub material: String,
+    /// The floor out of level: its rise toward +x and toward +y, mrad (m per km;
+    /// default level, each within ±50). The floor is the plane with this gradient
+    /// whose lowest corner is at `min_m`'s z; walls and ceiling stay plumb and level,
+    /// and every other element stands on `min_m`'s z ([`Room::floor_z_at`]).
+    #[serde(default, skip_serializing_if = "is_level")]
+    pub floor_tilt_mrad: [f64; 2],
+}
+
+fn is_level(tilt: &[f64; 2]) -> bool {
+    *tilt == [0.0; 2]
+}
+
+impl Room {
+    /// The floor's rise per metre toward +x and +y.
+    pub fn floor_gradient(&self) -> [f64; 2] {
+        self.floor_tilt_mrad.map(|t| t * 1e-3)
+    }
+
+    /// Whether the floor is out of level.
+    pub fn floor_is_tilted(&self) -> bool {
+        !is_level(&self.floor_tilt_mrad)
+    }
+
+    /// The room's centre (x, y), m.
+    pub fn center_xy_m(&self) -> [f64; 2] {
+        [0, 1].map(|k| 0.5 * (self.min_m[k] + self.max_m[k]))
+    }
+
+    /// The floor's height at (x, y), m: `min_m`'s z where level.
+    pub fn floor_z_at(&self, x_m: f64, y_m: f64) -> f64 {
+        let [gx, gy] = self.floor_gradient();
+        let [cx, cy] = self.center_xy_m();
+        let lift_m = 0.5
+            * (gx.abs() * (self.max_m[0] - self.min_m[0])
+                + gy.abs() * (self.max_m[1] - self.min_m[1]));
+        self.min_m[2] + lift_m + gx * (x_m - cx) + gy * (y_m - cy)
+    }
 }
 
 /// A box standing in the room, turned by `yaw_deg` about its vertical axis.
@@ -91,8 +128,11 @@ impl BoxFace {
 }
 
 /// A ramp: a wedge on the floor rising from `start_m` along `yaw_deg` by `rise_m` over
-/// `length_m`, `width_m` wide, with a vertical back face at its high end. Its sloped
-/// top is the truth plane `<name>_surface`.
+/// `length_m`, `width_m` wide; then a flat landing `landing_m` long (default none) and
+/// a slope back down to the floor over `descent_m` (default none: a vertical back
+/// face at the high end). One solid, so a wheel rolls across its edges without a
+/// seam. Its sloped top is the truth plane `<name>_surface`, the landing
+/// `<name>_landing`, the slope down `<name>_descent`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Ramp {
@@ -109,6 +149,13 @@ pub struct Ramp {
     pub width_m: f64,
     /// Height gained, m (> 0).
     pub rise_m: f64,
+    /// Length of the flat landing at the top, m (≥ 0).
+    #[serde(default)]
+    pub landing_m: f64,
+    /// Horizontal length of the slope back down after the landing, m (≥ 0; 0: a
+    /// vertical back face).
+    #[serde(default)]
+    pub descent_m: f64,
     /// Material name.
     pub material: String,
 }

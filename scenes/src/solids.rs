@@ -4,7 +4,7 @@
 use nalgebra::{Isometry3, Vector3};
 
 use crate::geometry::{Shape, Solid};
-use crate::scene::{BoxObstacle, Ramp, Scene, Stairs};
+use crate::scene::{BoxObstacle, Ramp, Room, Scene, Stairs};
 
 impl BoxObstacle {
     /// `world_from_box`: the box centre, turned by its yaw.
@@ -27,9 +27,60 @@ pub(crate) fn ahead_and_left(yaw_deg: f64) -> ([f64; 2], [f64; 2]) {
     ([cos, sin], [-sin, cos])
 }
 
+/// How far the tilted floor's slab reaches below the room's floor, m: it never
+/// degenerates at its lowest corner.
+const TILTED_FLOOR_DEPTH_M: f64 = 0.01;
+
+impl Room {
+    /// The out-of-level floor ([`Room::floor_z_at`]) as a convex slab on the room's
+    /// floor: eight vertices, twelve triangles counter-clockwise seen from outside.
+    pub fn tilted_floor(&self) -> Shape {
+        let (lo, hi) = (self.min_m, self.max_m);
+        let bottom_m = lo[2] - TILTED_FLOOR_DEPTH_M;
+        let corners = [
+            [lo[0], lo[1]],
+            [hi[0], lo[1]],
+            [hi[0], hi[1]],
+            [lo[0], hi[1]],
+        ];
+        let mut vertices_m: Vec<[f64; 3]> =
+            corners.iter().map(|c| [c[0], c[1], bottom_m]).collect();
+        vertices_m.extend(
+            corners
+                .iter()
+                .map(|c| [c[0], c[1], self.floor_z_at(c[0], c[1])]),
+        );
+        let mut triangles = vec![[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7]];
+        for i in 0..4_u32 {
+            let j = (i + 1) % 4;
+            triangles.push([i, j, j + 4]);
+            triangles.push([i, j + 4, i + 4]);
+        }
+        Shape::TriMesh {
+            vertices_m,
+            triangles,
+        }
+    }
+}
+
 impl Ramp {
-    /// The ramp's wedge: six vertices and eight triangles, counter-clockwise seen from
-    /// outside, its bottom on the floor at `floor_z_m`.
+    /// The ramp's profile along its centre line, `(along, height)` from the foot: up
+    /// the slope, along the landing, down the descent (or the back face), and back
+    /// along the floor to the foot.
+    fn profile(&self) -> Vec<(f64, f64)> {
+        let (up_m, top_m) = (self.length_m, self.rise_m);
+        let mut profile = vec![(0.0, 0.0), (up_m, top_m)];
+        if self.landing_m > 0.0 {
+            profile.push((up_m + self.landing_m, top_m));
+        }
+        profile.push((up_m + self.landing_m + self.descent_m, 0.0));
+        profile
+    }
+
+    /// The ramp's solid: its profile extruded across its width, counter-clockwise seen
+    /// from outside, its bottom on the floor at `floor_z_m`. Vertex `2k` is profile
+    /// point `k` on the right, `2k + 1` on the left; a plain wedge has six vertices and
+    /// eight triangles.
     pub fn wedge(&self, floor_z_m: f64) -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
         let (ahead, left) = ahead_and_left(self.yaw_deg);
         let half_width_m = self.width_m / 2.0;
@@ -37,29 +88,59 @@ impl Ramp {
             [
                 self.start_m[0] + along_m * ahead[0] + side_m * left[0],
                 self.start_m[1] + along_m * ahead[1] + side_m * left[1],
-                z_m,
+                floor_z_m + z_m,
             ]
         };
-        let (length_m, top_m) = (self.length_m, floor_z_m + self.rise_m);
-        let vertices = vec![
-            at(0.0, -half_width_m, floor_z_m),      // 0 foot, right
-            at(0.0, half_width_m, floor_z_m),       // 1 foot, left
-            at(length_m, -half_width_m, floor_z_m), // 2 high end, right, bottom
-            at(length_m, half_width_m, floor_z_m),  // 3 high end, left, bottom
-            at(length_m, -half_width_m, top_m),     // 4 high end, right, top
-            at(length_m, half_width_m, top_m),      // 5 high end, left, top
-        ];
-        let triangles = vec![
-            [0, 1, 2], // bottom
-            [1, 3, 2],
-            [2, 3, 5], // back
-            [2, 5, 4],
-            [0, 4, 5], // slope
-            [0, 5, 1],
-            [0, 2, 4], // right side
-            [1, 5, 3], // left side
-        ];
+        let profile = self.profile();
+        let vertices = profile
+            .iter()
+            .flat_map(|&(s, z)| [at(s, -half_width_m, z), at(s, half_width_m, z)])
+            .collect();
+        let n = profile.len() as u32;
+        let (right, left) = (|k: u32| 2 * k, |k: u32| 2 * k + 1);
+        let mut triangles = Vec::new();
+        for k in 0..n {
+            // The face from profile point k to the next: slope, landing, back, bottom.
+            let j = (k + 1) % n;
+            triangles.push([right(k), right(j), left(j)]);
+            triangles.push([right(k), left(j), left(k)]);
+        }
+        for k in 1..n - 1 {
+            triangles.push([right(0), right(k + 1), right(k)]); // right side
+            triangles.push([left(0), left(k), left(k + 1)]); // left side
+        }
         (vertices, triangles)
+    }
+
+    /// The landing's and the descent's outward unit normals and a point on each (the
+    /// landing's start, the descent's foot), for the ramps that have them.
+    pub fn landing_and_descent(
+        &self,
+        floor_z_m: f64,
+    ) -> (Option<([f64; 3], [f64; 3])>, Option<([f64; 3], [f64; 3])>) {
+        let (ahead, _) = ahead_and_left(self.yaw_deg);
+        let point = |along_m: f64, z_m: f64| {
+            [
+                self.start_m[0] + along_m * ahead[0],
+                self.start_m[1] + along_m * ahead[1],
+                floor_z_m + z_m,
+            ]
+        };
+        let landing =
+            (self.landing_m > 0.0).then(|| ([0.0, 0.0, 1.0], point(self.length_m, self.rise_m)));
+        let descent = (self.descent_m > 0.0).then(|| {
+            let norm = self.rise_m.hypot(self.descent_m);
+            let normal = [
+                self.rise_m * ahead[0] / norm,
+                self.rise_m * ahead[1] / norm,
+                self.descent_m / norm,
+            ];
+            (
+                normal,
+                point(self.length_m + self.landing_m + self.descent_m, 0.0),
+            )
+        });
+        (landing, descent)
     }
 
     /// The sloped top's outward unit normal and a point on it (the foot's centre).
@@ -112,6 +193,13 @@ impl Scene {
             },
             reflectivity: self.reflectivity(&self.room.material),
         }];
+        if self.room.floor_is_tilted() {
+            solids.push(Solid {
+                name: "room".to_owned(),
+                shape: self.room.tilted_floor(),
+                reflectivity: self.reflectivity(&self.room.material),
+            });
+        }
         for b in &self.boxes {
             solids.push(Solid {
                 name: b.name.clone(),

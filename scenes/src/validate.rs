@@ -22,6 +22,9 @@ const ROOM_TOLERANCE_M: f64 = 1e-6;
 /// such solids (boxes, stairs, and meshes by their bounding box); ramps are drivable.
 pub const BLOCKING_HEIGHT_M: f64 = 0.3;
 
+/// The steepest floor tilt a scene may declare, per axis, mrad (about 2.9°).
+pub const MAX_FLOOR_TILT_MRAD: f64 = 50.0;
+
 /// The plan is checked at poses at most this far apart, m …
 const PATH_STEP_M: f64 = 0.05;
 /// … and at most this far apart in heading, rad.
@@ -173,6 +176,38 @@ impl<'a> Validator<'a> {
                 ),
             )?;
         }
+        self.finite_all("room.floor_tilt_mrad", &room.floor_tilt_mrad)?;
+        if room
+            .floor_tilt_mrad
+            .iter()
+            .any(|t| t.abs() > MAX_FLOOR_TILT_MRAD)
+        {
+            self.fail(
+                "room.floor_tilt_mrad",
+                format!(
+                    "expected each component within ±{MAX_FLOOR_TILT_MRAD} mrad, got {:?}",
+                    room.floor_tilt_mrad
+                ),
+            )?;
+        }
+        let [lo, hi] = [room.min_m, room.max_m];
+        let highest_m = [
+            [lo[0], lo[1]],
+            [hi[0], lo[1]],
+            [hi[0], hi[1]],
+            [lo[0], hi[1]],
+        ]
+        .iter()
+        .map(|c| room.floor_z_at(c[0], c[1]))
+        .fold(f64::NEG_INFINITY, f64::max);
+        if highest_m >= 0.5 * (lo[2] + hi[2]) {
+            self.fail(
+                "room.floor_tilt_mrad",
+                format!(
+                    "expected the floor to rise less than half the room's height, but it reaches z = {highest_m:.3} m"
+                ),
+            )?;
+        }
         self.material("room.material", &room.material)
     }
 
@@ -257,6 +292,8 @@ impl<'a> Validator<'a> {
             self.positive(&key("length_m"), r.length_m)?;
             self.positive(&key("width_m"), r.width_m)?;
             self.positive(&key("rise_m"), r.rise_m)?;
+            self.non_negative(&key("landing_m"), r.landing_m)?;
+            self.non_negative(&key("descent_m"), r.descent_m)?;
             self.material(&key("material"), &r.material)?;
             let (vertices, _) = r.wedge(floor_z_m);
             self.inside_room(&key("start_m"), &format!("ramp `{}`", r.name), &vertices)?;

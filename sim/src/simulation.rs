@@ -99,8 +99,8 @@ impl Simulation {
         let solids = scene.solids();
         let lidar_scene = LidarScene::new(&solids)?;
         let drive = config.robot.drive;
-        let floor_z = scene.room.min_m[2];
         let start = plan::start_pose(&scene.robot.start);
+        let floor_z = scene.room.floor_z_at(start.x_m, start.y_m);
         let mut world = World::new(
             &solids,
             config.physics_rate_hz,
@@ -121,8 +121,10 @@ impl Simulation {
             robot.set_wheel_friction(&mut world, f);
             world.step();
         }
-        let axle_height_m = robot.wheel_heights_m(&world).map(|h| {
-            let r = h - floor_z;
+        let contacts = robot.wheel_contacts_xy(&world);
+        let axle_height_m = [LEFT, RIGHT].map(|i| {
+            let h = robot.wheel_heights_m(&world)[i];
+            let r = h - scene.room.floor_z_at(contacts[i][0], contacts[i][1]);
             if (0.9 * drive.wheel_radius_m..=1.01 * drive.wheel_radius_m).contains(&r) {
                 r
             } else {
@@ -353,7 +355,6 @@ impl Simulation {
     /// Facts about the run so far.
     pub fn summary(&self) -> SimSummary {
         let pose = &self.last.truth.world_from_base;
-        let (roll, pitch, yaw) = pose.rotation.euler_angles();
         let r = self.config.robot.drive.wheel_radius_m;
         let encoder_distance_m = self
             .last_encoder
@@ -373,13 +374,7 @@ impl Simulation {
                 self.planned_end.y_m,
                 wrap_angle(self.planned_end.yaw_rad),
             ),
-            true_end: PlanarPose {
-                x_m: pose.translation.x,
-                y_m: pose.translation.y,
-                yaw_rad: yaw,
-                roll_rad: roll,
-                pitch_rad: pitch,
-            },
+            true_end: PlanarPose::from_isometry(pose),
         }
     }
 }

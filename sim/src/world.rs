@@ -194,12 +194,21 @@ fn colliders_of(solid: &Solid) -> Result<Vec<(ColliderBuilder, Isometry3<f64>)>,
             triangles,
         } => {
             let vertices = vertices_m.iter().map(|v| array_to_physics(*v)).collect();
-            ColliderBuilder::trimesh(vertices, triangles.clone())
-                .map(|c| vec![(c, Isometry3::identity())])
-                .map_err(|e| SimError::InvalidSolid {
-                    solid: solid.name.clone(),
-                    message: format!("cannot build a triangle mesh: {e:?}"),
-                })
+            // A wheel rolling across an edge between two triangles of one face (a
+            // ramp's slope is two) would otherwise touch the edge as if it stood up:
+            // measured on a 6 m ramp, a 3 rad/s roll kick and a 0.27 rad turn where
+            // a wheel crossed the slope's diagonal. Fixed internal edges give the
+            // face's normal there.
+            ColliderBuilder::trimesh_with_flags(
+                vertices,
+                triangles.clone(),
+                TriMeshFlags::FIX_INTERNAL_EDGES,
+            )
+            .map(|c| vec![(c, Isometry3::identity())])
+            .map_err(|e| SimError::InvalidSolid {
+                solid: solid.name.clone(),
+                message: format!("cannot build a triangle mesh: {e:?}"),
+            })
         }
     }
 }

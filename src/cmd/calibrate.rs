@@ -7,7 +7,7 @@ use scantwin_core::calibrate::{
     CalibrationConfig, CalibrationReport, GyroOdometryInfo, GyroRate, PosedBeam, calibrate_mount,
     gyro_odometry,
 };
-use scantwin_core::ekf::{Ekf, EkfConfig};
+use scantwin_core::ekf::{Ekf, EkfConfig, base_from_imu, base_roll_pitch};
 use scantwin_core::frames::beam_point_in_lidar;
 use scantwin_core::planes::{
     ExtractionConfig, Plane, PointSet, RansacConfig, extract_planes, match_truth_planes,
@@ -38,6 +38,7 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
         beta_rad: report.beta_rad,
         gamma_rad: report.gamma_rad,
         sigma_rad: Some(report.sigma_rad),
+        resting_roll_pitch_rad: posed.resting_roll_pitch_rad,
     };
     let staged = Staged::new(args.out.clone());
     let text = format!(
@@ -69,6 +70,11 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
                 "gyro_odometry".into(),
                 serde_json::to_value(posed.gyro_odometry)?,
             );
+            object.insert(
+                "resting_roll_pitch_rad".into(),
+                serde_json::to_value(posed.resting_roll_pitch_rad)?,
+            );
+            object.insert("mount_convention".into(), MOUNT_CONVENTION.into());
         }
         let staged = Staged::new(path.clone());
         std::fs::write(
@@ -254,6 +260,9 @@ struct PosedRecording {
     config: CalibrationConfig,
     /// The gyro odometry's figures, when the beams were posed by it.
     gyro_odometry: Option<GyroOdometryInfo>,
+    /// The IMU's mean roll and pitch of the base over the drive: the chassis' resting
+    /// attitude (a circle averages a floor's tilt out), rad.
+    resting_roll_pitch_rad: Option<[f64; 2]>,
     /// The simulation's truth, if the recording carries it, and its true poses.
     truth: Option<SimulationTruth>,
     truth_poses: Vec<TruthPose>,
@@ -275,6 +284,11 @@ fn posed_beams(recording: &Path) -> anyhow::Result<PosedRecording> {
     drop(reader);
     let mut truth_poses = Vec::new();
     let mut ekf_config = EkfConfig::from_robot(&robot);
+    // The angles are solved relative to the floor-levelled base: planar poses, the
+    // chassis' resting attitude folded into the mount (measured apart, below).
+    ekf_config.imu_attitude = false;
+    let base_from_imu = base_from_imu(&robot.imu);
+    let mut resting = (0.0, 0.0, 0_u32);
     if let Some(start) = first_true_pose(recording)? {
         ekf_config.start_pose = start;
     }
@@ -289,10 +303,16 @@ fn posed_beams(recording: &Path) -> anyhow::Result<PosedRecording> {
             Message::TruthPose(pose) => truth_poses.push(pose),
             m @ (Message::Wheels(_) | Message::Imu(_)) => {
                 match &m {
-                    Message::Imu(imu) => gyro.push(GyroRate {
-                        stamp_ns: imu.stamp_ns,
-                        rate_rps: imu.angular_velocity_rps.z,
-                    }),
+                    Message::Imu(imu) => {
+                        gyro.push(GyroRate {
+                            stamp_ns: imu.stamp_ns,
+                            rate_rps: imu.angular_velocity_rps.z,
+                        });
+                        let (roll, pitch) = base_roll_pitch(&imu.orientation, &base_from_imu);
+                        if roll.is_finite() && pitch.is_finite() {
+                            resting = (resting.0 + roll, resting.1 + pitch, resting.2 + 1);
+                        }
+                    }
                     Message::Wheels(state) => wheels.push(*state),
                     _ => {}
                 }
@@ -341,10 +361,15 @@ fn posed_beams(recording: &Path) -> anyhow::Result<PosedRecording> {
         lever_arm_m: robot.lidar_mount.lever_arm_m,
         config,
         gyro_odometry,
+        resting_roll_pitch_rad: (resting.2 > 0)
+            .then(|| [resting.0, resting.1].map(|a| a / f64::from(resting.2))),
         truth,
         truth_poses,
     })
 }
+
+/// How `CAL.toml`'s and `CAL.json`'s angles are meant.
+pub const MOUNT_CONVENTION: &str = "alpha/beta/gamma: the lidar relative to the floor-levelled base (planar poses; the chassis' resting roll and pitch folded in); resting_roll_pitch_rad: that resting attitude, measured by the IMU over the drive; map with 3D poses removes it (mount relative to the base)";
 
 /// Above this yaw σ, rad, `calibrate` suggests a wider circle.
 const YAW_ADVICE_SIGMA_RAD: f64 = 0.5e-3;

@@ -18,7 +18,7 @@ use scantwin_core::refine::{
 };
 use scantwin_core::sensor::{Message, Topic};
 use scantwin_core::trajectory::{StampedPose, TrajectoryError, trajectory_error};
-use scantwin_core::truth::TruthPose;
+use scantwin_core::truth::{TruthPose, mount_relative_to_base};
 use serde::{Deserialize, Serialize};
 
 use crate::cli::{Fusion, MapArgs};
@@ -44,6 +44,11 @@ pub struct CalibrationFile {
     /// σ of (α, β, γ), rad.
     #[serde(default)]
     pub sigma_rad: Option<[f64; 3]>,
+    /// The chassis' resting roll and pitch measured by the IMU over the calibration
+    /// drive, rad: the angles above are relative to the base levelled to the floor,
+    /// this attitude folded in (`calibrate::MOUNT_CONVENTION`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resting_roll_pitch_rad: Option<[f64; 2]>,
 }
 
 impl CalibrationFile {
@@ -66,6 +71,14 @@ impl CalibrationFile {
                 );
             }
         }
+        if let Some(rest) = file.resting_roll_pitch_rad
+            && rest.iter().any(|a| !a.is_finite() || a.abs() > 0.5)
+        {
+            bail!(
+                "{}: `resting_roll_pitch_rad` = {rest:?}: expected finite angles within ±0.5 rad",
+                path.display()
+            );
+        }
         Ok(file)
     }
 
@@ -86,8 +99,10 @@ pub struct MapSummary {
     pub recording: String,
     /// `ekf` or `odometry`.
     pub fusion: &'static str,
-    /// The mount angles used, rad.
+    /// The mount angles used, rad, as `mount_convention` says.
     pub mount_rad: [f64; 3],
+    /// How the mount and the poses are meant.
+    pub mount_convention: &'static str,
     /// Points written.
     pub points: u64,
     /// Voxel size of the downsampling, if any, m.
@@ -144,6 +159,7 @@ pub fn run(args: MapArgs) -> anyhow::Result<()> {
     let (mut summary, estimated) = map_recording_with(
         recording,
         calibration.map(|c| c.angles()),
+        calibration.and_then(|c| c.resting_roll_pitch_rad),
         args.fusion,
         args.voxel,
         &args.out,
@@ -200,10 +216,12 @@ fn print_summary(summary: &MapSummary) {
     );
     if let Some(t) = &summary.report.trajectory_error {
         println!(
-            "trajectory vs truth: RMS {:.4} m, final drift {:.4} m, RMS yaw {:.3}°",
+            "trajectory vs truth: RMS {:.4} m, final drift {:.4} m, RMS yaw {:.3}°, height RMS {:.4} m (max {:.4} m)",
             t.rms_position_m,
             t.final_position_m,
-            t.rms_yaw_rad.to_degrees()
+            t.rms_yaw_rad.to_degrees(),
+            t.rms_z_m,
+            t.max_z_m
         );
     }
     if let Some(c) = &summary.report.cloud_error {
@@ -266,7 +284,7 @@ pub fn map_recording(
     voxel_m: Option<f64>,
     out: &Path,
 ) -> anyhow::Result<(MapSummary, Vec<StampedPose>)> {
-    map_recording_with(recording, mount_angles, fusion, voxel_m, out, false)
+    map_recording_with(recording, mount_angles, None, fusion, voxel_m, out, false)
 }
 
 /// What `--refine` did (`MAP.json`'s `refine` section).
@@ -336,6 +354,7 @@ pub struct AnchorSummary {
 pub fn map_recording_with(
     recording: &Path,
     mount_angles: Option<MountAngles>,
+    resting_roll_pitch_rad: Option<[f64; 2]>,
     fusion: Fusion,
     voxel_m: Option<f64>,
     out: &Path,
@@ -353,7 +372,15 @@ pub fn map_recording_with(
     let start = first_true_pose(recording)?;
 
     let mut config = MapperConfig::from_robot(&robot);
+    // The poses carry the chassis' attitude: the mount relative to the base, without
+    // the resting attitude a calibration from planar poses folded into it.
+    let rest = resting_roll_pitch_rad.unwrap_or_default();
+    config.ekf.resting_roll_pitch_rad = rest;
     if let Some(angles) = mount_angles {
+        let angles = match fusion {
+            Fusion::Odometry => angles,
+            Fusion::Ekf | Fusion::EkfFixedScale => mount_relative_to_base(angles, rest[0], rest[1]),
+        };
         config.mount = config.mount.with_angles(angles);
     }
     config.ekf.mode = match fusion {
@@ -469,6 +496,30 @@ pub fn map_recording_with(
             Topic::Imu.name()
         ));
     }
+    let attitude = report.ekf.attitude;
+    if counts.imus > 0 && fusion != Fusion::Odometry && attitude.accepted == 0 {
+        warnings.push(format!(
+            "{}: no finite orientation in {} ({} readings not finite): planar poses (height, roll and pitch held at the start's)",
+            recording.display(),
+            Topic::Imu.name(),
+            attitude.non_finite
+        ));
+    } else if attitude.non_finite > 0 {
+        warnings.push(format!(
+            "{}: {} of {} orientations not finite: the attitude was carried by the gyro over them",
+            recording.display(),
+            attitude.non_finite,
+            attitude.accepted + attitude.gated + attitude.non_finite
+        ));
+    }
+    if attitude.gated > 0 {
+        warnings.push(format!(
+            "{}: {} attitude jumps rejected by the gate ({} restarts after a lasting jump)",
+            recording.display(),
+            attitude.gated,
+            report.ekf.attitude_resets
+        ));
+    }
     if cloud.is_empty() {
         bail!(
             "{}: no point could be placed ({} scans, {} poses): does the recording have {}?",
@@ -513,6 +564,12 @@ pub fn map_recording_with(
             Fusion::Odometry => "odometry",
         },
         mount_rad: config.mount.angles.to_array(),
+        mount_convention: match fusion {
+            Fusion::Odometry => "planar poses; the mount relative to the floor-levelled base",
+            Fusion::Ekf | Fusion::EkfFixedScale => {
+                "3D poses (Z, roll and pitch from the IMU's attitude); the mount relative to the base"
+            }
+        },
         points,
         voxel_m,
         density_m,
@@ -542,10 +599,7 @@ fn noise_floor(
         .iter()
         .filter_map(|p| {
             let t = true_pose_at(truth, p.stamp_ns)?;
-            Some(StampedPose {
-                pose: t.to_planar(p.pose.roll_rad, p.pose.pitch_rad),
-                ..*p
-            })
+            Some(StampedPose { pose: t, ..*p })
         })
         .collect();
     let mut mapper = Mapper::with_poses(robot, config, true_poses);
@@ -559,7 +613,7 @@ fn anchor_summaries(anchors: &[CorrectedAnchor], truth: &[TruthPose]) -> Vec<Anc
     anchors
         .iter()
         .map(|a| {
-            let true_pose = true_pose_at(truth, a.stamp_ns);
+            let true_pose = true_pose_at(truth, a.stamp_ns).map(|t| Pose2::from_planar(&t));
             let error = |p: &Pose2| true_pose.map(|t| (p.x_m - t.x_m).hypot(p.y_m - t.y_m));
             AnchorSummary {
                 truth: true_pose,
@@ -573,8 +627,8 @@ fn anchor_summaries(anchors: &[CorrectedAnchor], truth: &[TruthPose]) -> Vec<Anc
         .collect()
 }
 
-/// The true planar pose at `stamp_ns`, interpolated; `None` outside the truth.
-fn true_pose_at(truth: &[TruthPose], stamp_ns: i64) -> Option<Pose2> {
+/// The true pose at `stamp_ns`, interpolated; `None` outside the truth.
+fn true_pose_at(truth: &[TruthPose], stamp_ns: i64) -> Option<PlanarPose> {
     let after = truth.partition_point(|t| t.stamp_ns <= stamp_ns);
     let a = truth.get(after.checked_sub(1)?)?;
     let pose = match truth.get(after) {
@@ -584,8 +638,7 @@ fn true_pose_at(truth: &[TruthPose], stamp_ns: i64) -> Option<Pose2> {
         ),
         _ => a.world_from_base,
     };
-    let (_, _, yaw_rad) = pose.rotation.euler_angles();
-    Some(Pose2::new(pose.translation.x, pose.translation.y, yaw_rad))
+    Some(PlanarPose::from_isometry(&pose))
 }
 
 /// What one pass over a recording saw.
@@ -705,14 +758,13 @@ pub(crate) fn first_true_pose(recording: &Path) -> anyhow::Result<Option<PlanarP
     }
     for message in reader {
         if let Ok(Message::TruthPose(truth)) = message {
-            let t = truth.world_from_base;
-            let (roll_rad, pitch_rad, yaw_rad) = t.rotation.euler_angles();
-            let _ = (roll_rad, pitch_rad);
-            return Ok(Some(PlanarPose::new(
-                t.translation.x,
-                t.translation.y,
-                yaw_rad,
-            )));
+            // Position, height and heading; roll and pitch are the IMU's to give.
+            let start = PlanarPose::from_isometry(&truth.world_from_base);
+            return Ok(Some(PlanarPose {
+                roll_rad: 0.0,
+                pitch_rad: 0.0,
+                ..start
+            }));
         }
     }
     Ok(None)

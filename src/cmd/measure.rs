@@ -19,7 +19,7 @@ use crate::cloud_out::{CloudFormat, read_cloud};
 use crate::output::Staged;
 
 /// MEASURE.json: the inputs, the settings, then the measurement's `points`, `planes`,
-/// `dimensions` and `missing_dimensions`.
+/// `dimensions`, `missing_dimensions` and `floor` (its tilt, when `L3` was measured).
 #[derive(Debug, Serialize)]
 struct Report<'a> {
     cloud: &'a Path,
@@ -240,6 +240,15 @@ fn print_table(measurement: &Measurement, with_truth: bool) {
         println!(
             "not measured (their planes were not both found): {}",
             measurement.missing_dimensions.join(", ")
+        );
+    }
+    if let Some(floor) = &measurement.floor {
+        println!(
+            "floor `{}` out of level by {:.2} mrad (rises {:+.2} mrad toward +x, {:+.2} mrad toward +y)",
+            floor.plane,
+            floor.tilt_rad * 1e3,
+            floor.gradient[0] * 1e3,
+            floor.gradient[1] * 1e3
         );
     }
 }

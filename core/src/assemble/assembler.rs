@@ -294,6 +294,8 @@ struct SegmentPlacer {
     dx_m: f64,
     y_m: f64,
     dy_m: f64,
+    z_m: f64,
+    dz_m: f64,
     yaw: AngleSegment,
     roll: AngleSegment,
     pitch: AngleSegment,
@@ -309,6 +311,8 @@ impl SegmentPlacer {
             dx_m: end.x_m - start.x_m,
             y_m: start.y_m,
             dy_m: end.y_m - start.y_m,
+            z_m: start.z_m,
+            dz_m: end.z_m - start.z_m,
             yaw: AngleSegment::new(start.yaw_rad, end.yaw_rad),
             roll: AngleSegment::new(start.roll_rad, end.roll_rad),
             pitch: AngleSegment::new(start.pitch_rad, end.pitch_rad),
@@ -338,7 +342,7 @@ impl SegmentPlacer {
         [
             (self.x_m + self.dx_m * fraction) + (cos_yaw * x - sin_yaw * y),
             (self.y_m + self.dy_m * fraction) + (sin_yaw * x + cos_yaw * y),
-            z,
+            (self.z_m + self.dz_m * fraction) + z,
         ]
     }
 }
@@ -388,6 +392,7 @@ mod tests {
                 x_m: 1.1,
                 y_m: 2.0,
                 yaw_rad: FRAC_PI_2,
+                z_m: 0.03,
                 roll_rad: 0.01,
                 pitch_rad: -0.02,
             },
@@ -461,6 +466,7 @@ mod tests {
                     x_m: 1.0 + 0.2 * s,
                     y_m: -2.0 + 0.05 * s,
                     yaw_rad: wrap_angle(3.1 + 0.5 * s),
+                    z_m: 0.04 * s,
                     roll_rad: 0.01 * (7.0 * s).sin(),
                     pitch_rad: -0.02 + 0.003 * (k % 3) as f64,
                 },

@@ -64,8 +64,23 @@ pub struct EkfConfig {
     pub yaw_gate_chi2: f64,
     /// Mahalanobis gate of the gyro update (χ², one degree of freedom).
     pub gyro_gate_chi2: f64,
-    /// Put the IMU's roll and pitch (unfiltered, latest sample) into the output poses.
-    pub imu_roll_pitch: bool,
+    /// 3D poses from the IMU's attitude ([`super::AttitudeFilter`]): the base's roll
+    /// and pitch from the IMU's orientation, the wheels' distance integrated along
+    /// them (height, and the horizontal part of the distance and of the turn), every
+    /// pose with its Z, roll and pitch. Off, or while no finite orientation has come:
+    /// planar poses (Z, roll and pitch stay at the start pose's).
+    pub imu_attitude: bool,
+    /// The chassis' roll and pitch at rest on a level floor, rad (on its wheels and
+    /// caster it does not sit exactly level; `calibrate` measures it with the IMU over
+    /// the circle drive, `CAL.toml`'s `resting_roll_pitch_rad`). The wheels roll along
+    /// the floor, so the height and the tilt of travel come from the attitude less
+    /// this; the poses keep the chassis' whole attitude.
+    pub resting_roll_pitch_rad: [f64; 2],
+    /// σ of one roll or pitch reading of the IMU's orientation, rad.
+    pub roll_pitch_sigma_rad: f64,
+    /// χ² gate of a roll/pitch reading against the gyro-carried attitude (one degree of
+    /// freedom per axis): a reading beyond it is an attitude jump, rejected and counted.
+    pub attitude_gate_chi2: f64,
     /// Longest an IMU sample waits for the wheel reading that brackets it, ns; older
     /// waiting samples are dropped (and counted) so memory stays bounded when the
     /// wheels fall silent.
@@ -93,7 +108,10 @@ impl EkfConfig {
             estimate_gyro_bias: true,
             yaw_gate_chi2: 10.83,
             gyro_gate_chi2: 10.83,
-            imu_roll_pitch: false,
+            imu_attitude: true,
+            resting_roll_pitch_rad: [0.0; 2],
+            roll_pitch_sigma_rad: robot.imu.roll_pitch_sigma_rad,
+            attitude_gate_chi2: 10.83,
             max_imu_wait_ns: 200_000_000,
         }
     }

@@ -3,6 +3,9 @@
 
 use std::collections::VecDeque;
 
+use nalgebra::UnitQuaternion;
+
+use super::attitude::{AttitudeFilter, AttitudeNoise, base_from_imu};
 use super::motion_model::{BIAS, OFFSET, OMEGA, SCALE, THETA, X, Y};
 use super::smoother::SmootherLog;
 use super::{
@@ -26,13 +29,16 @@ pub struct EkfState {
     pub p: StateMatrix,
 }
 
-/// The parts of an IMU message the filter uses, each `None` when not finite.
+/// The parts of an IMU message the filter uses: the base's yaw and the body rates,
+/// each `None` when not finite, and the orientation and rates as they came (for the
+/// attitude).
 #[derive(Debug, Clone, Copy)]
 struct ImuReading {
     stamp_ns: i64,
     yaw_rad: Option<f64>,
-    gyro_z_rps: Option<f64>,
-    roll_pitch_rad: Option<(f64, f64)>,
+    gyro_rps: Option<[f64; 3]>,
+    orientation: UnitQuaternion<f64>,
+    raw_gyro_rps: [f64; 3],
 }
 
 /// Fuses wheel odometry (prediction) with IMU yaw and gyro rate (updates).
@@ -59,7 +65,16 @@ struct ImuReading {
 ///   `ψ₀ − θ̂(t₀)` with variance `P_θθ + R` (correlated with θ), and later readings
 ///   refine it (while the heading is still known from the start, e.g. at rest). With
 ///   [`EkfConfig::estimate_yaw_offset`] off, o stays fixed at that first value. Gyro:
-///   `h(x) = ω + b`.
+///   `h(x) = ω + b`, the body rates (p, q, r) turned into the heading's rate
+///   `ψ̇ = (q sin φ + r cos φ)/cos ϑ` with the attitude (φ, ϑ) (on a level floor: r).
+/// * **Attitude** ([`EkfConfig::imu_attitude`]): roll φ and pitch ϑ from the IMU's
+///   orientation through [`AttitudeFilter`] (gyro-carried, gated), applied at each
+///   sample's stamp. Each wheel increment then climbs along the floor, the attitude
+///   less the chassis' resting one ([`EkfConfig::resting_roll_pitch_rad`]): of the
+///   ground distance
+///   `Δs = k·(Δl + Δr)/2` the horizontal part `Δs cos ϑ` moves (X, Y), `−Δs sin ϑ`
+///   moves Z, and the wheels' turn about the body's z becomes the heading's
+///   `Δθ cos φ / cos ϑ`. Z is carried beside the state (no update observes it).
 /// * **Gating.** An innovation ν with `ν²/S` above the sensor's χ² threshold is
 ///   rejected and counted; so is a NaN or infinite component (only that component).
 ///
@@ -75,7 +90,12 @@ pub struct Ekf {
     last_imu_stamp_ns: Option<i64>,
     pending_imu: VecDeque<ImuReading>,
     yaw_offset_initialised: bool,
-    roll_pitch_rad: (f64, f64),
+    base_from_imu: UnitQuaternion<f64>,
+    attitude: AttitudeFilter,
+    /// Height of the base, m (carried beside the state).
+    z_m: f64,
+    /// Roll and pitch of the poses when there is no attitude: the start pose's.
+    start_roll_pitch_rad: (f64, f64),
     output: VecDeque<StampedPose>,
     stats: EkfStats,
     smoother: Option<SmootherLog>,
@@ -85,6 +105,14 @@ impl Ekf {
     /// A filter for `robot` (its drive geometry) with `config` (its noise figures,
     /// usually [`EkfConfig::from_robot`]).
     pub fn new(robot: &RobotDescription, config: EkfConfig) -> Self {
+        let base_from_imu = base_from_imu(&robot.imu);
+        let noise = AttitudeNoise {
+            reading_sigma_rad: config.roll_pitch_sigma_rad,
+            gyro_sigma_rps: config.gyro_sigma_rps,
+            bias_sigma_rps: config.gyro_bias_sigma_rps,
+            bias_walk_rps_per_sqrt_s: config.gyro_bias_walk_rps_per_sqrt_s,
+            gate_chi2: config.attitude_gate_chi2,
+        };
         Self {
             config,
             half_track_m: robot.drive.half_track_m,
@@ -94,7 +122,10 @@ impl Ekf {
             last_imu_stamp_ns: None,
             pending_imu: VecDeque::new(),
             yaw_offset_initialised: false,
-            roll_pitch_rad: (0.0, 0.0),
+            base_from_imu,
+            attitude: AttitudeFilter::new(noise, base_from_imu),
+            z_m: 0.0,
+            start_roll_pitch_rad: (0.0, 0.0),
             output: VecDeque::new(),
             stats: EkfStats::default(),
             smoother: None,
@@ -233,14 +264,16 @@ impl Ekf {
         self.stats.imu.accepted += 1;
         let q = imu.orientation.quaternion();
         let orientation_finite = q.coords.iter().all(|c| c.is_finite());
-        let (roll, pitch, yaw) = imu.roll_pitch_yaw_rad();
-        let gyro_z = imu.angular_velocity_rps.z;
+        // The base's yaw: the orientation through the IMU's mount.
+        let (_, _, yaw) = (imu.orientation * self.base_from_imu.inverse()).euler_angles();
+        let raw_gyro_rps: [f64; 3] = imu.angular_velocity_rps.into();
+        let gyro = self.base_from_imu * imu.angular_velocity_rps;
         let reading = ImuReading {
             stamp_ns: imu.stamp_ns,
             yaw_rad: (orientation_finite && yaw.is_finite()).then_some(yaw),
-            gyro_z_rps: gyro_z.is_finite().then_some(gyro_z),
-            roll_pitch_rad: (orientation_finite && roll.is_finite() && pitch.is_finite())
-                .then_some((roll, pitch)),
+            gyro_rps: gyro.iter().all(|g| g.is_finite()).then(|| gyro.into()),
+            orientation: imu.orientation,
+            raw_gyro_rps,
         };
         if imu.stamp_ns == state_stamp_ns {
             self.update_imu(&reading);
@@ -272,7 +305,8 @@ impl Ekf {
             p[(SCALE, SCALE)] = self.config.odometry_scale_sigma.powi(2);
         }
         // The yaw offset's variance is set by the first yaw reading.
-        self.roll_pitch_rad = (start.roll_rad, start.pitch_rad);
+        self.z_m = start.z_m;
+        self.start_roll_pitch_rad = (start.roll_rad, start.pitch_rad);
         self.state = Some(EkfState {
             stamp_ns: wheels.stamp_ns,
             x: StateVector::from_column_slice(&[
@@ -294,10 +328,34 @@ impl Ekf {
         self.config.estimate_odometry_scale && self.config.mode == FusionMode::Ekf
     }
 
+    /// The attitude the poses and the prediction use: `None` while planar.
+    fn attitude(&self) -> Option<(f64, f64)> {
+        if self.config.imu_attitude && self.config.mode == FusionMode::Ekf {
+            self.attitude.roll_pitch_rad()
+        } else {
+            None
+        }
+    }
+
     fn predict(&mut self, increment: &WheelIncrement, stamp_ns: i64) {
         let estimates_scale = self.estimates_scale();
+        let attitude = self.attitude();
         let Some(state) = self.state.as_mut() else {
             return;
+        };
+        // On a tilted base: the horizontal part of the distance and of the turn, the
+        // height gained.
+        let tilted;
+        let [rest_roll, rest_pitch] = self.config.resting_roll_pitch_rad;
+        let increment = match attitude.map(|(roll, pitch)| (roll - rest_roll, pitch - rest_pitch)) {
+            Some((roll, pitch)) => {
+                let (sin_pitch, cos_pitch) = pitch.sin_cos();
+                let (ds_encoder, _) = increment.arc(self.half_track_m);
+                self.z_m -= state.x[SCALE] * ds_encoder * sin_pitch;
+                tilted = increment.tilted(cos_pitch, roll.cos() / cos_pitch);
+                &tilted
+            }
+            None => increment,
         };
         let (f, g) = prediction_jacobians(&state.x, increment, self.half_track_m);
         let variance =
@@ -329,15 +387,26 @@ impl Ekf {
     }
 
     fn update_imu(&mut self, reading: &ImuReading) {
-        if let Some(roll_pitch) = reading.roll_pitch_rad {
-            self.roll_pitch_rad = roll_pitch;
+        if self.config.imu_attitude {
+            self.attitude
+                .push(reading.stamp_ns, &reading.orientation, reading.raw_gyro_rps);
+            self.stats.attitude = self.attitude.counts();
+            self.stats.attitude_resets = self.attitude.resets();
         }
         match reading.yaw_rad {
             None => self.stats.yaw.non_finite += 1,
             Some(_) if !self.config.use_yaw => self.stats.yaw.ignored += 1,
             Some(yaw) => self.update_yaw(yaw),
         }
-        match reading.gyro_z_rps {
+        // The heading's rate from the body rates, through the attitude.
+        let heading_rate = reading.gyro_rps.map(|[_, q, r]| match self.attitude() {
+            Some((roll, pitch)) => {
+                let (sin_roll, cos_roll) = roll.sin_cos();
+                (q * sin_roll + r * cos_roll) / pitch.cos()
+            }
+            None => r,
+        });
+        match heading_rate {
             None => self.stats.gyro.non_finite += 1,
             Some(_) if !self.config.use_gyro => self.stats.gyro.ignored += 1,
             Some(rate) => self.update_gyro(rate),
@@ -393,11 +462,7 @@ impl Ekf {
         let Some(state) = self.state else {
             return;
         };
-        let (roll_rad, pitch_rad) = if self.config.imu_roll_pitch {
-            self.roll_pitch_rad
-        } else {
-            (0.0, 0.0)
-        };
+        let (roll_rad, pitch_rad) = self.attitude().unwrap_or(self.start_roll_pitch_rad);
         self.stats.poses += 1;
         let pose = StampedPose {
             stamp_ns: state.stamp_ns,
@@ -405,6 +470,7 @@ impl Ekf {
                 x_m: state.x[X],
                 y_m: state.x[Y],
                 yaw_rad: state.x[THETA],
+                z_m: self.z_m,
                 roll_rad,
                 pitch_rad,
             },

@@ -74,6 +74,20 @@ impl WheelIncrement {
         }
     }
 
+    /// The increment whose arc has `distance_factor` times the distance and
+    /// `turn_factor` times the turn of this one's (on a tilted base: the horizontal
+    /// part of the distance, `cos ϑ`, and the heading's part of the body's turn,
+    /// `cos φ / cos ϑ`), over the same interval.
+    pub fn tilted(&self, distance_factor: f64, turn_factor: f64) -> Self {
+        let mean = 0.5 * (self.left_m + self.right_m) * distance_factor;
+        let half_difference = 0.5 * (self.right_m - self.left_m) * turn_factor;
+        Self {
+            left_m: mean - half_difference,
+            right_m: mean + half_difference,
+            dt_s: self.dt_s,
+        }
+    }
+
     /// The arc `(Δs, Δθ)` for a half track `d`, computed as
     /// [`crate::odometry::WheelOdometry::increment`] does.
     pub fn arc(&self, half_track_m: f64) -> (f64, f64) {

@@ -31,6 +31,11 @@ pub struct EkfStats {
     pub yaw: SensorCounts,
     /// The gyro z-rate component of IMU messages.
     pub gyro: SensorCounts,
+    /// The roll and pitch of IMU messages' orientation (`gated`: attitude jumps).
+    pub attitude: SensorCounts,
+    /// Restarts of the attitude after a lasting jump ([`super::RESET_AFTER`]
+    /// rejections in a row).
+    pub attitude_resets: u64,
     /// Poses emitted.
     pub poses: u64,
 }

@@ -1,4 +1,5 @@
-//! The robot's pose in the world: planar (X, Y, θ), optionally with roll and pitch.
+//! The robot's pose in the world: (X, Y, θ) on the floor, with height and roll and pitch
+//! where the floor is not level.
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
 use serde::{Deserialize, Serialize};
@@ -24,8 +25,10 @@ pub fn wrap_angle(angle_rad: f64) -> f64 {
     }
 }
 
-/// The base in the world: position (X, Y) on the floor, heading θ, and, going beyond
-/// the paper, roll and pitch (zero on a level floor).
+/// The base in the world: position (X, Y), heading θ and, going beyond the paper, the
+/// height Z and roll and pitch (all zero on a level floor at the world's origin). The
+/// name keeps the paper's planar pose; Z, roll and pitch come from the IMU's attitude
+/// (`crate::ekf`).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct PlanarPose {
     /// X in the world, metres.
@@ -34,6 +37,9 @@ pub struct PlanarPose {
     pub y_m: f64,
     /// Heading θ about z, radians.
     pub yaw_rad: f64,
+    /// Z in the world, metres (the base's origin: on the floor under the axle).
+    #[serde(default)]
+    pub z_m: f64,
     /// Roll about the base's x axis, radians.
     #[serde(default)]
     pub roll_rad: f64,
@@ -49,16 +55,31 @@ impl PlanarPose {
             x_m,
             y_m,
             yaw_rad,
+            z_m: 0.0,
             roll_rad: 0.0,
             pitch_rad: 0.0,
         }
     }
 
+    /// The pose of `world_from_base` (its rotation read as Rz(θ) · Ry(pitch) · Rx(roll)).
+    pub fn from_isometry(world_from_base: &Isometry3<f64>) -> Self {
+        let (roll_rad, pitch_rad, yaw_rad) = world_from_base.rotation.euler_angles();
+        let t = world_from_base.translation.vector;
+        Self {
+            x_m: t.x,
+            y_m: t.y,
+            yaw_rad,
+            z_m: t.z,
+            roll_rad,
+            pitch_rad,
+        }
+    }
+
     /// `world_from_base` (paper Eq. 11, extended by roll and pitch):
-    /// translation (X, Y, 0), rotation Rz(θ) · Ry(pitch) · Rx(roll).
+    /// translation (X, Y, Z), rotation Rz(θ) · Ry(pitch) · Rx(roll).
     pub fn world_from_base(&self) -> Isometry3<f64> {
         Isometry3::from_parts(
-            Translation3::new(self.x_m, self.y_m, 0.0),
+            Translation3::new(self.x_m, self.y_m, self.z_m),
             UnitQuaternion::from_euler_angles(self.roll_rad, self.pitch_rad, self.yaw_rad),
         )
     }
@@ -87,6 +108,7 @@ impl PlanarPose {
             x_m: lerp(self.x_m, other.x_m),
             y_m: lerp(self.y_m, other.y_m),
             yaw_rad: slerp(self.yaw_rad, other.yaw_rad),
+            z_m: lerp(self.z_m, other.z_m),
             roll_rad: slerp(self.roll_rad, other.roll_rad),
             pitch_rad: slerp(self.pitch_rad, other.pitch_rad),
         }
@@ -179,6 +201,7 @@ mod tests {
             x_m: -3.2,
             y_m: 4.1,
             yaw_rad: 2.7,
+            z_m: 0.12,
             roll_rad: 0.04,
             pitch_rad: -0.03,
         };
@@ -191,6 +214,12 @@ mod tests {
             [0.15, 0.0, 0.42],
         );
         let world_from_lidar = pose.world_from_lidar(&mount);
+        let back = PlanarPose::from_isometry(&pose.world_from_base());
+        assert!((back.z_m - pose.z_m).abs() < EPS && (back.pitch_rad - pose.pitch_rad).abs() < EPS);
+        assert!(
+            (back.roll_rad - pose.roll_rad).abs() < EPS
+                && (back.yaw_rad - pose.yaw_rad).abs() < EPS
+        );
         let identity = world_from_lidar.inverse() * world_from_lidar;
         assert!(identity.translation.vector.norm() < EPS);
         assert!(identity.rotation.angle() < EPS);

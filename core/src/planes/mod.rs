@@ -48,8 +48,8 @@ pub use ransac::{
     HYPOTHESES_PER_PASS, Iterations, PlaneFit, REFIT_CLIP_RMS, RansacConfig, segment_plane,
 };
 pub use room_measurement::{
-    MeasureConfig, MeasuredDimension, MeasuredPlane, Measurement, PointCounts, RoomTruth,
-    measure_room,
+    FloorTilt, MeasureConfig, MeasuredDimension, MeasuredPlane, Measurement, PointCounts,
+    RoomTruth, measure_room,
 };
 pub use sequential::{ExtractionConfig, extract_planes};
 pub use spread::Spread;

@@ -165,6 +165,33 @@ pub struct Measurement {
     pub dimensions: Vec<MeasuredDimension>,
     /// Truth dimensions whose two planes were not both found.
     pub missing_dimensions: Vec<String>,
+    /// The floor's tilt: the upward-facing plane of `L3` (when measured).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub floor: Option<FloorTilt>,
+}
+
+/// How far the floor is out of level in the cloud's frame (the world's, z up: against
+/// gravity when the poses carry the IMU's attitude).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FloorTilt {
+    /// The plane, by [`MeasuredPlane::name`].
+    pub plane: String,
+    /// Angle of its normal from the vertical, rad.
+    pub tilt_rad: f64,
+    /// Its rise per metre toward +x and +y (`dz/dx`, `dz/dy`).
+    pub gradient: [f64; 2],
+}
+
+impl FloorTilt {
+    /// The tilt of `plane` if its normal faces up (z > 0).
+    fn of(plane: &MeasuredPlane) -> Option<Self> {
+        let [nx, ny, nz] = plane.normal;
+        (nz > 0.0).then(|| Self {
+            plane: plane.name.clone(),
+            tilt_rad: nx.hypot(ny).atan2(nz),
+            gradient: [-nx / nz, -ny / nz],
+        })
+    }
 }
 
 /// Measures a room: voxel downsampling and statistical outlier removal (if configured),
@@ -176,6 +203,10 @@ pub struct Measurement {
 ///   and `wall_x_max`) is measured between the fitted planes matched to its two planes,
 ///   with `truth_m` and `error_m`; a truth dimension without both planes is listed in
 ///   `missing_dimensions`;
+/// - **over a floor out of level**: the pairs' distances are pooled medians of point
+///   to plane distances, so `L3` between a tilted floor and a level ceiling is the
+///   height along the plumb walls at the middle of the floor's points, and `floor`
+///   gives the floor's tilt and gradient;
 /// - **without truth**: pairs by axis from the opposite pairs ([`opposite_pairs`]),
 ///   largest first (ranked by the smaller inlier count of the two planes): the largest
 ///   horizontal pair is `L3`; the largest vertical pair and the largest vertical pair
@@ -269,7 +300,14 @@ pub fn measure_room(
             }
         }
     }
+    let floor = dimensions.iter().find(|d| d.name == "L3").and_then(|d| {
+        d.planes
+            .iter()
+            .filter_map(|name| planes.iter().find(|p| &p.name == name))
+            .find_map(FloorTilt::of)
+    });
     Ok(Measurement {
+        floor,
         points: PointCounts {
             input,
             after_voxel,

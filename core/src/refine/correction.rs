@@ -64,7 +64,7 @@ impl TrajectoryCorrection {
                 carry(a).interpolate(&carry(b), t)
             }
         };
-        corrected.to_planar(pose.roll_rad, pose.pitch_rad)
+        corrected.to_planar(pose)
     }
 }
 

@@ -24,7 +24,7 @@ mod report;
 mod submap;
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;
 
 pub use correction::{CorrectedAnchor, TrajectoryCorrection};
 pub use icp::{IcpConfig, IcpFailure, Registration, register_planar};

@@ -75,14 +75,13 @@ impl Pose2 {
         )
     }
 
-    /// As a level [`PlanarPose`] with the given roll and pitch.
-    pub fn to_planar(self, roll_rad: f64, pitch_rad: f64) -> PlanarPose {
+    /// As a [`PlanarPose`] with the height, roll and pitch of `like`.
+    pub fn to_planar(self, like: &PlanarPose) -> PlanarPose {
         PlanarPose {
             x_m: self.x_m,
             y_m: self.y_m,
             yaw_rad: self.yaw_rad,
-            roll_rad,
-            pitch_rad,
+            ..*like
         }
     }
 }

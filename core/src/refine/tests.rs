@@ -70,8 +70,8 @@ impl Room {
     }
 }
 
-/// A standard normal draw (Box–Muller).
-fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
+/// A standard normal draw (Box–Muller); the crate's unit tests share it.
+pub(crate) fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
     let u: f64 = rng.random::<f64>().max(1e-300);
     let v: f64 = rng.random();
     (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()

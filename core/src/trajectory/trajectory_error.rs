@@ -24,6 +24,10 @@ pub struct TrajectoryError {
     pub final_position_m: f64,
     /// Heading error at the last matched stamp, rad.
     pub final_yaw_rad: f64,
+    /// RMS of the height error, m.
+    pub rms_z_m: f64,
+    /// Largest height error, m.
+    pub max_z_m: f64,
 }
 
 /// Scores `estimate` against `truth` (both in time order); `None` when no estimated
@@ -44,7 +48,8 @@ pub struct TrajectoryError {
 /// ```
 pub fn trajectory_error(estimate: &[StampedPose], truth: &[TruthPose]) -> Option<TrajectoryError> {
     let mut matched = 0_usize;
-    let (mut sum_sq_position, mut sum_sq_yaw) = (0.0, 0.0);
+    let (mut sum_sq_position, mut sum_sq_yaw, mut sum_sq_z) = (0.0, 0.0, 0.0);
+    let mut max_z_m = 0.0_f64;
     let (mut max_position_m, mut max_yaw_rad) = (0.0_f64, 0.0_f64);
     let (mut final_position_m, mut final_yaw_rad) = (0.0, 0.0);
     let mut segment = 0_usize;
@@ -77,6 +82,9 @@ pub fn trajectory_error(estimate: &[StampedPose], truth: &[TruthPose]) -> Option
         let (_, _, true_yaw) = world_from_base.rotation.euler_angles();
         let position_m = (estimated.pose.x_m - true_xy.x).hypot(estimated.pose.y_m - true_xy.y);
         let yaw_rad = wrap_angle(estimated.pose.yaw_rad - true_yaw).abs();
+        let z_m = (estimated.pose.z_m - true_xy.z).abs();
+        sum_sq_z += z_m * z_m;
+        max_z_m = max_z_m.max(z_m);
         matched += 1;
         sum_sq_position += position_m * position_m;
         sum_sq_yaw += yaw_rad * yaw_rad;
@@ -93,6 +101,8 @@ pub fn trajectory_error(estimate: &[StampedPose], truth: &[TruthPose]) -> Option
         max_yaw_rad,
         final_position_m,
         final_yaw_rad,
+        rms_z_m: (sum_sq_z / matched as f64).sqrt(),
+        max_z_m,
     })
 }
 
@@ -125,6 +135,7 @@ mod tests {
         assert!((e.final_position_m - 0.3).abs() < 1e-12);
         assert!((e.max_yaw_rad - 0.02).abs() < 1e-12);
         assert_eq!(e.final_yaw_rad, 0.0);
+        assert_eq!((e.rms_z_m, e.max_z_m), (0.0, 0.0));
     }
 
     #[test]

@@ -1,4 +1,4 @@
-//! The mount as a planar trajectory sees it.
+//! The mount as a planar trajectory sees it, and as the base does.
 //!
 //! The chassis does not sit exactly level: on its wheels and caster it rests pitched (and
 //! rolled) by a fraction of a mrad. Mapping and calibration pose the base with a planar
@@ -41,6 +41,23 @@ pub fn mount_relative_to_floor(mount: MountAngles, roll_rad: f64, pitch_rad: f64
     MountAngles::from_array([alpha, beta, gamma])
 }
 
+/// The inverse of [`mount_relative_to_floor`]: the mount relative to the base, from the
+/// angles relative to the floor-levelled base (a calibration from planar poses) and the
+/// chassis' resting `roll`, `pitch` (rad, from the IMU): the angles of
+/// `(Ry(pitch) Rx(roll))ᵀ R(relative to floor)`. Poses that carry the base's attitude
+/// place the beams with this mount.
+pub fn mount_relative_to_base(
+    relative_to_floor: MountAngles,
+    roll_rad: f64,
+    pitch_rad: f64,
+) -> MountAngles {
+    let chassis = UnitQuaternion::from_euler_angles(roll_rad, pitch_rad, 0.0);
+    let rotation: Rotation3<f64> =
+        chassis.to_rotation_matrix().inverse() * relative_to_floor.rotation();
+    let (gamma, beta, alpha) = rotation.euler_angles();
+    MountAngles::from_array([alpha, beta, gamma])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -52,6 +69,16 @@ mod tests {
         let seen = mount_relative_to_floor(mount, 0.0, 0.0);
         for (a, b) in seen.to_array().iter().zip(mount.to_array()) {
             assert!((a - b).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn relative_to_base_undoes_relative_to_floor() {
+        let mount = MountAngles::from_array([-0.0058, 0.0126, 0.0355]);
+        let seen = mount_relative_to_floor(mount, 2e-4, -6e-4);
+        let back = mount_relative_to_base(seen, 2e-4, -6e-4);
+        for (a, b) in back.to_array().iter().zip(mount.to_array()) {
+            assert!((a - b).abs() < 1e-15, "{back:?} vs {mount:?}");
         }
     }
 
