@@ -322,7 +322,7 @@ fn a_ramp_is_an_outward_wedge_whose_top_is_its_truth_plane() {
         .unwrap();
     let n = Vector3::from(plane.normal);
     // the foot edge and the high edge lie on the plane
-    for i in [0, 1, 4, 5] {
+    for i in [0, 1, 2, 3] {
         let d = n.dot(&Vector3::from(vertices_m[i])) - plane.offset_m;
         assert!(d.abs() < 1e-12, "vertex {i} is {d} m off the surface");
     }
@@ -331,7 +331,7 @@ fn a_ramp_is_an_outward_wedge_whose_top_is_its_truth_plane() {
     assert!((tilt - (0.25f64 / 3.0).atan()).abs() < 1e-12);
     assert!((n.y.atan2(n.x) - (30f64.to_radians() - PI)).abs() < 1e-12);
     // the top edge is rise_m above the floor, length_m along 30°
-    let high = Point3::from(vertices_m[5]);
+    let high = Point3::from(vertices_m[3]);
     assert!((high.z - 0.25).abs() < 1e-12);
 }
 

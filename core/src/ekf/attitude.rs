@@ -13,8 +13,8 @@
 //! `φ̇ = p + tan ϑ (q sin φ + r cos φ)`, `ϑ̇ = q cos φ − r sin φ`, less the axis' bias
 //! (the gyro's x bias for roll, its y bias for pitch); the angle's process noise is the
 //! gyro's white noise integrated over the step, the bias walks. Each orientation
-//! reading (its roll and pitch, σ from the IMU's noise figures) updates its axis; an
-//! innovation beyond the χ² gate is rejected and counted (an attitude jump: a shaken
+//! reading (its roll and pitch, σ from the IMU's noise figures) updates its axis; a
+//! reading whose two innovations together exceed the χ² gate is rejected and counted (an attitude jump: a shaken
 //! IMU, a bad frame). After [`RESET_AFTER`] rejections in a row the readings are taken
 //! to be right and the filter restarts from them (counted too).
 
@@ -52,11 +52,15 @@ pub struct AttitudeNoise {
     pub reading_sigma_rad: f64,
     /// σ of one gyro rate reading, rad/s.
     pub gyro_sigma_rps: f64,
+    /// Random walk of the angle beyond the gyro's noise, rad/√s: what the gyro's
+    /// samples miss of a jolt (a wheel meeting a ramp's edge turns the chassis within
+    /// a physics step, between two samples).
+    pub angle_walk_rad_per_sqrt_s: f64,
     /// Prior σ of the gyro's x and y biases, rad/s.
     pub bias_sigma_rps: f64,
     /// Random walk of the biases, rad/s per √s.
     pub bias_walk_rps_per_sqrt_s: f64,
-    /// χ² gate of a reading (one degree of freedom per axis).
+    /// χ² gate of a reading's roll and pitch together (two degrees of freedom).
     pub gate_chi2: f64,
 }
 
@@ -88,7 +92,10 @@ impl Axis {
         let [aa, ab, bb] = self.p;
         // F = [[1, −dt], [0, 1]].
         self.p = [
-            aa - 2.0 * dt_s * ab + dt_s * dt_s * bb + (noise.gyro_sigma_rps * dt_s).powi(2),
+            aa - 2.0 * dt_s * ab
+                + dt_s * dt_s * bb
+                + (noise.gyro_sigma_rps * dt_s).powi(2)
+                + noise.angle_walk_rad_per_sqrt_s.powi(2) * dt_s,
             ab - dt_s * bb,
             bb + noise.bias_walk_rps_per_sqrt_s.powi(2) * dt_s,
         ];
@@ -188,8 +195,8 @@ impl AttitudeFilter {
             return;
         };
         let gate = self.noise.gate_chi2;
-        let jump = axes[0].mahalanobis(roll, &self.noise) > gate
-            || axes[1].mahalanobis(pitch, &self.noise) > gate;
+        let jump =
+            axes[0].mahalanobis(roll, &self.noise) + axes[1].mahalanobis(pitch, &self.noise) > gate;
         if jump {
             self.counts.gated += 1;
             self.rejected_in_a_row += 1;
@@ -241,9 +248,10 @@ mod tests {
         AttitudeNoise {
             reading_sigma_rad: imu.roll_pitch_sigma_rad,
             gyro_sigma_rps: imu.gyro_sigma_rps,
+            angle_walk_rad_per_sqrt_s: 1e-3,
             bias_sigma_rps: 1.0_f64.to_radians(),
             bias_walk_rps_per_sqrt_s: 0.01_f64.to_radians(),
-            gate_chi2: 10.83,
+            gate_chi2: 27.63,
         }
     }
 

@@ -76,10 +76,16 @@ pub struct EkfConfig {
     /// the floor, so the height and the tilt of travel come from the attitude less
     /// this; the poses keep the chassis' whole attitude.
     pub resting_roll_pitch_rad: [f64; 2],
+    /// Random walk of roll and pitch beyond the gyro's noise, rad/√s (what the gyro's
+    /// samples miss of a jolt): with the HI219's figures the filtered attitude's σ is
+    /// then ≈ 0.7 mrad, its time constant ≈ 0.5 s.
+    pub attitude_walk_rad_per_sqrt_s: f64,
     /// σ of one roll or pitch reading of the IMU's orientation, rad.
     pub roll_pitch_sigma_rad: f64,
-    /// χ² gate of a roll/pitch reading against the gyro-carried attitude (one degree of
-    /// freedom per axis): a reading beyond it is an attitude jump, rejected and counted.
+    /// χ² gate of a roll/pitch reading against the gyro-carried attitude (two degrees
+    /// of freedom): a reading beyond it is an attitude jump, rejected and counted.
+    /// 27.63 is p = 10⁻⁶: a sound reading is rejected by chance once in 10⁶ samples
+    /// (2.8 h at 100 Hz), a jump of 5 σ in either angle always.
     pub attitude_gate_chi2: f64,
     /// Longest an IMU sample waits for the wheel reading that brackets it, ns; older
     /// waiting samples are dropped (and counted) so memory stays bounded when the
@@ -110,8 +116,9 @@ impl EkfConfig {
             gyro_gate_chi2: 10.83,
             imu_attitude: true,
             resting_roll_pitch_rad: [0.0; 2],
+            attitude_walk_rad_per_sqrt_s: 1e-3,
             roll_pitch_sigma_rad: robot.imu.roll_pitch_sigma_rad,
-            attitude_gate_chi2: 10.83,
+            attitude_gate_chi2: 27.63,
             max_imu_wait_ns: 200_000_000,
         }
     }

@@ -74,7 +74,7 @@ struct ImuReading {
 ///   ground distance
 ///   `Δs = k·(Δl + Δr)/2` the horizontal part `Δs cos ϑ` moves (X, Y), `−Δs sin ϑ`
 ///   moves Z, and the wheels' turn about the body's z becomes the heading's
-///   `Δθ cos φ / cos ϑ`. Z is carried beside the state (no update observes it).
+///   `Δθ / (cos φ cos ϑ)` (`r = ψ̇ cos ϑ cos φ` at a steady attitude). Z is carried beside the state (no update observes it).
 /// * **Gating.** An innovation ν with `ν²/S` above the sensor's χ² threshold is
 ///   rejected and counted; so is a NaN or infinite component (only that component).
 ///
@@ -109,6 +109,7 @@ impl Ekf {
         let noise = AttitudeNoise {
             reading_sigma_rad: config.roll_pitch_sigma_rad,
             gyro_sigma_rps: config.gyro_sigma_rps,
+            angle_walk_rad_per_sqrt_s: config.attitude_walk_rad_per_sqrt_s,
             bias_sigma_rps: config.gyro_bias_sigma_rps,
             bias_walk_rps_per_sqrt_s: config.gyro_bias_walk_rps_per_sqrt_s,
             gate_chi2: config.attitude_gate_chi2,
@@ -352,7 +353,7 @@ impl Ekf {
                 let (sin_pitch, cos_pitch) = pitch.sin_cos();
                 let (ds_encoder, _) = increment.arc(self.half_track_m);
                 self.z_m -= state.x[SCALE] * ds_encoder * sin_pitch;
-                tilted = increment.tilted(cos_pitch, roll.cos() / cos_pitch);
+                tilted = increment.tilted(cos_pitch, 1.0 / (roll.cos() * cos_pitch));
                 &tilted
             }
             None => increment,

@@ -76,8 +76,8 @@ impl WheelIncrement {
 
     /// The increment whose arc has `distance_factor` times the distance and
     /// `turn_factor` times the turn of this one's (on a tilted base: the horizontal
-    /// part of the distance, `cos ϑ`, and the heading's part of the body's turn,
-    /// `cos φ / cos ϑ`), over the same interval.
+    /// part of the distance, `cos ϑ`, and the heading's turn for the body's,
+    /// `1 / (cos φ cos ϑ)`), over the same interval.
     pub fn tilted(&self, distance_factor: f64, turn_factor: f64) -> Self {
         let mean = 0.5 * (self.left_m + self.right_m) * distance_factor;
         let half_difference = 0.5 * (self.right_m - self.left_m) * turn_factor;
