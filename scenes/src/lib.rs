@@ -36,6 +36,7 @@ mod load;
 mod mesh;
 mod parse_error;
 mod plan;
+pub mod robot;
 mod scene;
 mod solids;
 mod trajectory;

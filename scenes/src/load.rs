@@ -66,7 +66,20 @@ impl Scene {
                 p
             }
         });
-        Scene::from_toml_str(&text, &origin, base_dir)
+        let mut scene = Scene::from_toml_str(&text, &origin, base_dir)?;
+        scene.base_dir = base_dir.map(Path::to_path_buf);
+        Ok(scene)
+    }
+
+    /// The robot description the scene names (`[robot] description`), relative to the
+    /// scene file's directory (to the working directory for a scene not read from a
+    /// file).
+    pub fn robot_description_path(&self) -> Option<std::path::PathBuf> {
+        let description = self.robot.description.as_deref()?;
+        Some(match &self.base_dir {
+            Some(dir) => dir.join(description),
+            None => Path::new(description).to_path_buf(),
+        })
     }
 
     /// A built-in scene by name, else a scene file by path.

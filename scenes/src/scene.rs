@@ -180,6 +180,11 @@ pub struct RobotPlan {
     pub start: StartPose,
     /// Segments, driven in order.
     pub plan: Vec<PlanSegment>,
+    /// The robot description file (`robot.toml` or a URDF) this scene is driven with,
+    /// relative to the scene file ([`Scene::robot_description_path`]); none: the
+    /// reference robot.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub description: Option<String>,
 }
 
 /// A scene, as loaded and validated.
@@ -224,6 +229,10 @@ pub struct Scene {
     /// load.
     #[serde(skip)]
     pub(crate) mesh_geometry: Vec<crate::mesh::MeshGeometry>,
+    /// The directory of the scene file (relative paths are resolved against it), set by
+    /// [`Scene::load`].
+    #[serde(skip)]
+    pub(crate) base_dir: Option<std::path::PathBuf>,
 }
 
 fn one() -> f64 {

@@ -270,7 +270,11 @@ mod tests {
     use std::f64::consts::{FRAC_PI_2, PI};
 
     fn plan(start: StartPose, plan: Vec<PlanSegment>) -> RobotPlan {
-        RobotPlan { start, plan }
+        RobotPlan {
+            start,
+            plan,
+            description: None,
+        }
     }
 
     const ORIGIN: StartPose = StartPose {

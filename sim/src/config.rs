@@ -7,6 +7,7 @@
 
 use scantwin_core::frames::MountAngles;
 use scantwin_core::robot::RobotDescription;
+use scantwin_scenes::robot::TrueRobot;
 
 use crate::SimError;
 
@@ -28,8 +29,13 @@ pub struct SimConfig {
     pub physics_rate_hz: f64,
     /// Solver iterations per step (≥ 4).
     pub solver_iterations: usize,
-    /// The robot's nominal geometry and sensor figures.
+    /// The robot's nominal geometry and sensor figures (what the recording carries).
     pub robot: RobotDescription,
+    /// The physical robot: its true wheel radii and separation and its chassis
+    /// (`robot.toml`'s `[truth]` and `[chassis]`); `None`: exactly the nominal robot
+    /// on the reference chassis. Its `mount` is not read here: the true mount is
+    /// [`Self::mount_error`].
+    pub body: Option<TrueRobot>,
     /// Lidar errors.
     pub lidar: LidarNoise,
     /// IMU errors.
@@ -53,6 +59,7 @@ impl Default for SimConfig {
             physics_rate_hz: 240.0,
             solver_iterations: 4,
             robot: RobotDescription::default(),
+            body: None,
             lidar: LidarNoise::default(),
             imu: ImuNoise::default(),
             encoder: EncoderNoise::default(),
@@ -83,6 +90,11 @@ impl SimConfig {
         self.encoder.enabled = false;
         self.slip_events.enabled = false;
         self
+    }
+
+    /// The physical robot: [`Self::body`], else the nominal one.
+    pub fn true_robot(&self) -> TrueRobot {
+        self.body.unwrap_or_else(|| TrueRobot::nominal(&self.robot))
     }
 
     /// Checks every field; the error names the field.
@@ -155,6 +167,31 @@ impl SimConfig {
         }
         if !(drive.half_track_m > drive.wheel_radius_m * 0.5 && drive.half_track_m < 2.0) {
             return bad("robot.drive.half_track_m", "expected r/2 < d < 2 m");
+        }
+        let body = self.true_robot();
+        if !body
+            .wheel_radius_m
+            .iter()
+            .all(|r| r.is_finite() && *r > 0.005 && *r < 0.5)
+        {
+            return bad("body.wheel_radius_m", "expected 5 mm – 0.5 m");
+        }
+        if !(body.wheel_separation_m > body.wheel_radius_m[0] && body.wheel_separation_m < 4.0) {
+            return bad("body.wheel_separation_m", "expected r < separation < 4 m");
+        }
+        let chassis = &body.chassis;
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        if !(chassis.size_m.iter().all(|v| positive(*v))
+            && positive(chassis.mass_kg)
+            && positive(chassis.wheel_mass_kg)
+            && positive(chassis.caster_radius_m)
+            && chassis
+                .center_m
+                .iter()
+                .chain(&chassis.caster_xy_m)
+                .all(|v| v.is_finite()))
+        {
+            return bad("body.chassis", "expected finite sizes and masses > 0");
         }
         let c = &self.controller;
         if !(c.max_accel_mps2 > 0.0 && c.max_angular_accel_rps2 > 0.0) {

@@ -326,10 +326,7 @@ mod tests {
     use crate::plan::expand;
     use scantwin_scenes::PlanSegment;
 
-    const DRIVE: DiffDrive = DiffDrive {
-        wheel_radius_m: 0.035,
-        half_track_m: 0.1,
-    };
+    const DRIVE: DiffDrive = DiffDrive::new(0.035, 0.1);
 
     /// An ideal robot: wheels do exactly what the controller asks.
     fn drive_ideally(segments: &[PlanSegment]) -> (Controller, PlanPose, f64) {

@@ -31,25 +31,15 @@
 
 use ::nalgebra::{Isometry3, Translation3, Vector3};
 use rapier3d::prelude::*;
-use scantwin_core::odometry::DiffDrive;
+use scantwin_scenes::robot::TrueRobot;
 
 use crate::convert::{
     pose_from_physics, pose_to_physics, rotation_from_physics, vector_from_physics,
 };
 use crate::world::World;
 
-/// Mass of the chassis, kg.
-const CHASSIS_MASS_KG: f32 = 5.0;
-/// Mass of each wheel, kg.
-const WHEEL_MASS_KG: f32 = 0.15;
-/// Half size of the chassis box, m.
-const CHASSIS_HALF_M: [f32; 3] = [0.15, 0.07, 0.03];
-/// Centre of the chassis box relative to the axle midpoint, m: behind the axle so the
-/// caster carries a share of the weight.
-const CHASSIS_CENTER_M: [f32; 3] = [-0.05, 0.0, 0.04];
-/// Caster position relative to the axle midpoint (x), and its radius, m.
-const CASTER_X_M: f32 = -0.17;
-const CASTER_RADIUS_M: f32 = 0.015;
+/// Mass of the caster ball, kg.
+const CASTER_MASS_KG: f32 = 0.05;
 /// Wheel motor: velocity gain (acceleration-based motor, 1/s; a stepper is a stiff
 /// velocity source) and torque limit (N·m).
 const MOTOR_GAIN: f32 = 10_000.0;
@@ -85,41 +75,48 @@ pub(crate) struct RobotState {
 }
 
 impl Robot {
-    /// Builds the robot with its base at `world_from_base` (scene frame, on the floor).
+    /// Builds the physical robot `body` (its true wheels and its chassis; the chassis
+    /// box, the caster and the masses as `[chassis]` describes them) with its base at
+    /// `world_from_base` (scene frame, on the floor). The axle is the wheels' mean
+    /// radius up; a wheel of another radius sits as much higher or lower on the floor.
     pub(crate) fn build(
         world: &mut World,
-        drive: &DiffDrive,
+        body: &TrueRobot,
         world_from_base: &Isometry3<f64>,
     ) -> Self {
-        let r = drive.wheel_radius_m;
+        let r = (body.wheel_radius_m[LEFT] + body.wheel_radius_m[RIGHT]) / 2.0;
+        let half_track_m = body.wheel_separation_m / 2.0;
+        let chassis_spec = &body.chassis;
         let chassis_from_base =
             Isometry3::from_parts(Translation3::new(0.0, 0.0, -r), Default::default());
         // Bodies live in the physics frame (the world's floating origin).
         let world_from_chassis = world.to_physics(world_from_base) * chassis_from_base.inverse();
         let physics = &mut world.physics;
         let r32 = r as f32;
-        let d32 = drive.half_track_m as f32;
+        let d32 = half_track_m as f32;
 
         let chassis = physics.bodies.insert(
             RigidBodyBuilder::dynamic()
                 .pose(pose_to_physics(&world_from_chassis))
                 .can_sleep(false),
         );
-        let [hx, hy, hz] = CHASSIS_HALF_M;
-        let [cx, cy, cz] = CHASSIS_CENTER_M;
+        let [hx, hy, hz] = chassis_spec.size_m.map(|v| (v / 2.0) as f32);
+        let [cx, cy, cz] = chassis_spec.center_m.map(|v| v as f32);
         physics.colliders.insert_with_parent(
             ColliderBuilder::cuboid(hx, hy, hz)
                 .translation(Vector::new(cx, cy, cz))
-                .mass(CHASSIS_MASS_KG)
+                .mass(chassis_spec.mass_kg as f32)
                 .friction(0.5),
             chassis,
             &mut physics.bodies,
         );
         // Caster: touches the floor when the chassis is level (centre at caster height).
+        let caster_radius = chassis_spec.caster_radius_m as f32;
+        let [caster_x, caster_y] = chassis_spec.caster_xy_m.map(|v| v as f32);
         physics.colliders.insert_with_parent(
-            ColliderBuilder::ball(CASTER_RADIUS_M)
-                .translation(Vector::new(CASTER_X_M, 0.0, CASTER_RADIUS_M - r32))
-                .mass(0.05)
+            ColliderBuilder::ball(caster_radius)
+                .translation(Vector::new(caster_x, caster_y, caster_radius - r32))
+                .mass(CASTER_MASS_KG)
                 .friction(0.0)
                 .friction_combine_rule(CoefficientCombineRule::Min),
             chassis,
@@ -130,17 +127,20 @@ impl Robot {
         let mut wheel_colliders = [ColliderHandle::invalid(); 2];
         let mut joints = [ImpulseJointHandle::invalid(); 2];
         for (i, side) in [(LEFT, 1.0_f32), (RIGHT, -1.0_f32)] {
-            let anchor = Vector::new(0.0, side * d32, 0.0);
-            let world_from_wheel = world_from_chassis
-                * Translation3::new(0.0, f64::from(side) * drive.half_track_m, 0.0);
+            // A wheel of its own radius: its centre that radius above the floor.
+            let radius = body.wheel_radius_m[i];
+            let dz = radius - r;
+            let anchor = Vector::new(0.0, side * d32, dz as f32);
+            let world_from_wheel =
+                world_from_chassis * Translation3::new(0.0, f64::from(side) * half_track_m, dz);
             wheels[i] = physics.bodies.insert(
                 RigidBodyBuilder::dynamic()
                     .pose(pose_to_physics(&world_from_wheel))
                     .can_sleep(false),
             );
             wheel_colliders[i] = physics.colliders.insert_with_parent(
-                ColliderBuilder::ball(r32)
-                    .mass(WHEEL_MASS_KG)
+                ColliderBuilder::ball(radius as f32)
+                    .mass(chassis_spec.wheel_mass_kg as f32)
                     .friction(0.8)
                     .friction_combine_rule(CoefficientCombineRule::Min),
                 wheels[i],

@@ -20,7 +20,7 @@
 
 use ::nalgebra::{Isometry3, Translation3};
 use scantwin_core::frames::wrap_angle;
-use scantwin_core::odometry::DiffDrive;
+use scantwin_scenes::robot::TrueRobot;
 use scantwin_scenes::{Shape, Solid};
 
 use crate::SimError;
@@ -37,9 +37,10 @@ pub(crate) const MEASURE_S: f64 = 1.0;
 const RAMP_MPS2: f64 = 0.4;
 
 /// Each wheel's ground advance per radian, m, rolling straight at `speed_mps` on a
-/// level floor with the run's physics settings.
+/// level floor with the run's physics settings (each wheel turning at `v / r` of its
+/// own true radius).
 pub(crate) fn calibrate(
-    drive: &DiffDrive,
+    body: &TrueRobot,
     rate_hz: f64,
     solver_iterations: usize,
     speed_mps: f64,
@@ -55,7 +56,7 @@ pub(crate) fn calibrate(
     let start_x_m = -0.5 * speed_mps * (speed_mps / RAMP_MPS2 + STEADY_S + MEASURE_S);
     let mut world = World::new(&[floor], rate_hz, solver_iterations, [start_x_m, 0.0])?;
     let start = Isometry3::from(Translation3::new(start_x_m, 0.0, 0.0));
-    let robot = Robot::build(&mut world, drive, &start);
+    let robot = Robot::build(&mut world, body, &start);
     let dt = 1.0 / rate_hz;
     let steps = |s: f64| (s * rate_hz).round() as usize;
     for _ in 0..steps(SETTLE_S) {
@@ -72,13 +73,13 @@ pub(crate) fn calibrate(
     let mut angle_rad = [0.0; 2];
     for k in 0..ramp_steps + steps(MEASURE_S) {
         let v = (RAMP_MPS2 * (k + 1) as f64 * dt).min(speed_mps);
-        let rate = v / drive.wheel_radius_m;
+        let rates = body.wheel_radius_m.map(|r| v / r);
         let base = state.world_from_base.translation.vector;
         let origin = world.to_scene(&Isometry3::identity()).translation.vector;
         if (base - origin).xy().norm() > REBASE_DISTANCE_M {
             world.rebase([base.x, base.y]);
         }
-        robot.set_wheel_rates(&mut world, [rate, rate]);
+        robot.set_wheel_rates(&mut world, rates);
         world.step();
         let next = robot.state(&world).ok_or_else(unstable)?;
         let next_centres = robot.wheel_contacts_xy(&world);
@@ -96,15 +97,18 @@ pub(crate) fn calibrate(
         state = next;
         centres = next_centres;
     }
-    let r = drive.wheel_radius_m;
+    let r = body.wheel_radius_m;
     let radius = [LEFT, RIGHT].map(|i| advance_m[i] / angle_rad[i]);
-    if radius.iter().all(|x| (0.95 * r..=1.05 * r).contains(x)) {
+    if [LEFT, RIGHT]
+        .iter()
+        .all(|&i| (0.95 * r[i]..=1.05 * r[i]).contains(&radius[i]))
+    {
         Ok(radius)
     } else {
         Err(SimError::Unstable {
             stamp_ns: 0,
             message: format!(
-                "the calibration roll measured rolling radii {radius:?} m for r = {r} m"
+                "the calibration roll measured rolling radii {radius:?} m for r = {r:?} m"
             ),
         })
     }

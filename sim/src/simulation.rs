@@ -64,6 +64,8 @@ pub struct Simulation {
     slip: Slip,
     scale_errors: [f64; 2],
     rolling_radius_m: [f64; 2],
+    /// The wheels' true radii, m.
+    true_wheel_radius_m: [f64; 2],
     /// The wheels' shaft rates the controller asks for, rad/s.
     shaft_command_rps: [f64; 2],
     /// Shaft rates set from outside (`external.rs`), rad/s: they override the controller.
@@ -99,6 +101,7 @@ impl Simulation {
         let solids = scene.solids();
         let lidar_scene = LidarScene::new(&solids)?;
         let drive = config.robot.drive;
+        let body = config.true_robot();
         let floor_z = scene.room.min_m[2];
         let start = plan::start_pose(&scene.robot.start);
         let mut world = World::new(
@@ -111,7 +114,7 @@ impl Simulation {
             Translation3::new(start.x_m, start.y_m, floor_z),
             UnitQuaternion::from_euler_angles(0.0, 0.0, start.yaw_rad),
         );
-        let mut robot = Robot::build(&mut world, &drive, &world_from_base);
+        let mut robot = Robot::build(&mut world, &body, &world_from_base);
         let friction = FrictionField {
             scene: scene.clone(),
         };
@@ -121,12 +124,13 @@ impl Simulation {
             robot.set_wheel_friction(&mut world, f);
             world.step();
         }
+        let mean_radius_m = (body.wheel_radius_m[LEFT] + body.wheel_radius_m[RIGHT]) / 2.0;
         let axle_height_m = robot.wheel_heights_m(&world).map(|h| {
             let r = h - floor_z;
-            if (0.9 * drive.wheel_radius_m..=1.01 * drive.wheel_radius_m).contains(&r) {
+            if (0.9 * mean_radius_m..=1.01 * mean_radius_m).contains(&r) {
                 r
             } else {
-                drive.wheel_radius_m
+                mean_radius_m
             }
         });
         robot.set_axle_height((axle_height_m[LEFT] + axle_height_m[RIGHT]) / 2.0);
@@ -137,7 +141,7 @@ impl Simulation {
 
         let legs = plan::expand(start, &scene.robot.plan);
         let rolling_radius_m = rolling::calibrate(
-            &drive,
+            &body,
             config.physics_rate_hz,
             config.solver_iterations,
             calibration_speed_mps(&legs),
@@ -197,6 +201,7 @@ impl Simulation {
             slip,
             scale_errors,
             rolling_radius_m,
+            true_wheel_radius_m: body.wheel_radius_m,
             shaft_command_rps: [0.0; 2],
             external_command_rps: None,
             gains: [1.0; 2],
@@ -239,10 +244,18 @@ impl Simulation {
             self.shaft_command_rps = command;
         }
         let slip = self.slip.at(from.truth.stamp_ns);
-        let r = self.config.robot.drive.wheel_radius_m;
+        // The shaft turns with the physical wheel (the physics' rolling radius against
+        // the wheel's true radius); the encoder's counts are read against the nominal
+        // radius, so a true radius off the nominal reaches the odometry as it would.
+        let true_radius = self.true_wheel_radius_m;
         let mut body_rates = [0.0; 2];
         for i in [LEFT, RIGHT] {
-            self.gains[i] = shaft_gain(self.rolling_radius_m[i], r, slip[i], self.scale_errors[i]);
+            self.gains[i] = shaft_gain(
+                self.rolling_radius_m[i],
+                true_radius[i],
+                slip[i],
+                self.scale_errors[i],
+            );
             body_rates[i] = self.shaft_command_rps[i] / self.gains[i];
         }
         let base = from.truth.world_from_base.translation.vector;
@@ -354,10 +367,11 @@ impl Simulation {
     pub fn summary(&self) -> SimSummary {
         let pose = &self.last.truth.world_from_base;
         let (roll, pitch, yaw) = pose.rotation.euler_angles();
-        let r = self.config.robot.drive.wheel_radius_m;
-        let encoder_distance_m = self
-            .last_encoder
-            .map_or([0.0; 2], |w| [r * w.left_angle_rad, r * w.right_angle_rad]);
+        let drive = &self.config.robot.drive;
+        let encoder_distance_m = self.last_encoder.map_or([0.0; 2], |w| {
+            let (left, right) = drive.wheel_distances(w.left_angle_rad, w.right_angle_rad);
+            [left, right]
+        });
         SimSummary {
             truth: self.truth(),
             steps: self.step_index,

@@ -149,10 +149,7 @@ mod tests {
     use super::*;
     use crate::frames::PlanarPose;
 
-    const DRIVE: DiffDrive = DiffDrive {
-        wheel_radius_m: 0.035,
-        half_track_m: 0.1,
-    };
+    const DRIVE: DiffDrive = DiffDrive::new(0.035, 0.1);
 
     /// A left circle of radius `r` at `v`: the true pose at `t`.
     fn truth(r: f64, v: f64, t: f64) -> PlanarPose {

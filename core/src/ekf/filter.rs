@@ -10,6 +10,7 @@ use super::{
     StateVector, WheelIncrement, predict_mean, prediction_jacobians,
 };
 use crate::frames::{PlanarPose, wrap_angle};
+use crate::odometry::DiffDrive;
 use crate::robot::RobotDescription;
 use crate::sensor::{ImuSample, Message, WheelState};
 use crate::trajectory::StampedPose;
@@ -68,8 +69,7 @@ struct ImuReading {
 #[derive(Debug, Clone)]
 pub struct Ekf {
     config: EkfConfig,
-    half_track_m: f64,
-    wheel_radius_m: f64,
+    drive: DiffDrive,
     state: Option<EkfState>,
     last_wheels: Option<WheelState>,
     last_imu_stamp_ns: Option<i64>,
@@ -87,8 +87,7 @@ impl Ekf {
     pub fn new(robot: &RobotDescription, config: EkfConfig) -> Self {
         Self {
             config,
-            half_track_m: robot.drive.half_track_m,
-            wheel_radius_m: robot.drive.wheel_radius_m,
+            drive: robot.drive,
             state: None,
             last_wheels: None,
             last_imu_stamp_ns: None,
@@ -176,9 +175,13 @@ impl Ekf {
         self.stats.wheels.accepted += 1;
         self.last_wheels = Some(*wheels);
         let span_ns = (wheels.stamp_ns - last.stamp_ns) as f64;
+        let (left_m, right_m) = self.drive.wheel_distances(
+            wheels.left_angle_rad - last.left_angle_rad,
+            wheels.right_angle_rad - last.right_angle_rad,
+        );
         let increment = WheelIncrement {
-            left_m: self.wheel_radius_m * (wheels.left_angle_rad - last.left_angle_rad),
-            right_m: self.wheel_radius_m * (wheels.right_angle_rad - last.right_angle_rad),
+            left_m,
+            right_m,
             dt_s: span_ns * 1e-9,
         };
         let mut consumed = 0.0;
@@ -299,7 +302,7 @@ impl Ekf {
         let Some(state) = self.state.as_mut() else {
             return;
         };
-        let (f, g) = prediction_jacobians(&state.x, increment, self.half_track_m);
+        let (f, g) = prediction_jacobians(&state.x, increment, self.drive.half_track_m);
         let variance =
             |distance_m: f64| self.config.distance_sigma_fraction.powi(2) * distance_m.abs();
         let sigma_u = [variance(increment.left_m), variance(increment.right_m)];
@@ -316,7 +319,7 @@ impl Ekf {
             walks[SCALE] = self.config.odometry_scale_walk_per_sqrt_m.powi(2) * travel_m;
         }
         let filtered = self.smoother.is_some().then_some((state.x, state.p));
-        state.x = predict_mean(&state.x, increment, self.half_track_m);
+        state.x = predict_mean(&state.x, increment, self.drive.half_track_m);
         propagate_covariance(&mut state.p, &f, &g, sigma_u, walks);
         state.stamp_ns = stamp_ns;
         if let (Some(log), Some((filtered_x, filtered_p))) = (self.smoother.as_mut(), filtered) {

@@ -86,6 +86,59 @@ impl LidarMount {
     }
 }
 
+/// The rotation `lidar_from_laser_scan` from a ROS `LaserScan` frame `S` (REP 103: the
+/// scan in S's x–y plane, angles from +x toward +y, the head spinning about +z) to the
+/// lidar frame `L` (the scan in L's y–z plane, angles from +y toward +z about +x, see
+/// [`beam_point_in_lidar`]): the same angle is the same beam, so S's x is L's y, S's y
+/// is L's z and S's z (the spin axis) is L's x.
+///
+/// A vertical push-broom mount is a `LaserScan` link whose z points along the base's x:
+/// in a URDF, `rpy="1.5708 0 1.5708"` puts the scan's 0° along the base's +y, which is
+/// the nominal mount (zero angles). The X4's top then faces −x: its raw angles turn
+/// clockwise seen from the top, a `LaserScan`'s counter-clockwise about S's z.
+///
+/// ```
+/// use scantwin_core::frames::{beam_point_in_lidar, lidar_from_laser_scan};
+/// let beam = lidar_from_laser_scan() * nalgebra::Point3::new(0.6, 0.8, 0.0);
+/// assert!((beam - beam_point_in_lidar(1.0, 0.8_f64.atan2(0.6))).norm() < 1e-15);
+/// ```
+pub fn lidar_from_laser_scan() -> Rotation3<f64> {
+    Rotation3::from_matrix_unchecked(nalgebra::Matrix3::new(
+        0.0, 0.0, 1.0, //
+        1.0, 0.0, 0.0, //
+        0.0, 1.0, 0.0,
+    ))
+}
+
+impl LidarMount {
+    /// The mount of a lidar whose `LaserScan` frame is at `base_from_scan` (for example
+    /// a URDF link posed in the base frame): the angles are the rotation
+    /// `base_from_scan · scan_from_lidar` as `Rz(α) · Ry(β) · Rx(γ)`, the lever arm the
+    /// link's origin. The inverse of [`LidarMount::base_from_laser_scan`].
+    pub fn from_laser_scan_pose(base_from_scan: &Isometry3<f64>) -> Self {
+        let base_from_lidar =
+            base_from_scan.rotation.to_rotation_matrix() * lidar_from_laser_scan().inverse();
+        let (roll, pitch, yaw) = base_from_lidar.euler_angles();
+        Self::new(
+            MountAngles {
+                alpha_rad: yaw,
+                beta_rad: pitch,
+                gamma_rad: roll,
+            },
+            base_from_scan.translation.vector.into(),
+        )
+    }
+
+    /// `base_from_laser_scan`: where this mount puts a `LaserScan` frame in the base.
+    pub fn base_from_laser_scan(&self) -> Isometry3<f64> {
+        self.base_from_lidar()
+            * Isometry3::from_parts(
+                Translation3::identity(),
+                UnitQuaternion::from_rotation_matrix(&lidar_from_laser_scan()),
+            )
+    }
+}
+
 /// A beam in the lidar frame (paper Eq. 1): scan angle θ about L's +x, measured from +y
 /// toward +z, range ρ: `p_L = (0, ρ cos θ, ρ sin θ)`.
 ///
@@ -202,6 +255,59 @@ mod tests {
         assert_eq!(p.x, 0.0);
         assert!((p.y - 3.0 * 0.25_f64.cos()).abs() < EPS);
         assert!((p.z - 3.0 * 0.25_f64.sin()).abs() < EPS);
+    }
+
+    /// A URDF pose `xyz rpy` as an isometry (`R = Rz(yaw) · Ry(pitch) · Rx(roll)`).
+    fn urdf_pose(xyz: [f64; 3], rpy: [f64; 3]) -> Isometry3<f64> {
+        Isometry3::from_parts(
+            Translation3::from(Vector3::from(xyz)),
+            UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]),
+        )
+    }
+
+    #[test]
+    fn a_vertical_laser_scan_link_is_the_nominal_mount() {
+        // rpy="1.5708 0 1.5708": the scan's 0° along the base's +y, its 90° up, its spin
+        // axis along the base's +x.
+        let scan = urdf_pose([0.15, 0.0, 0.3], [1.5708, 0.0, 1.5708]);
+        let zero = scan * Point3::new(1.0, 0.0, 0.0) - scan.translation.vector;
+        assert!((zero.coords - Vector3::y()).norm() < 1e-4);
+        let ninety = scan * Point3::new(0.0, 1.0, 0.0) - scan.translation.vector;
+        assert!((ninety.coords - Vector3::z()).norm() < 1e-4);
+        let mount = LidarMount::from_laser_scan_pose(&scan);
+        assert!(mount.angles.to_array().iter().all(|a| a.abs() < 1e-4));
+        assert_eq!(mount.lever_arm_m, [0.15, 0.0, 0.3]);
+        let exact = urdf_pose([0.0; 3], [FRAC_PI_2, 0.0, FRAC_PI_2]);
+        let mount = LidarMount::from_laser_scan_pose(&exact);
+        assert!(mount.angles.to_array().iter().all(|a| a.abs() < EPS));
+    }
+
+    #[test]
+    fn laser_scan_and_lidar_frames_place_every_beam_alike_both_ways() {
+        // Lidar frame → LaserScan frame → lidar frame, and each beam through both.
+        let mount = LidarMount::new(
+            MountAngles {
+                alpha_rad: 0.02,
+                beta_rad: -0.3,
+                gamma_rad: 0.45,
+            },
+            [0.3, -0.01, 1.2],
+        );
+        let scan = mount.base_from_laser_scan();
+        let back = LidarMount::from_laser_scan_pose(&scan);
+        for (a, b) in mount.angles.to_array().iter().zip(back.angles.to_array()) {
+            assert!((a - b).abs() < EPS, "{a} vs {b}");
+        }
+        assert!((back.lever_arm() - mount.lever_arm()).norm() < EPS);
+        for phi in [-2.5_f64, -0.3, 0.0, 1.0, 3.0] {
+            let in_scan = Point3::new(2.0 * phi.cos(), 2.0 * phi.sin(), 0.0);
+            let via_lidar = mount.base_from_lidar() * beam_point_in_lidar(2.0, phi);
+            assert!((scan * in_scan - via_lidar).norm() < EPS);
+        }
+        // LaserScan frame → lidar frame → LaserScan frame, for a tilted URDF link.
+        let link = urdf_pose([0.1, 0.0, 0.2], [1.4, 0.1, 1.7]);
+        let again = LidarMount::from_laser_scan_pose(&link).base_from_laser_scan();
+        assert!((again.to_homogeneous() - link.to_homogeneous()).abs().max() < EPS);
     }
 
     #[test]

@@ -9,6 +9,11 @@ use crate::frames::{PlanarPose, wrap_angle};
 use crate::sensor::WheelState;
 
 /// The geometry of a differential drive.
+///
+/// The wheel radius multipliers are `diff_drive_controller`'s: the left wheel rolls
+/// `wheel_radius_m · left_radius_multiplier` per radian, the right one
+/// `wheel_radius_m · right_radius_multiplier`. They are 1 unless a description sets
+/// them, and then not written, so a recording of a robot without them reads as before.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct DiffDrive {
     /// Wheel radius, metres.
@@ -16,9 +21,51 @@ pub struct DiffDrive {
     /// d: distance from each wheel's contact to the centre of motion, metres (half the
     /// track width).
     pub half_track_m: f64,
+    /// The left wheel's radius as a multiple of `wheel_radius_m`.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub left_radius_multiplier: f64,
+    /// The right wheel's radius as a multiple of `wheel_radius_m`.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub right_radius_multiplier: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn is_one(value: &f64) -> bool {
+    *value == 1.0
 }
 
 impl DiffDrive {
+    /// Equal wheels of `wheel_radius_m`, `half_track_m` from the centre of motion.
+    pub const fn new(wheel_radius_m: f64, half_track_m: f64) -> Self {
+        Self {
+            wheel_radius_m,
+            half_track_m,
+            left_radius_multiplier: 1.0,
+            right_radius_multiplier: 1.0,
+        }
+    }
+
+    /// The left wheel's radius, m.
+    pub fn left_radius_m(&self) -> f64 {
+        self.wheel_radius_m * self.left_radius_multiplier
+    }
+
+    /// The right wheel's radius, m.
+    pub fn right_radius_m(&self) -> f64 {
+        self.wheel_radius_m * self.right_radius_multiplier
+    }
+
+    /// The distances `(left, right)` the wheels rolled for angle increments (rad).
+    pub fn wheel_distances(&self, left_rad: f64, right_rad: f64) -> (f64, f64) {
+        (
+            self.left_radius_m() * left_rad,
+            self.right_radius_m() * right_rad,
+        )
+    }
+
     /// Body velocity `(v, ω)` from the wheels' ground speeds (m/s).
     pub fn body_velocity(&self, left_mps: f64, right_mps: f64) -> (f64, f64) {
         (
@@ -37,7 +84,7 @@ impl DiffDrive {
     /// Wheel angular rates `(left, right)` in rad/s for a body velocity.
     pub fn wheel_rates(&self, v_mps: f64, omega_rps: f64) -> (f64, f64) {
         let (left, right) = self.wheel_speeds(v_mps, omega_rps);
-        (left / self.wheel_radius_m, right / self.wheel_radius_m)
+        (left / self.left_radius_m(), right / self.right_radius_m())
     }
 }
 
@@ -98,9 +145,10 @@ impl WheelOdometry {
 
     /// The arc `(Δs, Δθ)` the wheels describe from `from` to `to`.
     pub fn increment(&self, from: &WheelState, to: &WheelState) -> (f64, f64) {
-        let r = self.drive.wheel_radius_m;
-        let left = r * (to.left_angle_rad - from.left_angle_rad);
-        let right = r * (to.right_angle_rad - from.right_angle_rad);
+        let (left, right) = self.drive.wheel_distances(
+            to.left_angle_rad - from.left_angle_rad,
+            to.right_angle_rad - from.right_angle_rad,
+        );
         (
             (left + right) / 2.0,
             (right - left) / (2.0 * self.drive.half_track_m),
@@ -123,10 +171,7 @@ mod tests {
     use super::*;
     use std::f64::consts::{PI, TAU};
 
-    const DRIVE: DiffDrive = DiffDrive {
-        wheel_radius_m: 0.035,
-        half_track_m: 0.1,
-    };
+    const DRIVE: DiffDrive = DiffDrive::new(0.035, 0.1);
 
     fn wheels(stamp_ns: i64, left: f64, right: f64) -> WheelState {
         WheelState {

@@ -97,6 +97,32 @@ pub struct RobotDescription {
     pub imu: ImuSpec,
     /// The wheel encoders.
     pub encoder: EncoderSpec,
+    /// Where the IMU sits on the base (at the base origin with the base's axes unless a
+    /// description says otherwise; then written, else left out, so recordings of the
+    /// reference robot read and write as before).
+    #[serde(default, skip_serializing_if = "ImuMount::is_default")]
+    pub imu_mount: ImuMount,
+}
+
+/// The IMU's pose on the base: its origin in the base frame and its axes as roll,
+/// pitch, yaw (`R = Rz(yaw) · Ry(pitch) · Rx(roll)`, URDF's convention).
+///
+/// Carried in the description for tools that read the recording; the estimator and
+/// the simulator take the IMU's axes as the base's (a HI219 is mounted so, its x
+/// forward and z up), and the position does not enter the yaw and gyro they use.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct ImuMount {
+    /// The IMU origin in the base frame, m.
+    pub xyz_m: [f64; 3],
+    /// Roll, pitch, yaw of the IMU's axes in the base frame, rad.
+    pub rpy_rad: [f64; 3],
+}
+
+impl ImuMount {
+    /// Whether this is the default mount (origin, base axes).
+    pub fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
 }
 
 impl Default for RobotDescription {
@@ -104,14 +130,12 @@ impl Default for RobotDescription {
     /// 0.15 m ahead of the axle and 0.30 m up.
     fn default() -> Self {
         Self {
-            drive: DiffDrive {
-                wheel_radius_m: 0.035,
-                half_track_m: 0.1,
-            },
+            drive: DiffDrive::new(0.035, 0.1),
             lidar_mount: LidarMount::new(MountAngles::default(), [0.15, 0.0, 0.30]),
             lidar: LidarSpec::default(),
             imu: ImuSpec::default(),
             encoder: EncoderSpec::default(),
+            imu_mount: ImuMount::default(),
         }
     }
 }
