@@ -37,6 +37,7 @@ pub(crate) mod drift_solve;
 mod error;
 mod gyro_odometry;
 mod joint;
+pub mod odometry;
 mod planar;
 mod posed_beam;
 mod problem;
