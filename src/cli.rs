@@ -30,6 +30,14 @@ pub enum Command {
     /// r = 0.83 m about 1 mrad. With `/imu` in the recording the beams are posed by the
     /// gyro's heading and the wheels' distance, otherwise by the EKF.
     Calibrate(CalibrateArgs),
+    /// Calibrate the wheel radii, the wheel separation and a sensor's planar pose from
+    /// odometry tuples (Censi et al. 2013).
+    ///
+    /// TUPLES is a stream of JSON objects {"T": s, "phi_l": rad/s, "phi_r": rad/s, "sm":
+    /// [x_m, y_m, theta_rad]}: per interval, the wheels' mean angular velocities and the
+    /// sensor's own motion (from a scan matcher, visual odometry). The drive needs two
+    /// wheel-speed ratios at least: straights and turns in place, or arcs of two radii.
+    CalibrateOdometry(CalibrateOdometryArgs),
     /// Fuse odometry and IMU and assemble the 3D cloud of a recording.
     Map(MapArgs),
     /// Fit planes to a cloud and measure the room.
@@ -95,6 +103,15 @@ pub struct CalibrateArgs {
     /// Where to write a rerun recording of the calibration.
     #[arg(long)]
     pub rrd: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct CalibrateOdometryArgs {
+    /// The tuples (the reference implementation's tuple format).
+    pub tuples: PathBuf,
+    /// Where to write the result (JSON).
+    #[arg(long)]
+    pub report: PathBuf,
 }
 
 /// How `map` estimates the trajectory.

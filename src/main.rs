@@ -31,6 +31,10 @@ fn main() -> ExitCode {
                 eprintln!("scantwin: {usage} (see --help)");
                 return ExitCode::from(2);
             }
+            if let Some(input) = err.downcast_ref::<cmd::InputError>() {
+                eprintln!("scantwin: error: {input}");
+                return ExitCode::from(2);
+            }
             // `{:#}` prints the context chain on one line: "reading x.mcap: bad magic".
             eprintln!("scantwin: error: {err:#}");
             ExitCode::FAILURE

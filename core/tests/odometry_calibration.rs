@@ -339,3 +339,66 @@ fn degenerate_drives_are_refused_naming_what_they_leave_free() {
     both.extend(one_motion(0.0, 0.9, 50, 7));
     calibrate_odometry(&both, &OdometryConfig::default()).unwrap();
 }
+
+/// The reference implementation's published tuples and results (its
+/// `reference-output/` directory, which carries no licence and so is not part of this
+/// repository): every parameter within the 6 significant digits it prints. Run with
+/// `SCANTWIN_CENSI_REFERENCE=DIR cargo nextest run -p scantwin-core --run-ignored only
+/// -E 'test(reference_implementation)'`.
+#[test]
+#[ignore = "needs the reference implementation's reference-output directory"]
+fn matches_the_reference_implementation_on_its_published_tuples() {
+    use scantwin_core::calibrate::odometry::read_tuples;
+    let dir = std::path::PathBuf::from(
+        std::env::var("SCANTWIN_CENSI_REFERENCE").expect("SCANTWIN_CENSI_REFERENCE=DIR"),
+    );
+    for set in ["l90", "lmov", "lstraight"] {
+        for part in ["", "_0", "_1", "_2"] {
+            let name = format!("{set}{part}");
+            let text = std::fs::read_to_string(dir.join(format!("{name}.tuple"))).unwrap();
+            let tuples: Vec<OdometryTuple> = read_tuples(&text)
+                .unwrap()
+                .iter()
+                .map(|t| t.tuple)
+                .collect();
+            let result = calibrate_odometry(&tuples, &OdometryConfig::default()).unwrap();
+            let reference: serde_json::Value = serde_json::from_str(
+                &std::fs::read_to_string(dir.join(format!("{name}_results.json"))).unwrap(),
+            )
+            .unwrap();
+            let p = result.parameters;
+            let ours = [
+                ("axle", p.wheel_separation_m),
+                ("l_diam", 2.0 * p.wheel_radius_left_m),
+                ("r_diam", 2.0 * p.wheel_radius_right_m),
+                ("l_x", p.sensor_x_m),
+                ("l_y", p.sensor_y_m),
+                ("l_theta", p.sensor_theta_rad),
+            ];
+            for (key, value) in ours {
+                let printed = reference[key].as_f64().unwrap();
+                // "%g": 6 significant digits, so within half a unit of the 6th.
+                let half_unit = 0.5 * 10_f64.powf(printed.abs().log10().floor() - 5.0);
+                println!("{name:<12} {key:<8} ours {value:+.9e}  reference {printed:+.5e}");
+                assert!(
+                    (value - printed).abs() <= half_unit * (1.0 + 1e-9),
+                    "{name} {key}: {value} vs {printed}"
+                );
+            }
+            // The covariance, printed to 6 digits too: within 1e-5 σᵢσⱼ.
+            let covariance = reference["covariance"].as_array().unwrap();
+            let printed = |i: usize, j: usize| covariance[i][j].as_f64().unwrap();
+            for i in 0..6 {
+                for j in 0..6 {
+                    let scale = (printed(i, i) * printed(j, j)).sqrt();
+                    assert!(
+                        (result.covariance[i][j] - printed(i, j)).abs() <= 1e-5 * scale,
+                        "{name} covariance[{i}][{j}]: {} vs {}",
+                        result.covariance[i][j],
+                        printed(i, j)
+                    );
+                }
+            }
+        }
+    }
+}

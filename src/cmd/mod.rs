@@ -6,6 +6,7 @@ use crate::cli::Command;
 
 mod bench;
 pub(crate) mod calibrate;
+mod calibrate_odometry;
 mod demo;
 mod devices;
 mod emulate;
@@ -31,6 +32,19 @@ impl fmt::Display for UsageError {
 
 impl std::error::Error for UsageError {}
 
+/// An input file whose content cannot be used (a bad line, data that determine
+/// nothing): one line naming the file (and line), exit code 2, nothing written.
+#[derive(Debug)]
+pub struct InputError(pub String);
+
+impl fmt::Display for InputError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for InputError {}
+
 /// Runs one subcommand.
 pub fn run(command: Command) -> anyhow::Result<()> {
     match command {
@@ -38,6 +52,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Demo(args) => demo::run(args),
         Command::Simulate(args) => simulate::run(args),
         Command::Calibrate(args) => calibrate::run(args),
+        Command::CalibrateOdometry(args) => calibrate_odometry::run(args),
         Command::Map(args) => map::run(args),
         Command::Measure(args) => measure::run(args),
         Command::Record(args) => record::run(args),
