@@ -40,8 +40,9 @@ pub enum Command {
     Emulate(EmulateArgs),
     /// Record and map online.
     Live(LiveArgs),
-    /// Run a parameter grid in parallel and write one CSV row per run.
-    Sweep(SweepArgs),
+    /// Run a parameter grid in parallel and write one CSV row per run (or one shard of
+    /// the grid, or a Slurm array job of its shards; `sweep merge` joins the shards).
+    Sweep(SweepCommand),
     /// List the built-in scenes.
     Scenes,
     /// Print performance figures.
@@ -228,13 +229,52 @@ pub struct LiveArgs {
     pub rrd: Option<PathBuf>,
 }
 
-/// `scantwin sweep`: the grid of runs.
+/// `scantwin sweep`: the grid of runs, or `sweep merge` of its shards.
 #[derive(Debug, Args)]
-#[command(after_long_help = SWEEP_HELP)]
+#[command(
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true,
+    after_long_help = SWEEP_HELP
+)]
+pub struct SweepCommand {
+    #[command(subcommand)]
+    pub merge: Option<SweepSubcommand>,
+    #[command(flatten)]
+    pub run: SweepArgs,
+}
+
+/// `scantwin sweep merge`.
+#[derive(Debug, Subcommand)]
+pub enum SweepSubcommand {
+    /// Merge the shard CSVs of `sweep --shard K/N` into the whole sweep's CSV, summary and
+    /// baseline verdict (as `sweep` run in one piece writes them, apart from `wall_s`).
+    ///
+    /// Every run of the grid must be in exactly one shard: the error names the runs that
+    /// are missing or doubled, the shards to run again and, for shards of `--emit slurm
+    /// DIR`, the `sbatch` line that resubmits them. Exit 2 for bad arguments, 1 for
+    /// missing, doubled or foreign shards and for a regression against `--baseline`.
+    Merge(MergeArgs),
+}
+
+/// `scantwin sweep merge SHARD.csv… --out RESULTS.csv`.
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// The shard CSVs (`sweep --shard K/N --out SHARD.csv`), in any order.
+    #[arg(required = true, value_name = "SHARD.csv")]
+    pub shards: Vec<PathBuf>,
+    /// The CSV to write: one row per run of the whole grid.
+    #[arg(long, value_name = "RESULTS.csv")]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub baseline: BaselineArgs,
+}
+
+/// The grid of runs: `scantwin sweep --scene … --out …`.
+#[derive(Debug, Args)]
 pub struct SweepArgs {
     /// A built-in scene name (see `scantwin scenes`) or a scene TOML file.
-    #[arg(long)]
-    pub scene: String,
+    #[arg(long, required = true)]
+    pub scene: Option<String>,
     /// A parameter and its values, NAME=V1,V2,… (repeatable; the grid is the product).
     /// NAME: alpha, beta, gamma (injected mount error, rad), slip (fraction in [0, 1)),
     /// lidar_noise (factor on the range σ), imu_noise (factor on the IMU's errors),
@@ -246,18 +286,40 @@ pub struct SweepArgs {
     /// Seeds 0..N per grid point [default: 1].
     #[arg(long, value_name = "N")]
     pub seeds: Option<u32>,
-    /// Runs in parallel [default: all cores].
+    /// Runs in parallel [default: all cores; with --emit: CPUs per task, default 1].
     #[arg(long, value_name = "J")]
     pub jobs: Option<usize>,
     /// Simulated seconds of every run [default: the scene's whole plan].
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
-    /// The CSV to write: one row per run.
-    #[arg(long)]
-    pub out: PathBuf,
+    /// The CSV to write: one row per run (with --shard: the shard's CSV; with --emit:
+    /// the CSV the merge job writes).
+    #[arg(long, required = true)]
+    pub out: Option<PathBuf>,
     /// Keep every run's files (recording, truth, cloud, reports) in DIR/run-<n>/.
-    #[arg(long, value_name = "DIR")]
+    #[arg(long, value_name = "DIR", conflicts_with = "emit")]
     pub keep: Option<PathBuf>,
+    /// Run only shard K of N (K from 0): the runs whose index modulo N is K, each with
+    /// its index, parameters and seed as in the whole grid. Writes a shard CSV for
+    /// `sweep merge` (docs/sweep-shard-csv.md); baselines are for the merge.
+    #[arg(long, value_name = "K/N", value_parser = crate::sweep::shard::parse_shard,
+          conflicts_with_all = ["emit", "write_baseline", "baseline"])]
+    pub shard: Option<crate::sweep::shard::Shard>,
+    /// Instead of running, write a Slurm array job to DIR: `slurm DIR` writes
+    /// DIR/sweep.sbatch (one task per shard, `sbatch DIR/sweep.sbatch` submits it and
+    /// the merge job that writes --out) and DIR/merge.sbatch. Needs --shards.
+    #[arg(long, num_args = 2, value_names = ["slurm", "DIR"], requires = "shards")]
+    pub emit: Option<Vec<String>>,
+    /// With --emit: the number of shards (array tasks).
+    #[arg(long, value_name = "N", requires = "emit")]
+    pub shards: Option<usize>,
+    #[command(flatten)]
+    pub baseline: BaselineArgs,
+}
+
+/// Baselines of `sweep` and `sweep merge`.
+#[derive(Debug, Clone, Args)]
+pub struct BaselineArgs {
     /// Store every run's metrics as a baseline (JSON).
     #[arg(long, value_name = "BASE.json", conflicts_with = "baseline")]
     pub write_baseline: Option<PathBuf>,
@@ -297,6 +359,12 @@ error, so a larger magnitude is worse; wall_s is never compared. Each metric tha
 worse beyond the tolerance is printed with its baseline and new values, and the exit \
 code is 1; it is 0 otherwise. A metric the baseline has but the run no longer produces \
 is worse.
+
+Shards and clusters: --shard K/N runs the runs whose index modulo N is K into a shard CSV; \
+`scantwin sweep merge SHARD.csv… --out RESULTS.csv` (with --write-baseline, --baseline, \
+--tolerance) writes what the sweep in one piece writes. --emit slurm DIR --shards N writes \
+DIR/sweep.sbatch, an array job of the N shards that also submits the merge; \
+`sbatch DIR/sweep.sbatch` runs the sweep on a Slurm cluster.
 
 Example: scantwin sweep --scene calibration --param slip=0,0.02 --param imu_noise=1,2 \
 --seeds 3 --out sweep.csv --write-baseline base.json";

@@ -391,3 +391,267 @@ fn sweep_help_documents_the_parameters_metrics_and_tolerance() {
         assert!(help.contains(word), "`{word}` missing from:\n{help}");
     }
 }
+
+/// The grid of the shard tests: five runs (slip swept, one seed), short.
+const FIVE_RUNS: [&str; 8] = [
+    "--scene",
+    "calibration",
+    "--param",
+    "slip=0,0.01,0.02,0.03,0.04",
+    "--duration",
+    "2",
+    "--jobs",
+    "1",
+];
+
+/// A CSV without its `wall_s` column (the one column that measures the machine).
+fn without_wall(path: &Path) -> Vec<BTreeMap<String, String>> {
+    let mut rows = read_csv(path);
+    for row in &mut rows {
+        assert!(
+            row.remove("wall_s").is_some(),
+            "no wall_s in {}",
+            path.display()
+        );
+    }
+    rows
+}
+
+/// The summary lines of a sweep's output, without the wall-time line and the lines
+/// that name files or count time.
+fn summary_lines(stdout: &[u8]) -> Vec<String> {
+    String::from_utf8_lossy(stdout)
+        .lines()
+        .filter(|l| l.starts_with(' ') || l.contains("mean / worst") || l.starts_with("note:"))
+        .filter(|l| !l.trim_start().starts_with("wall"))
+        .map(str::to_owned)
+        .collect()
+}
+
+/// A baseline without `wall_s` values.
+fn baseline_without_wall(path: &Path) -> Value {
+    let mut base = json(path);
+    for run in base["runs"].as_array_mut().unwrap() {
+        run["metrics"].as_object_mut().unwrap().remove("wall_s");
+    }
+    base
+}
+
+#[test]
+fn shards_of_one_to_five_merge_to_the_sweep_in_one_piece() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let whole = d.join("whole.csv");
+    let base = d.join("base.json");
+    let mut args = vec!["sweep"];
+    args.extend(FIVE_RUNS);
+    args.extend(["--out", s(&whole), "--write-baseline", s(&base)]);
+    let one_piece = run_ok(&args);
+    let expected = without_wall(&whole);
+    assert_eq!(expected.len(), 5);
+    let expected_summary = summary_lines(&one_piece.stdout);
+    assert!(expected_summary.len() > 4, "{expected_summary:?}");
+
+    for n in 1..=5 {
+        let shards: Vec<_> = (0..n)
+            .map(|k| d.join(format!("n{n}-shard-{k}.csv")))
+            .collect();
+        for (k, shard) in shards.iter().enumerate() {
+            let spec = format!("{k}/{n}");
+            let mut args = vec!["sweep"];
+            args.extend(FIVE_RUNS);
+            args.extend(["--shard", &spec, "--out", s(shard)]);
+            run_ok(&args);
+            let rows = read_csv(shard);
+            assert_eq!(rows.len(), (5 - k).div_ceil(n), "shard {spec}");
+            assert!(rows.iter().all(|r| r["shard"] == spec));
+            assert!(
+                rows.iter()
+                    .all(|r| r["run"].parse::<usize>().unwrap() % n == k)
+            );
+        }
+        // In any order; with the baseline written and compared.
+        let merged = d.join(format!("n{n}.csv"));
+        let merged_base = d.join(format!("n{n}-base.json"));
+        let mut merge = vec!["sweep", "merge"];
+        merge.extend(shards.iter().rev().map(|p| s(p)));
+        merge.extend(["--out", s(&merged), "--write-baseline", s(&merged_base)]);
+        let out = run_ok(&merge);
+        assert_eq!(without_wall(&merged), expected, "{n} shards");
+        assert_eq!(summary_lines(&out.stdout), expected_summary, "{n} shards");
+        assert_eq!(
+            baseline_without_wall(&merged_base),
+            baseline_without_wall(&base),
+            "{n} shards"
+        );
+        let mut compare = vec!["sweep", "merge"];
+        compare.extend(shards.iter().map(|p| s(p)));
+        compare.extend(["--out", s(&merged), "--baseline", s(&base)]);
+        let verdict = String::from_utf8(run_ok(&compare).stdout).unwrap();
+        assert!(
+            verdict.contains("5 runs compared, 0 metrics worse"),
+            "{verdict}"
+        );
+    }
+
+    // What merge refuses, in one line naming the runs, the shards and the files.
+    let merge_err = |shards: &[&Path]| {
+        let mut args = vec!["sweep", "merge"];
+        args.extend(shards.iter().map(|p| s(p)));
+        let out_csv = d.join("refused.csv");
+        args.extend(["--out", s(&out_csv)]);
+        let out = scantwin().args(&args).output().unwrap();
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {out:?}");
+        assert!(!out_csv.exists(), "{args:?} wrote the CSV");
+        let err = String::from_utf8(out.stderr).unwrap();
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        err
+    };
+    let shard = |n: usize, k: usize| d.join(format!("n{n}-shard-{k}.csv"));
+    let missing = d.join("n3-shard-1.csv.gone");
+    std::fs::rename(shard(3, 1), &missing).unwrap();
+    std::fs::write(d.join("n3-shard-1.csv.partial"), "grid,shard\n").unwrap();
+    let err = merge_err(&[&shard(3, 0), &shard(3, 1), &shard(3, 2)]);
+    for says in [
+        "2 of 5 runs missing",
+        "shard 1/3 (all its 2 runs)",
+        "n3-shard-1.csv.partial is an unfinished write",
+        "--shard K/3",
+        "K = 1",
+    ] {
+        assert!(err.contains(says), "`{says}` not in: {err}");
+    }
+    let err = merge_err(&[&shard(3, 0), &shard(3, 2)]);
+    assert!(err.contains("shard 1/3"), "{err}");
+    std::fs::copy(shard(2, 0), d.join("copy.csv")).unwrap();
+    let err = merge_err(&[&shard(2, 0), &shard(2, 1), &d.join("copy.csv")]);
+    for says in [
+        "3 runs more than once",
+        "run 0 (seed=0 slip=0; shard 0/2)",
+        "copy.csv line 2",
+    ] {
+        assert!(err.contains(says), "`{says}` not in: {err}");
+    }
+    let err = merge_err(&[&shard(2, 0), &shard(3, 2)]);
+    assert!(err.contains("one cut"), "{err}");
+
+    // A shard of another grid (another duration) is refused by its fingerprint.
+    let other = d.join("other.csv");
+    run_ok(&[
+        "sweep",
+        "--scene",
+        "calibration",
+        "--param",
+        "slip=0,0.01,0.02,0.03,0.04",
+        "--duration",
+        "1.5",
+        "--jobs",
+        "1",
+        "--shard",
+        "4/5",
+        "--out",
+        s(&other),
+    ]);
+    let err = merge_err(&[
+        &shard(5, 0),
+        &shard(5, 1),
+        &shard(5, 2),
+        &shard(5, 3),
+        &other,
+    ]);
+    assert!(
+        err.contains("other.csv: a shard of grid") && err.contains("one sweep"),
+        "{err}"
+    );
+
+    // Bad cuts are usage errors.
+    for (spec, says) in [("5/5", "0 ≤ K < N"), ("0/6", "1 to 5 shards")] {
+        let mut args = vec!["sweep"];
+        args.extend(FIVE_RUNS);
+        let out_csv = d.join("bad.csv");
+        args.extend(["--shard", spec, "--out", s(&out_csv)]);
+        let out = scantwin().args(&args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{spec}: {out:?}");
+        let err = String::from_utf8(out.stderr).unwrap();
+        assert!(err.contains(says), "{spec}: {err}");
+    }
+}
+
+#[test]
+fn emit_slurm_writes_the_array_job_and_merge_names_the_sbatch_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let jobs = d.join("jobs");
+    let results = d.join("results.csv");
+    let grid = [
+        "--scene",
+        "calibration",
+        "--param",
+        "seed=0,1,2",
+        "--duration",
+        "1.5",
+    ];
+    let mut args = vec!["sweep"];
+    args.extend(grid);
+    args.extend([
+        "--out",
+        s(&results),
+        "--emit",
+        "slurm",
+        s(&jobs),
+        "--shards",
+        "3",
+    ]);
+    args.extend(["--write-baseline", s(&d.join("base.json"))]);
+    let out = run_ok(&args);
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    assert!(stdout.contains("sbatch "), "{stdout}");
+    assert!(!results.exists(), "--emit runs nothing but the timing run");
+    let jobs = jobs.canonicalize().unwrap();
+    let script = std::fs::read_to_string(jobs.join("sweep.sbatch")).unwrap();
+    for line in [
+        "#SBATCH --array=0-2",
+        "#SBATCH --cpus-per-task=1",
+        "#SBATCH --time=",
+        "#SBATCH --requeue",
+        "--dependency=afterok:",
+        "--shard \"$k/3\"",
+        env!("CARGO_BIN_EXE_scantwin"),
+    ] {
+        assert!(script.contains(line), "`{line}` not in\n{script}");
+    }
+    let merge = std::fs::read_to_string(jobs.join("merge.sbatch")).unwrap();
+    assert!(merge.contains("--write-baseline"), "{merge}");
+    assert!(jobs.join("logs").is_dir());
+    assert_eq!(
+        std::fs::read_dir(&jobs).unwrap().count(),
+        3,
+        "the scripts and the log directory, no run left behind"
+    );
+
+    // Shard 1 as its task would run it; shards 0 and 2 never finished.
+    let shard1 = jobs.join("shard-1.csv");
+    let mut shard = vec!["sweep"];
+    shard.extend(grid);
+    shard.extend(["--shard", "1/3", "--out", s(&shard1)]);
+    run_ok(&shard);
+    let shards: Vec<_> = (0..3)
+        .map(|k| jobs.join(format!("shard-{k}.csv")))
+        .collect();
+    let mut merge = vec!["sweep", "merge"];
+    merge.extend(shards.iter().map(|p| s(p)));
+    merge.extend(["--out", s(&results)]);
+    let out = scantwin().args(&merge).output().unwrap();
+    assert_eq!(out.status.code(), Some(1), "{out:?}");
+    let err = String::from_utf8(out.stderr).unwrap();
+    let line = format!(
+        "`sbatch --array=0,2 {}`",
+        jobs.join("sweep.sbatch").display()
+    );
+    assert!(err.contains(&line), "`{line}` not in: {err}");
+    assert!(
+        err.contains("shard 0/3") && err.contains("shard 2/3"),
+        "{err}"
+    );
+    assert!(!results.exists());
+}

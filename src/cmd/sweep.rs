@@ -1,47 +1,121 @@
 //! `scantwin sweep`: a grid of pipeline runs in parallel into one CSV row per run, a
 //! summary table, and baselines for a team's CI (see `cli::SweepArgs` for the
-//! contract).
+//! contract); one shard of the grid (`--shard K/N`), the Slurm array job of its shards
+//! (`--emit slurm DIR`), and `sweep merge` of the shards into the whole sweep's results.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use anyhow::{Context, anyhow, bail};
 use rayon::prelude::*;
 use scantwin_scenes::Scene;
 
-use crate::cli::SweepArgs;
+use crate::cli::{BaselineArgs, MergeArgs, SweepArgs, SweepCommand, SweepSubcommand};
 use crate::cmd::UsageError;
+use crate::output::Staged;
 use crate::pipeline;
 use crate::progress;
 use crate::sweep::baseline::{self, Baseline, Tolerances};
 use crate::sweep::grid::{Grid, GridPoint, key};
-use crate::sweep::table::{self, Row};
+use crate::sweep::merge;
+use crate::sweep::shard::GridIdentity;
+use crate::sweep::slurm::{self, LOG_DIR, MERGE_SCRIPT, SWEEP_SCRIPT, SlurmJob};
+use crate::sweep::table::{self, Row, ShardColumns};
 
-pub fn run(args: SweepArgs) -> anyhow::Result<()> {
+fn usage(message: String) -> anyhow::Error {
+    anyhow::Error::from(UsageError(message))
+}
+
+pub fn run(command: SweepCommand) -> anyhow::Result<()> {
+    match (command.merge, command.run) {
+        (Some(SweepSubcommand::Merge(args)), _) => merge(args),
+        (None, args) => match (args.scene.clone(), args.out.clone()) {
+            (Some(scene), Some(out)) => sweep(&args, &scene, &out),
+            _ => Err(usage(
+                "sweep: give --scene and --out, or `sweep merge`".to_owned(),
+            )),
+        },
+    }
+}
+
+/// What the baseline options ask for, checked before any work.
+struct BaselinePlan {
+    write: Option<PathBuf>,
+    compare: Option<(PathBuf, Baseline)>,
+    tolerances: Tolerances,
+}
+
+impl BaselinePlan {
+    /// Loads the baseline and checks the directories and the tolerances' metrics.
+    fn new(args: &BaselineArgs, metric_names: &[String]) -> anyhow::Result<Self> {
+        let tolerances = Tolerances::new(&args.tolerance, metric_names).map_err(usage)?;
+        let compare = args
+            .baseline
+            .as_deref()
+            .map(|path| Baseline::load(path).map(|b| (path.to_owned(), b)))
+            .transpose()?;
+        if let Some(path) = &args.write_baseline {
+            directory_of(path)?;
+        }
+        Ok(Self {
+            write: args.write_baseline.clone(),
+            compare,
+            tolerances,
+        })
+    }
+}
+
+fn sweep(args: &SweepArgs, scene_arg: &str, out: &Path) -> anyhow::Result<()> {
     // Every check on the arguments comes before any work or file.
-    let usage = |message: String| anyhow::Error::from(UsageError(message));
     let grid = Grid::new(&args.params, args.seeds, args.duration).map_err(usage)?;
     let jobs = match args.jobs {
         Some(0) => return Err(usage("--jobs 0: expected at least one".to_owned())),
         Some(jobs) => jobs,
+        None if args.emit.is_some() => 1,
         None => std::thread::available_parallelism().map_or(1, |n| n.get()),
     };
-    let scene = Scene::resolve(&args.scene)?;
+    let scene = Scene::resolve(scene_arg)?;
     let dimensions: Vec<String> = scene
         .truth_dimensions()
         .into_iter()
         .map(|d| d.name)
         .collect();
-    let tolerances =
-        Tolerances::new(&args.tolerance, &table::metric_names(&dimensions)).map_err(usage)?;
-    let csv_dir = directory_of(&args.out)?;
-    let baseline = args
-        .baseline
-        .as_deref()
-        .map(|path| Baseline::load(path).map(|b| (path, b)))
-        .transpose()?;
-    if let Some(path) = &args.write_baseline {
-        directory_of(path)?;
+    let plan = BaselinePlan::new(&args.baseline, &table::metric_names(&dimensions))?;
+    let csv_dir = directory_of(out)?;
+    let runs = grid.points.len();
+    let check_count = |flag: &str, count: usize| {
+        if count == 0 || count > runs {
+            Err(usage(format!(
+                "{flag}: expected 1 to {runs} shards (the grid has {runs} runs)"
+            )))
+        } else {
+            Ok(())
+        }
+    };
+    if let Some(shard) = args.shard {
+        check_count(&format!("--shard {shard}"), shard.count)?;
+    }
+    if let Some(emit) = &args.emit {
+        let count = args.shards.unwrap_or(0);
+        check_count(&format!("--shards {count}"), count)?;
+        let (kind, dir) = (&emit[0], &emit[1]);
+        if kind != "slurm" {
+            return Err(usage(format!(
+                "--emit {kind}: unknown kind (known: slurm, as `--emit slurm DIR`)"
+            )));
+        }
+        return emit_slurm(
+            args,
+            scene_arg,
+            out,
+            &scene,
+            &grid,
+            Path::new(dir),
+            count,
+            jobs,
+        );
     }
 
     // Every run works in its own directory: under --keep, else in a temporary one next
@@ -66,6 +140,11 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
     let label = |point: &GridPoint| -> String {
         format!("run {} ({})", point.index, key(&point.settings, &varied))
     };
+    let points: Vec<&GridPoint> = grid
+        .points
+        .iter()
+        .filter(|p| args.shard.is_none_or(|s| s.holds(p.index)))
+        .collect();
 
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs)
@@ -73,23 +152,36 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
         .context("cannot start the sweep's threads")?;
     let common = grid.common();
     println!(
-        "sweeping `{}`: {} runs on {jobs} threads{}",
+        "sweeping `{}`: {}{} runs on {jobs} threads{}",
         scene.name,
-        grid.points.len(),
+        args.shard
+            .map_or_else(String::new, |s| format!("shard {s}, {} of ", points.len())),
+        runs,
         if common.is_empty() {
             String::new()
         } else {
             format!(", all with {common}")
         }
     );
+    // SIGINT or SIGTERM (Ctrl-C, scancel, a batch time limit) stops the sweep between
+    // runs, so that the runs' directories are removed and no CSV appears; a second one
+    // ends the program at once.
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register_conditional_shutdown(signal, 1, Arc::clone(&stop))?;
+        signal_hook::flag::register(signal, Arc::clone(&stop))?;
+    }
     #[allow(clippy::disallowed_methods)] // the sweep reports its own wall time
     let started = Instant::now();
     progress::hide_step_bars();
-    let bar = progress::overall_bar(grid.points.len() as u64, "sweep");
+    let bar = progress::overall_bar(points.len() as u64, "sweep");
     let rows: anyhow::Result<Vec<Row>> = pool.install(|| {
-        grid.points
+        points
             .par_iter()
             .map(|point| {
+                if stop.load(Ordering::Relaxed) {
+                    bail!("stopped by a signal before {}", label(point));
+                }
                 let dir = work.join(format!("run-{}", point.index));
                 let metrics =
                     pipeline::run(&scene, &point.settings, &dir).with_context(|| label(point))?;
@@ -99,7 +191,7 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
                 tracing::debug!("{} done in {:.1} s", label(point), metrics.wall_s);
                 bar.inc(1);
                 Ok(Row {
-                    point: *point,
+                    point: **point,
                     metrics,
                 })
             })
@@ -109,17 +201,49 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
     let rows = rows?;
     let wall_s = started.elapsed().as_secs_f64();
 
-    table::write_csv(&args.out, &scene.name, &rows)?;
+    if let Some(shard) = args.shard {
+        let identity = GridIdentity::of(&scene, &grid)?;
+        table::write_csv(
+            out,
+            &scene.name,
+            &rows,
+            Some(ShardColumns {
+                identity: &identity,
+                shard,
+            }),
+        )?;
+        println!(
+            "shard {shard} of grid {}: {} runs in {wall_s:.1} s; wrote {}",
+            identity.fingerprint,
+            rows.len(),
+            out.display()
+        );
+        if let Some(dir) = &args.keep {
+            println!("kept every run's files under {}", dir.display());
+        }
+        return Ok(());
+    }
+    table::write_csv(out, &scene.name, &rows, None)?;
     println!(
         "{} runs in {wall_s:.1} s; wrote {}",
         rows.len(),
-        args.out.display()
+        out.display()
     );
     if let Some(dir) = &args.keep {
         println!("kept every run's files under {}", dir.display());
     }
+    report(&plan, &scene.name, &grid, &rows)
+}
+
+/// The summary, the notes, the baseline written and the baseline verdict of a finished
+/// sweep (`sweep` in one piece and `sweep merge` alike).
+fn report(plan: &BaselinePlan, scene: &str, grid: &Grid, rows: &[Row]) -> anyhow::Result<()> {
+    let varied = grid.varied();
+    let label = |point: &GridPoint| -> String {
+        format!("run {} ({})", point.index, key(&point.settings, &varied))
+    };
     println!();
-    print!("{}", table::summary(&grid, &rows));
+    print!("{}", table::summary(grid, rows));
     for row in rows.iter().filter(|r| !r.metrics.notes.is_empty()) {
         println!(
             "note: {}: {}",
@@ -128,18 +252,18 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
         );
     }
 
-    if let Some(path) = &args.write_baseline {
-        Baseline::of(&scene.name, &grid, &rows).write(path)?;
+    if let Some(path) = &plan.write {
+        Baseline::of(scene, grid, rows).write(path)?;
         println!("wrote the baseline {}", path.display());
     }
-    if let Some((path, baseline)) = &baseline {
+    if let Some((path, baseline)) = &plan.compare {
         let comparison = baseline::compare(
             baseline,
             path,
-            &scene.name,
-            &grid,
-            &rows,
-            &tolerances,
+            scene,
+            grid,
+            rows,
+            &plan.tolerances,
             &|row: &Row| label(&row.point),
         )?;
         println!();
@@ -156,6 +280,176 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
             );
         }
     }
+    Ok(())
+}
+
+/// `sweep merge SHARD.csv… --out RESULTS.csv`.
+fn merge(args: MergeArgs) -> anyhow::Result<()> {
+    directory_of(&args.out)?;
+    let merged = merge::merge(&args.shards)?;
+    let plan = BaselinePlan::new(&args.baseline, &merged.metric_names)?;
+    table::write_csv(&args.out, &merged.scene, &merged.rows, None)?;
+    println!(
+        "merged {} runs of `{}` from {} shards; wrote {}",
+        merged.rows.len(),
+        merged.scene,
+        merged.shards,
+        args.out.display()
+    );
+    report(&plan, &merged.scene, &merged.grid, &merged.rows)
+}
+
+/// `--emit slurm DIR --shards N`: measures one run, then writes DIR/sweep.sbatch and
+/// DIR/merge.sbatch (and DIR/logs/).
+fn emit_slurm(
+    args: &SweepArgs,
+    scene_arg: &str,
+    out_arg: &Path,
+    scene: &Scene,
+    grid: &Grid,
+    dir: &Path,
+    shards: usize,
+    cpus: usize,
+) -> anyhow::Result<()> {
+    let absolute = |path: &Path| -> anyhow::Result<PathBuf> {
+        let dir = directory_of(path)?
+            .canonicalize()
+            .with_context(|| format!("{}: cannot resolve its directory", path.display()))?;
+        let name = path
+            .file_name()
+            .ok_or_else(|| anyhow!("{}: not a file name", path.display()))?;
+        Ok(dir.join(name))
+    };
+    let out = absolute(out_arg)?;
+    let dir =
+        std::path::absolute(dir).with_context(|| format!("{}: cannot resolve", dir.display()))?;
+    let shown = dir.display().to_string();
+    if shown.contains(|c: char| c.is_whitespace() || "%'\"\\".contains(c)) {
+        bail!(
+            "{shown}: sbatch's #SBATCH lines cannot carry this path: use a directory without spaces, quotes or %"
+        );
+    }
+    if dir.is_dir() {
+        let stale: Vec<String> = std::fs::read_dir(&dir)
+            .with_context(|| format!("{shown}: cannot list"))?
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|name| name.starts_with("shard-") && name.ends_with(".csv"))
+            .collect();
+        if !stale.is_empty() {
+            bail!(
+                "{shown}: holds shard CSVs of an earlier sweep ({}): emit into another directory or remove them",
+                stale.join(", ")
+            );
+        }
+    }
+    let program = std::env::current_exe().context("cannot find this program's path")?;
+
+    // The sweep's own arguments, as every task runs them (paths made absolute).
+    let mut sweep_args = vec!["--scene".to_owned()];
+    let scene_path = Path::new(scene_arg);
+    if scantwin_scenes::builtin(scene_arg).is_none() && scene_path.exists() {
+        sweep_args.push(
+            scene_path
+                .canonicalize()
+                .with_context(|| format!("{scene_arg}: cannot resolve"))?
+                .display()
+                .to_string(),
+        );
+    } else {
+        sweep_args.push(scene_arg.to_owned());
+    }
+    for axis in &grid.axes {
+        let values: Vec<String> = axis.values.iter().map(|&v| axis.param.format(v)).collect();
+        sweep_args.extend([
+            "--param".to_owned(),
+            format!("{}={}", axis.param, values.join(",")),
+        ]);
+    }
+    if let Some(d) = args.duration {
+        sweep_args.extend(["--duration".to_owned(), format!("{d}")]);
+    }
+    let mut merge_args = vec!["--out".to_owned(), out.display().to_string()];
+    if let Some(path) = &args.baseline.write_baseline {
+        merge_args.extend([
+            "--write-baseline".to_owned(),
+            absolute(path)?.display().to_string(),
+        ]);
+    }
+    if let Some(path) = &args.baseline.baseline {
+        merge_args.extend([
+            "--baseline".to_owned(),
+            absolute(path)?.display().to_string(),
+        ]);
+    }
+    for tolerance in &args.baseline.tolerance {
+        merge_args.extend(["--tolerance".to_owned(), tolerance.to_string()]);
+    }
+
+    // One run, timed, for the tasks' time limit.
+    let first = grid
+        .points
+        .first()
+        .ok_or_else(|| anyhow!("the grid has no runs"))?;
+    println!(
+        "timing run 0 ({}) for the time limit …",
+        key(&first.settings, &grid.varied())
+    );
+    let csv_dir = directory_of(&out)?;
+    let work = tempfile::Builder::new()
+        .prefix(".scantwin-sweep-")
+        .tempdir_in(&csv_dir)
+        .with_context(|| format!("{}: cannot create a directory", csv_dir.display()))?;
+    progress::hide_step_bars();
+    let metrics = pipeline::run(scene, &first.settings, &work.path().join("run-0"))
+        .context("run 0, timed for the time limit")?;
+    drop(work);
+    std::fs::create_dir_all(dir.join(LOG_DIR))
+        .with_context(|| format!("{shown}: cannot create directory"))?;
+
+    let identity = GridIdentity::of(scene, grid)?;
+    let job = SlurmJob {
+        dir: dir.clone(),
+        program,
+        sweep_args,
+        merge_args,
+        fingerprint: identity.fingerprint.clone(),
+        scene: scene.name.clone(),
+        runs: grid.points.len(),
+        shards,
+        cpus,
+        run_s: metrics.wall_s,
+    };
+    for (name, text) in [
+        (MERGE_SCRIPT, job.merge_script()),
+        (SWEEP_SCRIPT, job.sweep_script()),
+    ] {
+        let path = dir.join(name);
+        let staged = Staged::new(path.clone());
+        std::fs::write(staged.staging(), text)
+            .with_context(|| format!("{}: cannot write", path.display()))?;
+        staged.commit()?;
+    }
+    let script = dir.join(SWEEP_SCRIPT);
+    println!(
+        "run 0 took {:.1} s; wrote {} ({} runs of grid {} in {} shards of up to {} on {cpus} CPU{} each, time limit {}) and {}",
+        metrics.wall_s,
+        script.display(),
+        job.runs,
+        identity.fingerprint,
+        shards,
+        job.runs_per_shard(),
+        if cpus == 1 { "" } else { "s" },
+        slurm::slurm_time(job.time_limit_s()),
+        MERGE_SCRIPT,
+    );
+    println!(
+        "submit: sbatch {}   (the merge writes {}; shards go to {}/shard-K.csv, logs to {}/{LOG_DIR}/)",
+        script.display(),
+        out.display(),
+        shown,
+        shown
+    );
     Ok(())
 }
 

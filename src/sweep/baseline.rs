@@ -178,6 +178,20 @@ pub struct Tolerance {
     pub absolute: Option<f64>,
 }
 
+impl std::fmt::Display for Tolerance {
+    /// As `--tolerance` takes it: `[METRIC=]REL[+ABS]`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if let Some(metric) = &self.metric {
+            write!(f, "{metric}=")?;
+        }
+        write!(f, "{}", self.relative)?;
+        if let Some(absolute) = self.absolute {
+            write!(f, "+{absolute}")?;
+        }
+        Ok(())
+    }
+}
+
 /// The clap value parser of `--tolerance [METRIC=]REL[+ABS]`.
 pub fn parse_tolerance(text: &str) -> Result<Tolerance, String> {
     let (metric, amount) = match text.split_once('=') {
@@ -486,6 +500,9 @@ mod tests {
                 absolute: Some(0.005)
             }
         );
+        for text in ["0.1", "traj_rms_m=0.2+0.005", "0+1e-5"] {
+            assert_eq!(parse_tolerance(text).unwrap().to_string(), text);
+        }
         for bad in ["x", "-1", "=0.1", "0.1+", "a=b"] {
             assert!(parse_tolerance(bad).is_err(), "{bad}");
         }

@@ -1,6 +1,10 @@
-//! `scantwin sweep`'s parts: the parameter grid, the result table (CSV and summary) and
-//! baselines. The subcommand itself is `cmd/sweep.rs`; one run is `pipeline.rs`.
+//! `scantwin sweep`'s parts: the parameter grid, the result table (CSV and summary),
+//! baselines, shards and their merge, and the Slurm array job of the shards. The
+//! subcommand itself is `cmd/sweep.rs`; one run is `pipeline.rs`.
 
 pub mod baseline;
 pub mod grid;
+pub mod merge;
+pub mod shard;
+pub mod slurm;
 pub mod table;

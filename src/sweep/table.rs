@@ -1,6 +1,7 @@
 //! A sweep's results: one row per run, its CSV and the summary table (mean and worst of
 //! every metric per parameter value).
 
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -9,6 +10,7 @@ use anyhow::Context;
 use crate::output::Staged;
 use crate::pipeline::RunMetrics;
 use crate::sweep::grid::{Grid, GridPoint, Param};
+use crate::sweep::shard::{GridIdentity, IDENTITY_COLUMNS, Shard, duration_text};
 
 /// A finished run.
 #[derive(Debug, Clone, PartialEq)]
@@ -55,11 +57,30 @@ pub fn metric_names(dimension_names: &[String]) -> Vec<String> {
     metrics(&blank).into_iter().map(|(name, _)| name).collect()
 }
 
+/// The identity columns of a shard CSV's rows (`sweep --shard`).
+#[derive(Debug, Clone, Copy)]
+pub struct ShardColumns<'a> {
+    /// The grid's identity.
+    pub identity: &'a GridIdentity,
+    /// The shard the rows are.
+    pub shard: Shard,
+}
+
 /// Writes the CSV (under `.partial`, renamed when complete): `run`, `scene`, every
-/// parameter, every metric, `notes`. Numbers are printed in their shortest exact form.
-pub fn write_csv(path: &Path, scene: &str, rows: &[Row]) -> anyhow::Result<()> {
+/// parameter, every metric, `notes`; a shard CSV has [`IDENTITY_COLUMNS`] in front.
+/// Numbers are printed in their shortest exact form.
+pub fn write_csv(
+    path: &Path,
+    scene: &str,
+    rows: &[Row],
+    shard: Option<ShardColumns<'_>>,
+) -> anyhow::Result<()> {
     let mut text = String::new();
-    let mut header: Vec<String> = vec!["run".into(), "scene".into()];
+    let mut header: Vec<String> = Vec::new();
+    if shard.is_some() {
+        header.extend(IDENTITY_COLUMNS.iter().map(|c| (*c).to_owned()));
+    }
+    header.extend(["run".into(), "scene".into()]);
     header.extend(Param::ALL.iter().map(|p| p.name().to_owned()));
     if let Some(first) = rows.first() {
         header.extend(metrics(&first.metrics).into_iter().map(|(name, _)| name));
@@ -67,7 +88,16 @@ pub fn write_csv(path: &Path, scene: &str, rows: &[Row]) -> anyhow::Result<()> {
     header.push("notes".into());
     let _ = writeln!(text, "{}", header.join(","));
     for row in rows {
-        let mut cells = vec![row.point.index.to_string(), csv_cell(scene)];
+        let mut cells = Vec::new();
+        if let Some(ShardColumns { identity, shard }) = shard {
+            cells.extend([
+                identity.fingerprint.clone(),
+                shard.to_string(),
+                csv_cell(&identity.axes),
+                duration_text(identity.duration_s),
+            ]);
+        }
+        cells.extend([row.point.index.to_string(), csv_cell(scene)]);
         cells.extend(
             Param::ALL
                 .iter()
@@ -86,6 +116,104 @@ pub fn write_csv(path: &Path, scene: &str, rows: &[Row]) -> anyhow::Result<()> {
         .with_context(|| format!("{}: cannot write", path.display()))?;
     staged.commit()?;
     Ok(())
+}
+
+/// The records of a CSV (RFC 4180 quotes) with the line each starts on, from 1.
+/// Every record ends with a newline.
+pub fn parse_csv(text: &str) -> Result<Vec<(usize, Vec<String>)>, String> {
+    let mut records = Vec::new();
+    let (mut record, mut cell, mut quoted) = (Vec::new(), String::new(), false);
+    let (mut line, mut start) = (1, 1);
+    let mut chars = text.chars().peekable();
+    while let Some(c) = chars.next() {
+        match (c, quoted) {
+            ('"', true) if chars.peek() == Some(&'"') => {
+                chars.next();
+                cell.push('"');
+            }
+            ('"', _) => quoted = !quoted,
+            (',', false) => record.push(std::mem::take(&mut cell)),
+            ('\n', false) => {
+                record.push(std::mem::take(&mut cell));
+                records.push((start, std::mem::take(&mut record)));
+                line += 1;
+                start = line;
+            }
+            ('\n', true) => {
+                line += 1;
+                cell.push(c);
+            }
+            _ => cell.push(c),
+        }
+    }
+    if quoted {
+        return Err(format!("line {start}: a quoted cell does not end"));
+    }
+    if !cell.is_empty() || !record.is_empty() {
+        return Err(format!(
+            "line {start}: the last row does not end (file cut short?)"
+        ));
+    }
+    Ok(records)
+}
+
+/// The metrics of a row from its metric cells under `names` (the header's metric
+/// columns, as [`metrics`] names them) and its `notes` cell: the inverse of the CSV's
+/// writing. The error names the column.
+pub fn metrics_from_cells(
+    names: &[String],
+    cells: &[String],
+    notes: &str,
+) -> Result<RunMetrics, String> {
+    let mut values = BTreeMap::new();
+    for (name, cell) in names.iter().zip(cells) {
+        let value = if cell.is_empty() {
+            None
+        } else {
+            let v: f64 = cell
+                .parse()
+                .map_err(|_| format!("column `{name}`: `{cell}` is not a number"))?;
+            Some(v)
+        };
+        values.insert(name.as_str(), value);
+    }
+    let get = |name: &str| values.get(name).copied().flatten();
+    let angles = [
+        get("alpha_err_rad"),
+        get("beta_err_rad"),
+        get("gamma_err_rad"),
+    ];
+    let angle_error_rad = match angles {
+        [Some(a), Some(b), Some(g)] => Some([a, b, g]),
+        [None, None, None] => None,
+        _ => return Err("columns `*_err_rad`: all three angles or none".to_owned()),
+    };
+    let dimension_error_m = names
+        .iter()
+        .filter_map(|n| n.strip_prefix("dim_")?.strip_suffix("_err_m"))
+        .map(|d| (d.to_owned(), get(&format!("dim_{d}_err_m"))))
+        .collect::<Vec<_>>();
+    let dimension_names: Vec<String> = dimension_error_m.iter().map(|(n, _)| n.clone()).collect();
+    if metric_names(&dimension_names) != names {
+        return Err(format!(
+            "metric columns {}: expected {}",
+            names.join(","),
+            metric_names(&dimension_names).join(",")
+        ));
+    }
+    Ok(RunMetrics {
+        angle_error_rad,
+        dimension_error_m,
+        trajectory_rms_m: get("traj_rms_m"),
+        trajectory_final_m: get("traj_final_m"),
+        cloud_rms_m: get("cloud_rms_m"),
+        wall_s: get("wall_s").ok_or("column `wall_s`: empty")?,
+        notes: if notes.is_empty() {
+            Vec::new()
+        } else {
+            notes.split("; ").map(str::to_owned).collect()
+        },
+    })
 }
 
 /// RFC 4180 quoting when needed.
@@ -215,6 +343,47 @@ mod tests {
         assert_eq!(csv_cell("plain"), "plain");
         assert_eq!(csv_cell("a, b"), "\"a, b\"");
         assert_eq!(csv_cell("say \"x\""), "\"say \"\"x\"\"\"");
+    }
+
+    #[test]
+    fn csv_records_parse_back_with_their_lines() {
+        let records = parse_csv("a,b\n\"x, \"\"y\"\"\",\n\"two\nlines\",z\n").unwrap();
+        assert_eq!(records.len(), 3);
+        assert_eq!(records[1], (2, vec!["x, \"y\"".to_owned(), String::new()]));
+        assert_eq!(
+            records[2],
+            (3, vec!["two\nlines".to_owned(), "z".to_owned()])
+        );
+        assert!(parse_csv("a,b\n1,2").unwrap_err().contains("line 2"));
+        assert!(parse_csv("a\n\"open\n").is_err());
+    }
+
+    #[test]
+    fn metrics_parse_back_from_their_cells() {
+        let names = metric_names(&["L1".to_owned()]);
+        let cells: Vec<String> = ["0.001", "-0.002", "3e-5", "", "0.01", "0.02", "", "1.5"]
+            .iter()
+            .map(|c| (*c).to_owned())
+            .collect();
+        let m = metrics_from_cells(&names, &cells, "a; b").unwrap();
+        assert_eq!(m.angle_error_rad, Some([0.001, -0.002, 3e-5]));
+        assert_eq!(m.dimension_error_m, vec![("L1".to_owned(), None)]);
+        assert_eq!((m.trajectory_rms_m, m.cloud_rms_m), (Some(0.01), None));
+        assert_eq!(m.notes, ["a", "b"]);
+        let printed: Vec<String> = metrics(&m)
+            .into_iter()
+            .map(|(_, v)| v.map_or_else(String::new, |v| format!("{v}")))
+            .collect();
+        assert_eq!(printed, cells, "written back cell for cell");
+        let mut bad = cells.clone();
+        bad[0] = String::new();
+        assert!(metrics_from_cells(&names, &bad, "").is_err());
+        bad[0] = "x".into();
+        assert!(
+            metrics_from_cells(&names, &bad, "")
+                .unwrap_err()
+                .contains("alpha_err_rad")
+        );
     }
 
     #[test]
