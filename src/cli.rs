@@ -42,10 +42,48 @@ pub enum Command {
     Live(LiveArgs),
     /// Run a parameter grid in parallel and write one CSV row per run.
     Sweep(SweepArgs),
+    /// Robot descriptions (`robot.toml`, URDF).
+    #[command(subcommand)]
+    Robot(RobotCommand),
     /// List the built-in scenes.
     Scenes,
     /// Print performance figures.
     Bench(BenchArgs),
+}
+
+/// `scantwin robot …`.
+#[derive(Debug, Subcommand)]
+pub enum RobotCommand {
+    /// Print the resolved description: every key with its value, unit and source (file,
+    /// URDF element, default), as a complete robot.toml (or JSON with --json).
+    Show(RobotShowArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct RobotShowArgs {
+    /// A robot.toml, or a URDF (with a robot.toml of the same name beside it for what a
+    /// URDF cannot say).
+    pub file: PathBuf,
+    /// JSON instead: {"drive": {"wheel_radius_m": {"value": …, "unit": "m", "source": "…"}, …}, …}.
+    #[arg(long)]
+    pub json: bool,
+    /// The URDF link of the lidar (default: the first of laser, base_scan, lidar,
+    /// laser_frame).
+    #[arg(long, value_name = "LINK")]
+    pub lidar_link: Option<String>,
+}
+
+/// `--robot FILE` and `--lidar-link LINK`: the robot a command runs with.
+#[derive(Debug, Clone, Default, Args)]
+pub struct RobotArgs {
+    /// The robot: a robot.toml, or a URDF with a robot.toml of the same name beside it
+    /// (default: the scene's `[robot] description`, else the reference robot).
+    #[arg(long, value_name = "FILE")]
+    pub robot: Option<PathBuf>,
+    /// The URDF link of the lidar (default: the first of laser, base_scan, lidar,
+    /// laser_frame).
+    #[arg(long, value_name = "LINK", requires = "robot")]
+    pub lidar_link: Option<String>,
 }
 
 #[derive(Debug, Args)]
@@ -80,6 +118,8 @@ pub struct SimulateArgs {
     /// Turn every sensor noise off (truth-exact sensors, for regression checks).
     #[arg(long)]
     pub no_noise: bool,
+    #[command(flatten)]
+    pub robot: RobotArgs,
 }
 
 #[derive(Debug, Args)]
@@ -179,6 +219,8 @@ pub struct DeviceArgs {
     /// Drive a plan: a scene name or file whose plan the base board follows.
     #[arg(long)]
     pub drive: Option<String>,
+    #[command(flatten)]
+    pub robot: RobotArgs,
 }
 
 #[derive(Debug, Args)]
@@ -209,6 +251,8 @@ pub struct EmulateArgs {
     /// SIM.mcap` scores a recording made through the devices against it.
     #[arg(long, value_name = "SIM.mcap")]
     pub truth_out: Option<PathBuf>,
+    #[command(flatten)]
+    pub robot: RobotArgs,
 }
 
 #[derive(Debug, Args)]
@@ -272,6 +316,8 @@ pub struct SweepArgs {
     #[arg(long, value_name = "[METRIC=]REL[+ABS]", requires = "baseline",
           value_parser = crate::sweep::baseline::parse_tolerance)]
     pub tolerance: Vec<crate::sweep::baseline::Tolerance>,
+    #[command(flatten)]
+    pub robot: RobotArgs,
 }
 
 /// The long help's closing text of `sweep`.

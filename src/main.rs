@@ -14,6 +14,7 @@ mod figures;
 mod output;
 mod pipeline;
 mod progress;
+mod robot_file;
 mod sweep;
 mod truth_align;
 mod viewer;
@@ -29,6 +30,11 @@ fn main() -> ExitCode {
         Err(err) => {
             if let Some(usage) = err.downcast_ref::<cmd::UsageError>() {
                 eprintln!("scantwin: {usage} (see --help)");
+                return ExitCode::from(2);
+            }
+            // A bad robot description is bad input, like a usage error: exit code 2.
+            if let Some(robot) = err.downcast_ref::<scantwin_scenes::robot::RobotError>() {
+                eprintln!("scantwin: error: {robot}");
                 return ExitCode::from(2);
             }
             // `{:#}` prints the context chain on one line: "reading x.mcap: bad magic".

@@ -10,11 +10,13 @@ use std::path::Path;
 use std::time::Instant;
 
 use scantwin_core::frames::MountAngles;
+use scantwin_scenes::robot::RobotSpec;
 use scantwin_scenes::{PlanSegment, Scene};
 use scantwin_sim::SimConfig;
 
 use crate::cli::Fusion;
 use crate::cmd::{calibrate, map, measure, simulate};
+use crate::robot_file::with_robot;
 
 /// The σ an IMU switched off declares (as `SimConfig::without_noise` does): small but
 /// not zero, so the filter's covariances stay invertible.
@@ -58,14 +60,19 @@ impl RunSettings {
     /// recording's robot description carries, so the EKF weighs the IMU by what it
     /// really is — and the biases of [`scantwin_sim::ImuNoise`]; 0 switches the IMU's
     /// errors off as `simulate --no-noise` does.
-    pub fn sim_config(&self) -> anyhow::Result<SimConfig> {
-        let mut config = SimConfig {
-            seed: self.seed,
-            mount_error: self.mount_error,
-            slip_fraction: self.slip_fraction,
-            duration_s: self.duration_s,
-            ..SimConfig::default()
-        };
+    ///
+    /// The robot is `robot`'s (its `[truth]` mount plus these settings' mount error).
+    pub fn sim_config(&self, robot: &RobotSpec) -> anyhow::Result<SimConfig> {
+        let mut config = with_robot(
+            SimConfig {
+                seed: self.seed,
+                slip_fraction: self.slip_fraction,
+                duration_s: self.duration_s,
+                ..SimConfig::default()
+            },
+            robot,
+            self.mount_error,
+        );
         anyhow::ensure!(
             self.lidar_noise_scale.is_finite() && self.lidar_noise_scale >= 0.0,
             "lidar_noise {}: expected a factor ≥ 0",
@@ -135,10 +142,15 @@ pub fn drives_circle(scene: &Scene) -> bool {
 ///
 /// The map uses the calibrated mount when the calibration ran, the nominal one
 /// otherwise, and the EKF; the room is measured on that cloud.
-pub fn run(scene: &Scene, settings: &RunSettings, dir: &Path) -> anyhow::Result<RunMetrics> {
+pub fn run(
+    scene: &Scene,
+    settings: &RunSettings,
+    robot: &RobotSpec,
+    dir: &Path,
+) -> anyhow::Result<RunMetrics> {
     #[allow(clippy::disallowed_methods)] // the run reports its own wall time
     let started = Instant::now();
-    let config = settings.sim_config()?;
+    let config = settings.sim_config(robot)?;
     let summary = simulate::simulate_into(scene, &config, dir)?;
     let recording = dir.join("recording.mcap");
     let mut notes = Vec::new();
@@ -153,7 +165,7 @@ pub fn run(scene: &Scene, settings: &RunSettings, dir: &Path) -> anyhow::Result<
                 angle_error_rad = Some(match calibrate::compare_with_truth(&recording, &report)? {
                     Some(truth) => truth.error_rad,
                     None => {
-                        let truth = settings.mount_error;
+                        let truth = config.mount_error;
                         [
                             report.alpha_rad - truth.alpha_rad,
                             report.beta_rad - truth.beta_rad,
@@ -222,7 +234,9 @@ mod tests {
 
     #[test]
     fn noise_factors_scale_the_simulated_and_declared_errors() {
-        let nominal = RunSettings::default().sim_config().unwrap();
+        let nominal = RunSettings::default()
+            .sim_config(&RobotSpec::default())
+            .unwrap();
         assert_eq!(
             nominal,
             SimConfig::default(),
@@ -233,7 +247,7 @@ mod tests {
             imu_noise_scale: 2.0,
             ..RunSettings::default()
         }
-        .sim_config()
+        .sim_config(&RobotSpec::default())
         .unwrap();
         let (n, d) = (&nominal.robot, &doubled.robot);
         assert_eq!(
@@ -250,7 +264,7 @@ mod tests {
             imu_noise_scale: 0.0,
             ..RunSettings::default()
         }
-        .sim_config()
+        .sim_config(&RobotSpec::default())
         .unwrap();
         assert!(!exact.imu.enabled);
         assert!(
@@ -261,7 +275,7 @@ mod tests {
             lidar_noise_scale: -1.0,
             ..RunSettings::default()
         };
-        assert!(negative.sim_config().is_err());
+        assert!(negative.sim_config(&RobotSpec::default()).is_err());
     }
 
     #[test]

@@ -23,6 +23,7 @@ fn every_subcommand_of_the_contract_has_help() {
         "emulate",
         "live",
         "sweep",
+        "robot",
         "scenes",
         "bench",
     ] {

@@ -31,8 +31,13 @@ fn bin() -> &'static str {
 
 /// Starts `scantwin emulate` and waits until its links exist.
 fn emulate(scene: &str, links: &[(&str, &Path)]) -> Child {
+    emulate_with(scene, &[], links)
+}
+
+/// `emulate` with more arguments (`--robot FILE`).
+fn emulate_with(scene: &str, extra: &[&str], links: &[(&str, &Path)]) -> Child {
     let mut cmd = Command::new(bin());
-    cmd.args(["emulate", "--scene", scene]);
+    cmd.args(["emulate", "--scene", scene]).args(extra);
     for (flag, path) in links {
         cmd.arg(flag).arg(path);
     }
@@ -741,4 +746,122 @@ fn a_pty_recording_maps_within_twice_the_cloud_error_of_the_simulations_own() {
     );
     assert!(count(&hw) as f64 > 0.9 * hw["points"].as_f64().unwrap());
     assert!(hw_rms <= 2.0 * sim_rms, "{hw_rms} vs {sim_rms}");
+}
+
+/// The large base of `tests/fixtures/robots/large-base.toml` (0.10 m wheels 0.50 m
+/// apart, the lidar 1.2 m up and 0.3 m ahead) through the emulated devices:
+/// `record --robot` and `live --robot` write its description into their recordings,
+/// and `map --truth-from` of the recording scores within 1.2× the cloud RMS of the
+/// simulation's own (the reference robot's ratio is 1.12–1.14, see the test above).
+/// An acceptance run in real time (≈ 15 s of wall time), on demand:
+/// `cargo nextest run --test hw_pty --run-ignored all -E 'test(large_base)'`.
+#[test]
+#[ignore = "acceptance run in real time; run on demand"]
+fn the_large_base_records_and_maps_live_with_its_description() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let robot_file =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/robots/large-base.toml");
+    let robot = robot_file.to_str().unwrap();
+    let described = |path: &Path| {
+        let description = RecordingReader::open(path)
+            .unwrap()
+            .robot_description()
+            .unwrap();
+        assert_eq!(description.drive.wheel_radius_m, 0.10);
+        assert_eq!(description.drive.half_track_m, 0.25);
+        assert_eq!(description.lidar_mount.lever_arm_m, [0.3, 0.0, 1.2]);
+    };
+    let dir = tempdir();
+    let (lidar, imu, base) = (
+        dir.path().join("lidar"),
+        dir.path().join("imu"),
+        dir.path().join("base"),
+    );
+    let links = [
+        ("--lidar-pty", lidar.as_path()),
+        ("--imu-pty", imu.as_path()),
+        ("--base-pty", base.as_path()),
+    ];
+    let sim_rec = dir.path().join("sim.mcap");
+    let mut with_truth = links.to_vec();
+    with_truth.push(("--truth-out", sim_rec.as_path()));
+    let emu = emulate_with("lab", &["--robot", robot], &with_truth);
+    let hw_rec = dir.path().join("hw.mcap");
+    let ports = [
+        "--lidar",
+        lidar.to_str().unwrap(),
+        "--imu",
+        imu.to_str().unwrap(),
+        "--base",
+        base.to_str().unwrap(),
+        "--drive",
+        "lab",
+        "--robot",
+        robot,
+    ];
+    let recorded = record(&ports)
+        .args(["--out", hw_rec.to_str().unwrap(), "--duration", "5"])
+        .output()
+        .unwrap();
+    stop(emu);
+    assert!(recorded.status.success(), "{}", output_text(&recorded));
+    described(&hw_rec);
+    described(&sim_rec);
+    let (hw_report, sim_report) = (dir.path().join("hw.json"), dir.path().join("sim.json"));
+    for (recording, report, extra) in [
+        (
+            &hw_rec,
+            &hw_report,
+            vec!["--truth-from", sim_rec.to_str().unwrap()],
+        ),
+        (&sim_rec, &sim_report, vec![]),
+    ] {
+        let cloud = report.with_extension("ply");
+        let mut args = vec![recording.to_str().unwrap()];
+        args.extend(extra);
+        args.extend([
+            "--out",
+            cloud.to_str().unwrap(),
+            "--report",
+            report.to_str().unwrap(),
+        ]);
+        run_ok(scantwin("map", &args));
+    }
+    let rms = |path: &Path| report(path)["cloud_error"]["rms_m"].as_f64().unwrap();
+    let (hw_rms, sim_rms) = (rms(&hw_report), rms(&sim_report));
+    println!(
+        "large base: cloud RMS {hw_rms:.4} m through the drivers vs {sim_rms:.4} m from the \
+         simulation's recording: ratio {:.2}",
+        hw_rms / sim_rms
+    );
+    assert!(hw_rms <= 1.2 * sim_rms, "{hw_rms} vs {sim_rms}");
+
+    // `live --robot` on the same devices.
+    let emu = emulate_with("lab", &["--robot", robot], &links);
+    let (live_rec, live_cloud, live_rrd) = (
+        dir.path().join("live.mcap"),
+        dir.path().join("live.ply"),
+        dir.path().join("live.rrd"),
+    );
+    let live = scantwin("live", &ports)
+        .args([
+            "--recording",
+            live_rec.to_str().unwrap(),
+            "--out",
+            live_cloud.to_str().unwrap(),
+            "--rrd",
+            live_rrd.to_str().unwrap(),
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(4500));
+    let _ = Command::new("kill")
+        .args(["-INT", &live.id().to_string()])
+        .status();
+    let result = live.wait_with_output().unwrap();
+    stop(emu);
+    assert!(result.status.success(), "{}", output_text(&result));
+    described(&live_rec);
 }

@@ -25,6 +25,7 @@ use scantwin_sim::{ControllerConfig, PlanFollower};
 use tracing::{info, warn};
 
 use crate::cli::DeviceArgs;
+use crate::robot_file::resolve_robot;
 
 /// Wall time between forced chunk flushes of the recording, ns.
 const FLUSH_EVERY_NS: i64 = 1_000_000_000;
@@ -67,19 +68,28 @@ impl Devices {
                 bail!("{flag} {path}: no such device");
             }
         }
-        let robot = RobotDescription::default();
-        let follower = match &args.drive {
+        let scene = match &args.drive {
             Some(plan) => {
                 if args.base.is_none() {
                     bail!("--drive {plan}: needs --base, the board that drives the wheels");
                 }
-                let scene = Scene::resolve(plan)?;
-                Some(PlanFollower::new(
-                    &scene,
-                    &robot,
-                    ControllerConfig::default(),
-                ))
+                Some(Scene::resolve(plan)?)
             }
+            None => None,
+        };
+        // `--robot`, else the description the driven scene names, else the reference.
+        let robot = resolve_robot(
+            args.robot.robot.as_deref(),
+            args.robot.lidar_link.as_deref(),
+            scene.as_ref(),
+        )?
+        .description();
+        let follower = match &scene {
+            Some(scene) => Some(PlanFollower::new(
+                scene,
+                &robot,
+                ControllerConfig::default(),
+            )),
             None => None,
         };
         let stop = Arc::new(AtomicBool::new(false));

@@ -30,6 +30,7 @@ use scantwin_scenes::Scene;
 use scantwin_sim::{SimConfig, Simulation};
 
 use crate::cli::EmulateArgs;
+use crate::robot_file::{resolve_robot, with_robot};
 
 /// Longest sleep of the loop: host commands are answered within this.
 const TICK: Duration = Duration::from_millis(2);
@@ -42,7 +43,12 @@ struct Served<E> {
 
 pub fn run(args: EmulateArgs) -> anyhow::Result<()> {
     let scene = Scene::resolve(&args.scene)?;
-    let config = SimConfig::default();
+    let spec = resolve_robot(
+        args.robot.robot.as_deref(),
+        args.robot.lidar_link.as_deref(),
+        Some(&scene),
+    )?;
+    let config = with_robot(SimConfig::default(), &spec, Default::default());
     let mut sim = Simulation::new(&scene, &config)?;
     let robot = config.robot;
     let open = |path: &std::path::Path| {

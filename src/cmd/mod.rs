@@ -13,6 +13,7 @@ mod live;
 pub(crate) mod map;
 pub(crate) mod measure;
 mod record;
+mod robot;
 mod scenes;
 pub(crate) mod simulate;
 mod sweep;
@@ -34,6 +35,7 @@ impl std::error::Error for UsageError {}
 /// Runs one subcommand.
 pub fn run(command: Command) -> anyhow::Result<()> {
     match command {
+        Command::Robot(command) => robot::run(command),
         Command::Scenes => scenes::run(),
         Command::Demo(args) => demo::run(args),
         Command::Simulate(args) => simulate::run(args),

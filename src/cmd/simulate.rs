@@ -8,15 +8,22 @@ use anyhow::{Context, bail};
 use scantwin_core::frames::MountAngles;
 use scantwin_core::recording::RecordingWriter;
 use scantwin_scenes::Scene;
+use scantwin_scenes::robot::RobotSpec;
 use scantwin_sim::SimConfig;
 
 use crate::cli::SimulateArgs;
 use crate::output::Staged;
 use crate::progress;
+use crate::robot_file::{resolve_robot, with_robot};
 
 pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
     let scene = Scene::resolve(&args.scene)?;
-    let config = config(&args)?;
+    let robot = resolve_robot(
+        args.robot.robot.as_deref(),
+        args.robot.lidar_link.as_deref(),
+        Some(&scene),
+    )?;
+    let config = config(&args, &robot)?;
     let summary = simulate_into(&scene, &config, &args.out)?;
     println!(
         "simulated `{}` for {:.1} s: {} beams, true path {:.2} m, plan {}",
@@ -38,8 +45,9 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The simulator configuration the arguments ask for.
-pub fn config(args: &SimulateArgs) -> anyhow::Result<SimConfig> {
+/// The simulator configuration the arguments ask for, with `robot` (its `[truth]`
+/// mount plus `--mount-error`).
+pub fn config(args: &SimulateArgs, robot: &RobotSpec) -> anyhow::Result<SimConfig> {
     if !(0.0..1.0).contains(&args.slip) {
         bail!("--slip {}: expected a fraction in [0, 1)", args.slip);
     }
@@ -48,13 +56,16 @@ pub fn config(args: &SimulateArgs) -> anyhow::Result<SimConfig> {
     {
         bail!("--duration {duration}: expected a positive number of seconds");
     }
-    let config = SimConfig {
-        seed: args.seed,
-        mount_error: MountAngles::from_array(args.mount_error.unwrap_or_default()),
-        slip_fraction: args.slip,
-        duration_s: args.duration,
-        ..SimConfig::default()
-    };
+    let config = with_robot(
+        SimConfig {
+            seed: args.seed,
+            slip_fraction: args.slip,
+            duration_s: args.duration,
+            ..SimConfig::default()
+        },
+        robot,
+        MountAngles::from_array(args.mount_error.unwrap_or_default()),
+    );
     let config = if args.no_noise {
         config.without_noise()
     } else {

@@ -13,6 +13,7 @@ use crate::cli::SweepArgs;
 use crate::cmd::UsageError;
 use crate::pipeline;
 use crate::progress;
+use crate::robot_file::resolve_robot;
 use crate::sweep::baseline::{self, Baseline, Tolerances};
 use crate::sweep::grid::{Grid, GridPoint, key};
 use crate::sweep::table::{self, Row};
@@ -27,6 +28,11 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
         None => std::thread::available_parallelism().map_or(1, |n| n.get()),
     };
     let scene = Scene::resolve(&args.scene)?;
+    let robot = resolve_robot(
+        args.robot.robot.as_deref(),
+        args.robot.lidar_link.as_deref(),
+        Some(&scene),
+    )?;
     let dimensions: Vec<String> = scene
         .truth_dimensions()
         .into_iter()
@@ -91,8 +97,8 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
             .par_iter()
             .map(|point| {
                 let dir = work.join(format!("run-{}", point.index));
-                let metrics =
-                    pipeline::run(&scene, &point.settings, &dir).with_context(|| label(point))?;
+                let metrics = pipeline::run(&scene, &point.settings, &robot, &dir)
+                    .with_context(|| label(point))?;
                 if args.keep.is_none() {
                     let _ = std::fs::remove_dir_all(&dir);
                 }
