@@ -14,6 +14,7 @@ mod figures;
 mod output;
 mod pipeline;
 mod progress;
+mod robot_file;
 mod sweep;
 mod truth_align;
 mod viewer;
@@ -33,6 +34,11 @@ fn main() -> ExitCode {
             }
             if let Some(input) = err.downcast_ref::<cmd::InputError>() {
                 eprintln!("scantwin: error: {input}");
+                return ExitCode::from(2);
+            }
+            // A bad robot description is bad input, like a usage error: exit code 2.
+            if let Some(robot) = err.downcast_ref::<scantwin_scenes::robot::RobotError>() {
+                eprintln!("scantwin: error: {robot}");
                 return ExitCode::from(2);
             }
             // `{:#}` prints the context chain on one line: "reading x.mcap: bad magic".

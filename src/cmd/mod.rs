@@ -14,6 +14,7 @@ mod live;
 pub(crate) mod map;
 pub(crate) mod measure;
 mod record;
+mod robot;
 mod scenes;
 pub(crate) mod simulate;
 mod sweep;
@@ -49,6 +50,7 @@ impl std::error::Error for InputError {}
 pub fn run(command: Command) -> anyhow::Result<()> {
     match command {
         Command::Scenes(args) => scenes::run(args),
+        Command::Robot(command) => robot::run(command),
         Command::Demo(args) => demo::run(args),
         Command::Simulate(args) => simulate::run(args),
         Command::Calibrate(args) => calibrate::run(args),

@@ -17,6 +17,7 @@ use crate::cmd::UsageError;
 use crate::output::Staged;
 use crate::pipeline;
 use crate::progress;
+use crate::robot_file::resolve_robot;
 use crate::sweep::baseline::{self, Baseline, Tolerances};
 use crate::sweep::grid::{Grid, GridPoint, key};
 use crate::sweep::merge;
@@ -77,6 +78,11 @@ fn sweep(args: &SweepArgs, scene_arg: &str, out: &Path) -> anyhow::Result<()> {
         None => std::thread::available_parallelism().map_or(1, |n| n.get()),
     };
     let scene = Scene::resolve(scene_arg)?;
+    let robot = resolve_robot(
+        args.robot.robot.as_deref(),
+        args.robot.lidar_link.as_deref(),
+        Some(&scene),
+    )?;
     let dimensions: Vec<String> = scene
         .truth_dimensions()
         .into_iter()
@@ -183,8 +189,8 @@ fn sweep(args: &SweepArgs, scene_arg: &str, out: &Path) -> anyhow::Result<()> {
                     bail!("stopped by a signal before {}", label(point));
                 }
                 let dir = work.join(format!("run-{}", point.index));
-                let metrics =
-                    pipeline::run(&scene, &point.settings, &dir).with_context(|| label(point))?;
+                let metrics = pipeline::run(&scene, &point.settings, &robot, &dir)
+                    .with_context(|| label(point))?;
                 if args.keep.is_none() {
                     let _ = std::fs::remove_dir_all(&dir);
                 }
@@ -368,6 +374,15 @@ fn emit_slurm(
     }
     if let Some(d) = args.duration {
         sweep_args.extend(["--duration".to_owned(), format!("{d}")]);
+    }
+    if let Some(robot) = &args.robot.robot {
+        let path = robot
+            .canonicalize()
+            .with_context(|| format!("{}: cannot resolve", robot.display()))?;
+        sweep_args.extend(["--robot".to_owned(), path.display().to_string()]);
+    }
+    if let Some(link) = &args.robot.lidar_link {
+        sweep_args.extend(["--lidar-link".to_owned(), link.clone()]);
     }
     let mut merge_args = vec!["--out".to_owned(), out.display().to_string()];
     if let Some(path) = &args.baseline.write_baseline {
