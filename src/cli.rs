@@ -42,7 +42,7 @@ pub enum Command {
     Live(LiveArgs),
     /// Run a parameter grid in parallel and write one CSV row per run (or one shard of
     /// the grid, or a Slurm array job of its shards; `sweep merge` joins the shards).
-    Sweep(SweepCommand),
+    Sweep(Box<SweepCommand>),
     /// List the built-in scenes.
     Scenes,
     /// Print performance figures.

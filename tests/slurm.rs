@@ -24,8 +24,9 @@ use std::time::{Duration, Instant};
 
 use common::{repo_root, run_ok, s, scantwin};
 
-/// The grid: 3 slips × 2 IMU noise factors × 4 seeds = 24 runs of 2 s of the calibration
-/// drive.
+/// The grid: 3 slips × 2 IMU noise factors × 4 seeds = 24 runs of 3 s of the calibration
+/// drive (a few tenths of a second each: a shard of 6 runs lasts long enough to be
+/// cancelled while it runs).
 const GRID: [&str; 12] = [
     "--scene",
     "calibration",
@@ -36,7 +37,7 @@ const GRID: [&str; 12] = [
     "--seeds",
     "4",
     "--duration",
-    "2",
+    "3",
     "--out",
     "PLACEHOLDER",
 ];

@@ -602,7 +602,8 @@ fn emit_slurm_writes_the_array_job_and_merge_names_the_sbatch_line() {
         "--shards",
         "3",
     ]);
-    args.extend(["--write-baseline", s(&d.join("base.json"))]);
+    let base = d.join("base.json");
+    args.extend(["--write-baseline", s(&base)]);
     let out = run_ok(&args);
     let stdout = String::from_utf8(out.stdout).unwrap();
     assert!(stdout.contains("sbatch "), "{stdout}");

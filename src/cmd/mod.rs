@@ -43,7 +43,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Record(args) => record::run(args),
         Command::Emulate(args) => emulate::run(args),
         Command::Live(args) => live::run(args),
-        Command::Sweep(command) => sweep::run(command),
+        Command::Sweep(command) => sweep::run(*command),
         Command::Bench(args) => bench::run(args),
     }
 }

@@ -500,7 +500,7 @@ mod tests {
                 absolute: Some(0.005)
             }
         );
-        for text in ["0.1", "traj_rms_m=0.2+0.005", "0+1e-5"] {
+        for text in ["0.1", "traj_rms_m=0.2+0.005", "0+0.00001"] {
             assert_eq!(parse_tolerance(text).unwrap().to_string(), text);
         }
         for bad in ["x", "-1", "=0.1", "0.1+", "a=b"] {

@@ -361,12 +361,12 @@ mod tests {
     #[test]
     fn metrics_parse_back_from_their_cells() {
         let names = metric_names(&["L1".to_owned()]);
-        let cells: Vec<String> = ["0.001", "-0.002", "3e-5", "", "0.01", "0.02", "", "1.5"]
+        let cells: Vec<String> = ["0.001", "-0.002", "0.00003", "", "0.01", "0.02", "", "1.5"]
             .iter()
             .map(|c| (*c).to_owned())
             .collect();
         let m = metrics_from_cells(&names, &cells, "a; b").unwrap();
-        assert_eq!(m.angle_error_rad, Some([0.001, -0.002, 3e-5]));
+        assert_eq!(m.angle_error_rad, Some([0.001, -0.002, 0.00003]));
         assert_eq!(m.dimension_error_m, vec![("L1".to_owned(), None)]);
         assert_eq!((m.trajectory_rms_m, m.cloud_rms_m), (Some(0.01), None));
         assert_eq!(m.notes, ["a", "b"]);
