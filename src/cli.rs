@@ -84,7 +84,8 @@ pub struct SimulateArgs {
 
 #[derive(Debug, Args)]
 pub struct CalibrateArgs {
-    /// The circle-drive recording.
+    /// The circle-drive recording: scantwin's MCAP, or a ROS 2 bag (a rosbag2 directory,
+    /// an MCAP or SQLite `.db3` file; see docs/bags-and-clouds.md).
     pub recording: PathBuf,
     /// Where to write the calibration (TOML).
     #[arg(long)]
@@ -95,6 +96,9 @@ pub struct CalibrateArgs {
     /// Where to write a rerun recording of the calibration.
     #[arg(long)]
     pub rrd: Option<PathBuf>,
+    /// How to read a ROS 2 bag.
+    #[command(flatten)]
+    pub bag: crate::bag::BagArgs,
 }
 
 /// How `map` estimates the trajectory.
@@ -114,7 +118,8 @@ pub enum Fusion {
 
 #[derive(Debug, Args)]
 pub struct MapArgs {
-    /// The recording.
+    /// The recording: scantwin's MCAP, or a ROS 2 bag (a rosbag2 directory, an MCAP or
+    /// SQLite `.db3` file; see docs/bags-and-clouds.md).
     pub recording: PathBuf,
     /// A calibration from `scantwin calibrate` (default: the recording's nominal mount).
     #[arg(long)]
@@ -147,6 +152,9 @@ pub struct MapArgs {
     /// true poses shifted by the clock offset of the paired scans.
     #[arg(long, value_name = "SIM.mcap")]
     pub truth_from: Option<PathBuf>,
+    /// How to read a ROS 2 bag.
+    #[command(flatten)]
+    pub bag: crate::bag::BagArgs,
 }
 
 #[derive(Debug, Args)]

@@ -7,6 +7,7 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
+mod bag;
 mod cli;
 mod cloud_out;
 mod cmd;
@@ -24,6 +25,16 @@ fn main() -> ExitCode {
         Err(err) => return usage_error(&err),
     };
     init_logging(cli.verbose);
+    // `record`, `live` and `emulate` finish their recordings on SIGINT / SIGTERM; every
+    // other command is stopped by them, with its staging files removed.
+    let handles_signals = matches!(
+        cli.command,
+        cli::Command::Record(_) | cli::Command::Live(_) | cli::Command::Emulate(_)
+    );
+    if !handles_signals && let Err(err) = output::remove_staged_on_signals() {
+        eprintln!("scantwin: error: {err:#}");
+        return ExitCode::FAILURE;
+    }
     match cmd::run(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {

@@ -6,57 +6,14 @@
 // failure there is the test's failure.
 #![allow(clippy::unwrap_used)]
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
+use std::path::PathBuf;
+use std::process::Output;
+
+use common::{ROOM_M, scantwin, write_room};
 use scantwin_core::cloud_io::PlyWriter;
 use serde_json::{Value, json};
-
-/// The synthetic room: 4 × 3 × 2.5 m, x from 0, y from 0, z from 0.
-const ROOM_M: [f64; 3] = [4.0, 3.0, 2.5];
-
-fn scantwin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_scantwin"))
-}
-
-/// A tiny deterministic generator for the noise (the root package has no rand).
-struct XorShift(u64);
-
-impl XorShift {
-    /// Uniform in [−1, 1).
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-    }
-}
-
-/// The six faces of the room on a 4 cm grid (2 cm in from every edge), ±3 mm uniform
-/// noise along each face's normal.
-fn write_room(path: &Path) {
-    let mut writer = PlyWriter::create(path).unwrap();
-    let mut rng = XorShift(0x5EED);
-    let step = 0.04;
-    for axis in 0..3 {
-        let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
-        for side in [0.0, ROOM_M[axis]] {
-            let (nu, nv) = ((ROOM_M[u] / step) as usize, (ROOM_M[v] / step) as usize);
-            for i in 0..nu {
-                for j in 0..nv {
-                    let mut p = [0.0; 3];
-                    p[axis] = side + 0.003 * rng.next();
-                    p[u] = (i as f64 + 0.5) * step;
-                    p[v] = (j as f64 + 0.5) * step;
-                    writer
-                        .push(p[0] as f32, p[1] as f32, p[2] as f32, 0.0, 0)
-                        .unwrap();
-                }
-            }
-        }
-    }
-    writer.finish().unwrap();
-}
 
 fn truth_json() -> Value {
     let [lx, ly, lz] = ROOM_M;
@@ -264,7 +221,7 @@ fn a_file_that_is_not_ply_is_a_one_line_error_naming_the_file() {
     let fixture = Fixture::new();
     std::fs::write(fixture.path("garbage.ply"), b"hello\nworld\n").unwrap();
     let out = fixture.measure("garbage.ply", false);
-    assert_one_line_error(&out, &["garbage.ply", "not a PLY"]);
+    assert_one_line_error(&out, &["garbage.ply", "not a point cloud"]);
     fixture.assert_nothing_written();
 }
 

@@ -10,7 +10,6 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::{Context, anyhow, bail};
 use las::point::Format;
 use las::{Builder, Point, Transform, Vector, Version};
-use scantwin_core::cloud_io::partial_path;
 
 /// The coordinate scale, m: 0.1 mm. A coordinate is stored as
 /// `offset + round((x − offset) / scale) · scale`, within half a scale (50 µm) of the
@@ -33,14 +32,14 @@ pub const LAS_SCALE_M: f64 = 1e-4;
 /// - **Header**: counts, per-return counts and bounds are accumulated point by point
 ///   and the header rewritten on [`LasWriter::finish`] (the `las` crate's `close`).
 ///   The creation date is left 0 so the same recording gives a byte-identical file.
-/// - **Never a partial file presented as complete**: like the PLY writer, the data goes
-///   to `PATH.partial`, renamed to `PATH` by `finish`; a writer dropped before that
-///   removes its `.partial` file.
+/// - **The file it is given**: like the PLY writer it writes `PATH` and does not stage
+///   (the caller writes under [`crate::output::Staged`]'s name and renames). A writer
+///   dropped before `finish` writes nothing more (no header rewrite).
 pub struct LasWriter {
     state: State,
     compressed: bool,
     path: PathBuf,
-    partial_path: PathBuf,
+    finished: bool,
     abandoned: Arc<AtomicBool>,
     offset_m: [f64; 3],
     points: u64,
@@ -78,6 +77,16 @@ impl Sink {
     fn abandoned(&self) -> bool {
         self.abandoned.load(Ordering::Relaxed)
     }
+
+    /// A failed write or seek abandons the file at once: the `las` writer closes itself
+    /// again when dropped after a failed close (a full disk at `finish`), and that second
+    /// close must not fail.
+    fn check<T>(&self, result: std::io::Result<T>) -> std::io::Result<T> {
+        if result.is_err() {
+            self.abandoned.store(true, Ordering::Relaxed);
+        }
+        result
+    }
 }
 
 impl Write for Sink {
@@ -85,14 +94,16 @@ impl Write for Sink {
         if self.abandoned() {
             return Ok(buf.len());
         }
-        self.file.write(buf)
+        let result = self.file.write(buf);
+        self.check(result)
     }
 
     fn flush(&mut self) -> std::io::Result<()> {
         if self.abandoned() {
             return Ok(());
         }
-        self.file.flush()
+        let result = self.file.flush();
+        self.check(result)
     }
 }
 
@@ -101,17 +112,17 @@ impl Seek for Sink {
         if self.abandoned() {
             return Ok(0);
         }
-        self.file.seek(pos)
+        let result = self.file.seek(pos);
+        self.check(result)
     }
 }
 
 impl LasWriter {
-    /// Starts `PATH.partial`; `compressed` selects LAZ (see the type's docs).
+    /// Creates `path`; `compressed` selects LAZ (see the type's docs).
     pub fn create(path: impl AsRef<Path>, compressed: bool) -> anyhow::Result<Self> {
         let path = path.as_ref().to_owned();
-        let partial_path = partial_path(&path);
-        let file = File::create(&partial_path)
-            .with_context(|| format!("{}: cannot create", partial_path.display()))?;
+        let file =
+            File::create(&path).with_context(|| format!("{}: cannot create", path.display()))?;
         let abandoned = Arc::new(AtomicBool::new(false));
         Ok(Self {
             state: State::Pending(Sink {
@@ -120,7 +131,7 @@ impl LasWriter {
             }),
             compressed,
             path,
-            partial_path,
+            finished: false,
             abandoned,
             offset_m: [0.0; 3],
             points: 0,
@@ -157,7 +168,7 @@ impl LasWriter {
 
     fn fail(&self, action: &str, err: impl fmt::Display) -> anyhow::Error {
         self.abandoned.store(true, Ordering::Relaxed);
-        anyhow!("{}: {action}: {err}", self.partial_path.display())
+        anyhow!("{}: {action}: {err}", self.path.display())
     }
 
     /// Starts the `las` writer (the header goes out) if it has not started yet.
@@ -222,8 +233,8 @@ impl LasWriter {
         Ok(())
     }
 
-    /// Closes the `las` writer (counts and bounds go into the header), flushes, syncs and
-    /// renames `PATH.partial` to `PATH`. Returns the number of points written.
+    /// Closes the `las` writer (counts and bounds go into the header), flushes and syncs.
+    /// Returns the number of points written.
     pub fn finish(mut self) -> anyhow::Result<u64> {
         self.open()?;
         let State::Open(writer) = std::mem::replace(&mut self.state, State::Done) else {
@@ -237,29 +248,19 @@ impl LasWriter {
             .into_inner()
             .map_err(|e| self.fail("cannot write", e.into_error()))?;
         file.sync_all().map_err(|e| self.fail("cannot write", e))?;
-        drop(file);
-        std::fs::rename(&self.partial_path, &self.path).with_context(|| {
-            format!(
-                "{}: cannot rename the .partial file to {}",
-                self.partial_path.display(),
-                self.path.display()
-            )
-        })?;
-        // Nothing left to remove on drop: the file is in place.
-        self.partial_path = PathBuf::new();
+        self.finished = true;
         Ok(self.points)
     }
 }
 
 impl Drop for LasWriter {
     fn drop(&mut self) {
-        if matches!(self.state, State::Done) && self.partial_path.as_os_str().is_empty() {
+        if self.finished {
             return;
         }
         // Unfinished: the `las` writer's own drop would write a header; let it write
-        // into nothing, then remove the `.partial` file.
+        // into nothing (the caller removes the file).
         self.abandoned.store(true, Ordering::Relaxed);
         self.state = State::Done;
-        let _ = std::fs::remove_file(&self.partial_path);
     }
 }

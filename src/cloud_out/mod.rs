@@ -1,6 +1,7 @@
 //! The clouds `scantwin map` writes, in the format its `--out` extension names:
 //! binary PLY through scantwin-core's [`PlyWriter`](scantwin_core::cloud_io::PlyWriter),
-//! ASPRS LAS / LAZ through the `las` crate ([`LasWriter`]).
+//! ASPRS LAS / LAZ through the `las` crate ([`LasWriter`]); and every cloud read back
+//! ([`read_cloud`]: PLY, LAS/LAZ, PCD, by content).
 //!
 //! LAS lives here rather than in core: the `las` crate depends on chrono's clock (its
 //! default header date is today), and core never depends on a clock.
@@ -12,8 +13,6 @@ mod writer;
 
 pub use format::CloudFormat;
 pub use las_writer::LasWriter;
-// Used by the rerun viewer (feature `viewer`) and the tests.
-#[cfg_attr(not(feature = "viewer"), allow(unused_imports))]
 pub use reader::read_cloud;
 pub use writer::CloudWriter;
 

@@ -5,8 +5,6 @@
 
 use std::path::Path;
 
-use scantwin_core::cloud_io::partial_path;
-
 use super::las_writer::LAS_SCALE_M;
 use super::*;
 
@@ -30,7 +28,6 @@ fn write(path: &Path, compressed: bool, points: &[([f64; 3], f64, u32)]) -> u64 
     for &(position_m, time_s, scan) in points {
         writer.push(position_m, time_s, scan).unwrap();
     }
-    assert!(!path.exists(), "only the .partial file exists until finish");
     writer.finish().unwrap()
 }
 
@@ -39,7 +36,6 @@ fn round_trip(name: &str, compressed: bool) {
     let path = dir.path().join(name);
     let original = points();
     assert_eq!(write(&path, compressed, &original), original.len() as u64);
-    assert!(!partial_path(&path).exists());
 
     let mut reader = las::Reader::from_path(&path).unwrap();
     let header = reader.header().clone();
@@ -146,7 +142,7 @@ fn the_same_points_give_the_same_bytes() {
 }
 
 #[test]
-fn non_finite_and_far_points_are_errors_and_a_dropped_writer_leaves_nothing() {
+fn non_finite_and_far_points_are_errors_and_a_dropped_writer_writes_no_header() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bad.las");
     let mut writer = LasWriter::create(&path, false).unwrap();
@@ -156,13 +152,11 @@ fn non_finite_and_far_points_are_errors_and_a_dropped_writer_leaves_nothing() {
     assert!(err.to_string().contains("not finite"), "{err}");
     let err = writer.push([1.0, 3.0e5, 3.0], 10.2, 0).unwrap_err();
     assert!(err.to_string().contains("214 km"), "{err}");
-    assert!(partial_path(&path).exists());
     drop(writer);
-    assert!(!path.exists());
-    assert!(
-        !partial_path(&path).exists(),
-        "an unfinished writer removes its .partial file"
-    );
+    // The `las` writer's drop would have rewritten the header with the counts: an
+    // abandoned writer writes nothing more, so the file never reads as holding points.
+    let points = las::Reader::from_path(&path).map(|r| r.header().number_of_points());
+    assert!(!matches!(points, Ok(n) if n > 0), "{points:?}");
 }
 
 #[test]

@@ -7,8 +7,9 @@ use scantwin_core::cloud_io::PlyWriter;
 
 use super::{CloudFormat, LasWriter};
 
-/// A cloud being streamed to a file in one of the [`CloudFormat`]s; both write to
-/// `PATH.partial` and rename on [`CloudWriter::finish`].
+/// A cloud being streamed to a file in one of the [`CloudFormat`]s. Both write the path
+/// they are given: callers write under a [`crate::output::Staged`] name and commit it
+/// after [`CloudWriter::finish`].
 #[derive(Debug)]
 pub enum CloudWriter {
     /// Binary PLY (positions as `f32`).
@@ -19,7 +20,7 @@ pub enum CloudWriter {
 
 impl CloudWriter {
     /// Starts a cloud at `path` in `format` (the format is passed, not read from `path`:
-    /// callers may write under a staging name).
+    /// callers write under a staging name).
     pub fn create(format: CloudFormat, path: &Path) -> anyhow::Result<Self> {
         Ok(match format {
             CloudFormat::Ply => Self::Ply(PlyWriter::create(path)?),

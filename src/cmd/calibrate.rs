@@ -29,7 +29,20 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
     if let Some(path) = &args.rrd {
         crate::viewer::write_calibration_rrd(path, &[], &[])?;
     }
-    let posed = posed_beams(&args.recording)?;
+    // A ROS 2 bag is read through its conversion (staged beside CAL.toml, removed at
+    // the end).
+    let input = crate::bag::open_input(
+        &args.recording,
+        &args.bag,
+        &scantwin_core::robot::RobotDescription::default(),
+        &args.out,
+    )?;
+    if let Some(bag) = input.bag() {
+        for note in bag.notes() {
+            tracing::warn!("{}: {note}", args.recording.display());
+        }
+    }
+    let posed = posed_beams(input.recording())?;
     let (beams, lever_arm_m) = (&posed.beams, posed.lever_arm_m);
     let report = calibrate_mount(beams, lever_arm_m, &posed.config)
         .with_context(|| format!("{}: calibration refused", args.recording.display()))?;
@@ -69,6 +82,9 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
                 "gyro_odometry".into(),
                 serde_json::to_value(posed.gyro_odometry)?,
             );
+            if let Some(bag) = input.bag() {
+                object.insert("bag".into(), serde_json::to_value(bag)?);
+            }
         }
         let staged = Staged::new(path.clone());
         std::fs::write(

@@ -93,8 +93,8 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     let truth_mount = calibrate::compare_with_truth(&circle_recording, &calibration)?
         .map(|t| t.expected_rad)
         .unwrap_or(PAPER_MOUNT.to_array());
-    std::fs::write(
-        out.join("calibration/calibration.json"),
+    crate::output::write_file(
+        &out.join("calibration/calibration.json"),
         serde_json::to_string_pretty(&calibration)? + "\n",
     )?;
 
@@ -122,8 +122,8 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     ] {
         let cloud = out.join(format!("lab/{file}.ply"));
         let (summary, trajectory) = map_recording(&lab_recording, mount, fusion, None, &cloud)?;
-        std::fs::write(
-            out.join(format!("lab/{file}.json")),
+        crate::output::write_file(
+            &out.join(format!("lab/{file}.json")),
             serde_json::to_string_pretty(&summary)? + "\n",
         )?;
         maps.push(MapRun {
@@ -188,8 +188,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         started.elapsed().as_secs_f64(),
     );
     let report_path = out.join("report.md");
-    std::fs::write(&report_path, &report)
-        .with_context(|| format!("{}: cannot write", report_path.display()))?;
+    crate::output::write_file(&report_path, &report)?;
     print_summary(&calibration, truth_mount, &maps, out, &report_path);
     println!(
         "figures: {}",

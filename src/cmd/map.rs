@@ -16,6 +16,7 @@ use scantwin_core::refine::{
     CorrectedAnchor, PlaneFitConfig, PlaneFitReport, PlaneFitSkipped, Pose2, RefineConfig,
     RefineReport, fit_to_planes, move_points, refine_trajectory,
 };
+use scantwin_core::robot::RobotDescription;
 use scantwin_core::sensor::{Message, Topic};
 use scantwin_core::trajectory::{StampedPose, TrajectoryError, trajectory_error};
 use scantwin_core::truth::TruthPose;
@@ -109,6 +110,9 @@ pub struct MapSummary {
     /// How `--truth-from`'s truth was paired with the recording, when given.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub truth_alignment: Option<TruthAlignment>,
+    /// How a ROS 2 bag was read, for a bag.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bag: Option<crate::bag::BagReport>,
 }
 
 pub fn run(args: MapArgs) -> anyhow::Result<()> {
@@ -125,6 +129,22 @@ pub fn run(args: MapArgs) -> anyhow::Result<()> {
     {
         bail!("--voxel {voxel}: expected a positive size in metres");
     }
+    // A ROS 2 bag is mapped through its conversion into a scantwin recording (staged
+    // beside the cloud, removed at the end); the robot description says what the bag
+    // cannot.
+    let input = crate::bag::open_input(
+        &args.recording,
+        &args.bag,
+        &RobotDescription::default(),
+        &args.out,
+    )?;
+    if input.bag().is_some() && args.truth_from.is_some() {
+        return Err(UsageError(
+            "--truth-from scores scantwin recordings made through emulated devices, not ROS 2 bags"
+                .to_owned(),
+        )
+        .into());
+    }
     // With --truth-from, the recording is mapped through a copy with the aligned truth
     // (crate::truth_align), removed at the end.
     let aligned = match &args.truth_from {
@@ -140,7 +160,7 @@ pub fn run(args: MapArgs) -> anyhow::Result<()> {
     };
     let recording = aligned
         .as_ref()
-        .map_or(args.recording.as_path(), |(staged, _)| staged.staging());
+        .map_or(input.recording(), |(staged, _)| staged.staging());
     let (mut summary, estimated) = map_recording_with(
         recording,
         calibration.map(|c| c.angles()),
@@ -149,14 +169,24 @@ pub fn run(args: MapArgs) -> anyhow::Result<()> {
         &args.out,
         args.refine,
     )?;
-    if let Some((_, alignment)) = &aligned {
+    if recording != args.recording.as_path() {
         let staging = recording.display().to_string();
         let original = args.recording.display().to_string();
         summary.recording.clone_from(&original);
         for warning in &mut summary.warnings {
             *warning = warning.replace(&staging, &original);
         }
+    }
+    if let Some((_, alignment)) = &aligned {
         summary.truth_alignment = Some(alignment.clone());
+    }
+    if let Some(bag) = input.bag() {
+        for note in bag.notes() {
+            summary
+                .warnings
+                .push(format!("{}: {note}", args.recording.display()));
+        }
+        summary.bag = Some(bag.clone());
     }
     for warning in &summary.warnings {
         tracing::warn!("{warning}");
@@ -522,6 +552,7 @@ pub fn map_recording_with(
         report,
         refine,
         truth_alignment: None,
+        bag: None,
     };
     Ok((summary, mapper.into_estimated_poses()))
 }

@@ -5,7 +5,7 @@ use std::fs;
 use std::path::Path;
 
 use anyhow::{Context, anyhow, bail};
-use scantwin_core::cloud_io::{Cloud, read_ply};
+use scantwin_core::cloud_io::Cloud;
 use scantwin_core::planes::{
     MeasureConfig, MeasuredDimension, Measurement, PlaneClass, PointSet, RoomTruth, measure_room,
 };
@@ -15,7 +15,7 @@ use serde::de::DeserializeOwned;
 use serde_json::{Map, Value};
 
 use crate::cli::MeasureArgs;
-use crate::cloud_out::{CloudFormat, read_cloud};
+use crate::cloud_out::read_cloud;
 use crate::output::Staged;
 
 /// MEASURE.json: the inputs, the settings, then the measurement's `points`, `planes`,
@@ -46,12 +46,9 @@ pub fn measure_into(
 ) -> anyhow::Result<(MeasureConfig, Measurement)> {
     check_report_directory(report_path)?;
     let truth = truth_path.map(read_truth).transpose()?;
-    // LAS / LAZ as `map` writes them, by extension; anything else is read as PLY.
-    let cloud = match CloudFormat::from_path(cloud_path) {
-        Ok(CloudFormat::Las | CloudFormat::Laz) => Cloud {
-            points: read_cloud(cloud_path)?,
-        },
-        _ => read_ply(cloud_path)?,
+    // PLY, LAS / LAZ or PCD, told by the content.
+    let cloud = Cloud {
+        points: read_cloud(cloud_path)?,
     };
     let named = |e| anyhow!("{}: {e}", cloud_path.display());
     let set = PointSet::from_cloud(&cloud).map_err(named)?;

@@ -54,10 +54,12 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
             dir.clone()
         }
         None => {
-            temporary = tempfile::Builder::new()
-                .prefix(".scantwin-sweep-")
-                .tempdir_in(&csv_dir)
-                .with_context(|| format!("{}: cannot create a directory", csv_dir.display()))?;
+            temporary = crate::output::TempDir::new(
+                tempfile::Builder::new()
+                    .prefix(".scantwin-sweep-")
+                    .tempdir_in(&csv_dir)
+                    .with_context(|| format!("{}: cannot create a directory", csv_dir.display()))?,
+            );
             temporary.path().to_owned()
         }
     };

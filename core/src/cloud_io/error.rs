@@ -1,4 +1,4 @@
-//! [`CloudIoError`]: everything that can go wrong writing or reading a PLY cloud.
+//! [`CloudIoError`]: everything that can go wrong writing or reading a cloud file.
 
 use std::path::PathBuf;
 
@@ -24,9 +24,9 @@ pub enum CloudIoError {
         /// The file.
         path: PathBuf,
     },
-    /// The PLY is ASCII or big-endian; scantwin reads `binary_little_endian 1.0` only.
+    /// The PLY format line names an encoding or version scantwin does not read.
     #[error(
-        "{}: PLY format `{format}` is not supported: scantwin reads binary_little_endian 1.0",
+        "{}: PLY format `{format}` is not supported: scantwin reads ascii, binary_little_endian and binary_big_endian 1.0",
         path.display()
     )]
     UnsupportedFormat {
@@ -45,18 +45,26 @@ pub enum CloudIoError {
         /// What is wrong.
         reason: String,
     },
-    /// The header does not declare scantwin's point layout.
-    #[error(
-        "{}: PLY layout `{found}` is not scantwin's `{expected}`",
-        path.display()
-    )]
-    WrongLayout {
+    /// The file lacks what a point cloud needs: no vertices, no `x`/`y`/`z`, a list where
+    /// a scalar is needed.
+    #[error("{}: {what}", path.display())]
+    Missing {
         /// The file.
         path: PathBuf,
-        /// The layout declared, e.g. `vertex 10: float x, float y, float z`.
-        found: String,
-        /// scantwin's layout.
-        expected: &'static str,
+        /// What is missing, in words.
+        what: String,
+    },
+    /// A value of the data cannot be read (an ASCII word that is not a number).
+    #[error("{}: {element} {index}: {reason}", path.display())]
+    BadValue {
+        /// The file.
+        path: PathBuf,
+        /// The element (`vertex`).
+        element: String,
+        /// The 0-based index of the record.
+        index: u64,
+        /// What is wrong.
+        reason: String,
     },
     /// The data ends before the declared vertex count.
     #[error("{}: truncated: header declares {expected} points, data holds {found}", path.display())]

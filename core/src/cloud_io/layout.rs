@@ -1,6 +1,6 @@
 //! scantwin's PLY point layout and the header text.
 
-/// The only format written and read.
+/// The format written.
 pub const PLY_FORMAT: &str = "binary_little_endian 1.0";
 
 /// The vertex properties, in order (PLY type, name).
@@ -12,9 +12,6 @@ pub const VERTEX_PROPERTIES: [(&str, &str); 5] = [
     ("uint", "scan"),
 ];
 
-/// The layout as [`super::CloudIoError::WrongLayout`] prints it.
-pub const LAYOUT_TEXT: &str = "vertex: float x, float y, float z, double time, uint scan";
-
 /// Bytes of one point: 3 × f32, f64, u32, packed.
 pub const POINT_SIZE: usize = 24;
 
@@ -23,21 +20,6 @@ pub const COUNT_DIGITS: usize = 10;
 
 /// The most points a file can hold (the count field's width).
 pub const MAX_POINTS: u64 = 9_999_999_999;
-
-/// PLY's other names of the same types (`float32` for `float`, …).
-pub fn canonical_type(ply_type: &str) -> &str {
-    match ply_type {
-        "float32" => "float",
-        "float64" => "double",
-        "uint32" => "uint",
-        "int32" => "int",
-        "uint8" => "uchar",
-        "int8" => "char",
-        "uint16" => "ushort",
-        "int16" => "short",
-        other => other,
-    }
-}
 
 /// The header before the count, and after it.
 pub fn header_parts() -> (String, String) {

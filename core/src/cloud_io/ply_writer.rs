@@ -1,6 +1,5 @@
 //! [`PlyWriter`]: a point cloud streamed to binary little-endian PLY.
 
-use std::ffi::OsString;
 use std::fs::File;
 use std::io::{Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
@@ -19,11 +18,10 @@ const BUFFER_BYTES: usize = 256 * 1024;
 /// - **Vertex count**: the header is written first with a fixed-width, zero-padded count
 ///   (`element vertex 0000000000`, 10 digits); [`PlyWriter::finish`] seeks back and
 ///   patches in the real count. No temporary copy of the data is needed.
-/// - **Never a partial file presented as complete**: the points go to `PATH.partial`
-///   (e.g. `cloud.ply.partial`), renamed to `PATH` only by `finish`, after the count is
-///   patched and the data flushed. A writer dropped or killed before that leaves only the
-///   `.partial` file, whose header still says 0 points; an existing `PATH` is replaced
-///   atomically by the rename and left untouched until then.
+/// - **The file it is given**: the writer creates `PATH` and writes there; it does not
+///   stage. Until [`PlyWriter::finish`] the header says 0 points, so an unfinished file
+///   never reads as a complete cloud. Writing under a temporary name and renaming it once
+///   complete is the caller's (the CLI stages every output in one place).
 /// - **time**: the beam's time in seconds on the recording's clock, `stamp_ns × 1e-9`
 ///   (absolute, like the MCAP log times, not relative to the first stamp); `f64` keeps
 ///   sub-microsecond resolution even for Unix-epoch stamps.
@@ -35,7 +33,6 @@ const BUFFER_BYTES: usize = 256 * 1024;
 /// let path = dir.path().join("cloud.ply");
 /// let mut writer = PlyWriter::create(&path)?;
 /// writer.push(1.0, 2.0, 0.5, 1_700_000_000.000_2, 0)?;
-/// assert!(!path.exists(), "only cloud.ply.partial exists until finish");
 /// assert_eq!(writer.finish()?, 1);
 /// let cloud = read_ply(&path)?;
 /// assert_eq!(cloud.points[0].position_m, [1.0, 2.0, 0.5]);
@@ -49,32 +46,23 @@ pub struct PlyWriter {
     /// no per-write bookkeeping of a general buffered writer).
     buffer: Vec<u8>,
     path: PathBuf,
-    partial_path: PathBuf,
     count_offset: u64,
     points: u64,
 }
 
-/// `path` with `.partial` appended.
-pub fn partial_path(path: &Path) -> PathBuf {
-    let mut name = OsString::from(path.as_os_str());
-    name.push(".partial");
-    PathBuf::from(name)
-}
-
 impl PlyWriter {
-    /// Starts `PATH.partial` and writes the header (see the type's docs).
+    /// Creates `path` and writes the header (see the type's docs).
     pub fn create(path: impl AsRef<Path>) -> Result<Self, CloudIoError> {
         let path = path.as_ref().to_owned();
-        let partial_path = partial_path(&path);
         let io = |action| {
-            let p = partial_path.clone();
+            let p = path.clone();
             move |source| CloudIoError::Io {
                 path: p,
                 action,
                 source,
             }
         };
-        let mut file = File::create(&partial_path).map_err(io("cannot create"))?;
+        let mut file = File::create(&path).map_err(io("cannot create"))?;
         let (head, tail) = header_parts();
         let header = [head.as_str(), &count_field(0), &tail].concat();
         file.write_all(header.as_bytes())
@@ -83,13 +71,12 @@ impl PlyWriter {
             file: Some(file),
             buffer: Vec::with_capacity(BUFFER_BYTES),
             path,
-            partial_path,
             count_offset: head.len() as u64,
             points: 0,
         })
     }
 
-    /// The final path (the file appears there on [`PlyWriter::finish`]).
+    /// The file being written.
     pub fn path(&self) -> &Path {
         &self.path
     }
@@ -106,7 +93,7 @@ impl PlyWriter {
 
     fn io_error(&self, action: &'static str, source: std::io::Error) -> CloudIoError {
         CloudIoError::Io {
-            path: self.partial_path.clone(),
+            path: self.path.clone(),
             action,
             source,
         }
@@ -153,8 +140,7 @@ impl PlyWriter {
         result.map_err(|e| self.io_error("cannot write", e))
     }
 
-    /// Patches the vertex count, flushes, syncs and renames `PATH.partial` to `PATH`.
-    /// Returns the number of points written.
+    /// Patches the vertex count, flushes and syncs. Returns the number of points written.
     pub fn finish(mut self) -> Result<u64, CloudIoError> {
         self.write_buffer()?;
         let Some(mut file) = self.file.take() else {
@@ -164,20 +150,14 @@ impl PlyWriter {
             .and_then(|_| file.write_all(count_field(self.points).as_bytes()))
             .and_then(|()| file.sync_all())
             .map_err(|e| self.io_error("cannot write", e))?;
-        drop(file);
-        std::fs::rename(&self.partial_path, &self.path).map_err(|source| CloudIoError::Io {
-            path: self.path.clone(),
-            action: "cannot rename the .partial file to",
-            source,
-        })?;
         Ok(self.points)
     }
 }
 
 impl Drop for PlyWriter {
     /// A writer dropped before [`PlyWriter::finish`] still writes its buffered points
-    /// into the `.partial` file (whose header says 0 points), as a buffered file would;
-    /// an error here has no one to go to and the file is incomplete anyway.
+    /// into the file (whose header says 0 points), as a buffered file would; an error
+    /// here has no one to go to and the file is incomplete anyway.
     fn drop(&mut self) {
         if let Some(file) = &mut self.file {
             let _ = file.write_all(&self.buffer);

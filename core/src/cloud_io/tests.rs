@@ -61,7 +61,6 @@ fn points_round_trip_exactly_and_the_header_is_standard() {
     let mut original = points(1000);
     original[3].position_m[1] = f32::NAN;
     assert_eq!(write(&path, &original), 1000);
-    assert!(!partial_path(&path).exists());
 
     let header = header_of(&path);
     assert!(header.starts_with("ply\nformat binary_little_endian 1.0\n"));
@@ -92,25 +91,21 @@ fn an_empty_cloud_is_a_valid_file() {
 }
 
 #[test]
-fn an_unfinished_writer_leaves_only_a_partial_file() {
+fn an_unfinished_file_never_reads_as_a_complete_cloud() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("cloud.ply");
-    std::fs::write(&path, b"an older file").unwrap();
     {
         let mut writer = PlyWriter::create(&path).unwrap();
         writer.push(1.0, 2.0, 3.0, 4.0, 5).unwrap();
         assert_eq!(writer.len(), 1);
     }
-    // The final path is untouched; the partial file says 0 points and carries data, so
-    // even opened by hand it does not read as a complete cloud.
-    assert_eq!(std::fs::read(&path).unwrap(), b"an older file");
-    let partial = partial_path(&path);
-    assert_eq!(partial.file_name().unwrap(), "cloud.ply.partial");
+    // The header still says 0 points and data follows, so even opened by hand the file
+    // does not read as a complete cloud.
     assert!(matches!(
-        read_ply(&partial),
+        read_ply(&path),
         Err(CloudIoError::TrailingData { points: 0, .. })
     ));
-    // Finishing a new writer replaces the old file.
+    // Finishing a new writer replaces it.
     write(&path, &points(3));
     assert_eq!(read_ply(&path).unwrap().points, points(3));
 }
@@ -176,54 +171,165 @@ fn a_file_that_is_not_ply_is_rejected_in_one_line() {
 }
 
 #[test]
-fn ascii_and_big_endian_ply_are_unsupported() {
+fn an_unknown_encoding_is_named() {
     let dir = tempfile::tempdir().unwrap();
-    for format in ["ascii 1.0", "binary_big_endian 1.0"] {
+    for format in ["binary_middle_endian 1.0", "ascii 2.0"] {
         let line = format!("format {format}");
         let mut header = GOOD_HEADER;
         header[1] = &line;
-        let path = file_with(dir.path(), &header, b"");
-        let err = read_ply(&path).unwrap_err();
+        let err = read_ply(file_with(dir.path(), &header, b"")).unwrap_err();
         assert!(
             matches!(&err, CloudIoError::UnsupportedFormat { format: f, .. } if f == format),
             "{err}"
         );
-        assert!(err.to_string().contains("binary_little_endian 1.0"));
+    }
+}
+
+/// The same two points in every encoding, with double coordinates, another property
+/// order, extra properties, an element before the vertices and faces after them.
+#[test]
+fn ascii_big_endian_double_and_any_property_order_read_alike() {
+    let dir = tempfile::tempdir().unwrap();
+    let want = [[1.5f32, -2.25, 3.125], [0.1, 0.2, 0.3]];
+    let header = |format: &str| {
+        [
+            "ply".to_owned(),
+            format!("format {format} 1.0"),
+            "comment from another tool".to_owned(),
+            "element camera 1".to_owned(),
+            "property float view_px".to_owned(),
+            "element vertex 2".to_owned(),
+            "property uchar red".to_owned(),
+            "property double z".to_owned(),
+            "property list uchar int extra".to_owned(),
+            "property double x".to_owned(),
+            "property float y".to_owned(),
+            "property float nx".to_owned(),
+            "element face 1".to_owned(),
+            "property list uchar int vertex_indices".to_owned(),
+        ]
+    };
+    let ascii = "7.5\n200 3.125 2 4 5 1.5 -2.25 0\n17 0.30000001192092896 0 0.10000000149011612 0.2 1\n3 0 1 1\n";
+    let mut files = vec![("ascii", ascii.as_bytes().to_vec())];
+    for big in [false, true] {
+        let mut data = Vec::new();
+        let mut put = |bytes: &[u8]| {
+            let mut b = bytes.to_vec();
+            if big {
+                b.reverse();
+            }
+            data.extend_from_slice(&b);
+        };
+        put(&7.5f32.to_le_bytes());
+        for (i, p) in want.iter().enumerate() {
+            put(&[200 + i as u8]);
+            put(&f64::from(p[2]).to_le_bytes());
+            put(&[2]);
+            put(&4i32.to_le_bytes());
+            put(&5i32.to_le_bytes());
+            put(&f64::from(p[0]).to_le_bytes());
+            put(&p[1].to_le_bytes());
+            put(&0f32.to_le_bytes());
+        }
+        put(&[3]);
+        for v in [0i32, 1, 1] {
+            put(&v.to_le_bytes());
+        }
+        let name = if big {
+            "binary_big_endian"
+        } else {
+            "binary_little_endian"
+        };
+        files.push((name, data));
+    }
+    for (format, data) in files {
+        let header = header(format);
+        let header: Vec<&str> = header.iter().map(String::as_str).collect();
+        let cloud = read_ply(file_with(dir.path(), &header, &data)).unwrap();
+        let got: Vec<[f32; 3]> = cloud.points.iter().map(|p| p.position_m).collect();
+        assert_eq!(got, want, "{format}");
+        assert!(cloud.points.iter().all(|p| p.time_s == 0.0 && p.scan == 0));
     }
 }
 
 #[test]
-fn other_layouts_are_named_in_the_error() {
+fn what_a_cloud_lacks_is_named_in_one_line() {
     let dir = tempfile::tempdir().unwrap();
-    // Open3D's default: no time, no scan.
-    let path = file_with(dir.path(), &GOOD_HEADER[..6], &[0; 12]);
-    let err = read_ply(&path).unwrap_err();
-    assert_eq!(
-        err.to_string(),
-        format!(
-            "{}: PLY layout `vertex 1: float x, float y, float z` is not scantwin's \
-             `vertex: float x, float y, float z, double time, uint scan`",
-            path.display()
-        )
-    );
-    // time as float instead of double.
-    let mut header = GOOD_HEADER;
-    header[6] = "property float time";
-    assert!(matches!(
-        read_ply(file_with(dir.path(), &header, &[0; 20])),
-        Err(CloudIoError::WrongLayout { .. })
-    ));
-    // A face element too.
+    let cases: [(&[&str], &str); 4] = [
+        (
+            &[
+                "ply",
+                "format ascii 1.0",
+                "element vertex 1",
+                "property float x",
+                "property float y",
+            ],
+            "element vertex has no property `z` (it has: x, y)",
+        ),
+        (
+            &[
+                "ply",
+                "format ascii 1.0",
+                "element face 0",
+                "property list uchar int vertex_indices",
+            ],
+            "no `element vertex`: not a point cloud",
+        ),
+        (
+            &[
+                "ply",
+                "format binary_little_endian 1.0",
+                "element vertex 1",
+                "property list uchar float x",
+                "property float y",
+                "property float z",
+            ],
+            "property `x` of element vertex is a list: a scalar is needed",
+        ),
+        (
+            &[
+                "ply",
+                "format ascii 1.0",
+                "element vertex 1",
+                "property quad x",
+            ],
+            "PLY header line 4: unknown property type `quad`",
+        ),
+    ];
+    for (header, needle) in cases {
+        let path = file_with(dir.path(), header, b"");
+        let err = read_ply(&path).unwrap_err().to_string();
+        assert_eq!(err, format!("{}: {needle}", path.display()));
+    }
     let header = [
-        &GOOD_HEADER[..],
-        &["element face 0", "property list uchar int vertex_indices"],
-    ]
-    .concat();
+        "ply",
+        "format ascii 1.0",
+        "element vertex 2",
+        "property float x",
+        "property float y",
+        "property float z",
+    ];
+    let path = file_with(dir.path(), &header, b"1 2 3\n4 five 6\n");
+    let err = read_ply(&path).unwrap_err().to_string();
+    assert_eq!(
+        err,
+        format!("{}: vertex 1: y `five` is not a number", path.display())
+    );
+    let path = file_with(dir.path(), &header, b"1 2 3\n4 5\n");
     assert!(matches!(
-        read_ply(file_with(dir.path(), &header, &[0; 24])),
-        Err(CloudIoError::WrongLayout { .. })
+        read_ply(&path),
+        Err(CloudIoError::Truncated {
+            expected: 2,
+            found: 1,
+            ..
+        })
     ));
-    // numpy-style type names are the same types.
+}
+
+/// numpy-style type names are the same types.
+#[test]
+fn numpy_type_names_are_the_same_types() {
+    let dir = tempfile::tempdir().unwrap();
     let header = [
         "ply",
         "format binary_little_endian 1.0",
@@ -274,7 +380,7 @@ fn create_in_a_missing_directory_names_the_file() {
     let err = PlyWriter::create("/nonexistent-dir/cloud.ply").unwrap_err();
     assert!(
         err.to_string()
-            .starts_with("/nonexistent-dir/cloud.ply.partial: cannot create"),
+            .starts_with("/nonexistent-dir/cloud.ply: cannot create"),
         "{err}"
     );
 }

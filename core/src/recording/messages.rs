@@ -129,7 +129,9 @@ pub fn decode_message(topic: Topic, cdr: &[u8]) -> Result<Message, CdrError> {
             linear_acceleration_mps2: read_vector(&mut r)?,
             linear_acceleration_covariance: r.read_f64_array()?,
         })),
-        Topic::JointStates => Message::Wheels(read_wheels(&mut r, stamp_ns)?),
+        Topic::JointStates => {
+            Message::Wheels(read_wheels(&mut r, stamp_ns, WheelState::JOINT_NAMES)?)
+        }
         Topic::TruthPose => {
             let translation = read_vector(&mut r)?;
             let rotation = read_quaternion(&mut r)?;
@@ -193,10 +195,22 @@ fn read_quaternion(r: &mut CdrReader<'_>) -> Result<UnitQuaternion<f64>, CdrErro
     Ok(UnitQuaternion::new_unchecked(Quaternion::new(w, x, y, z)))
 }
 
-fn read_wheels(r: &mut CdrReader<'_>, stamp_ns: i64) -> Result<WheelState, CdrError> {
+/// A `sensor_msgs/msg/JointState` as the wheels' state, the wheel joints found by their
+/// `[left, right]` names (another robot's, e.g. `wheel_left_joint`).
+pub(crate) fn decode_joint_state(cdr: &[u8], names: [&str; 2]) -> Result<WheelState, CdrError> {
+    let mut r = CdrReader::new(cdr)?;
+    let stamp_ns = ros_time_to_stamp(r.read_i32()?, r.read_u32()?);
+    r.read_string()?;
+    read_wheels(&mut r, stamp_ns, names)
+}
+
+fn read_wheels(
+    r: &mut CdrReader<'_>,
+    stamp_ns: i64,
+    [left, right]: [&str; 2],
+) -> Result<WheelState, CdrError> {
     // Per message, without allocating: the wheels' indices among the names, and the two
     // sequences left in place.
-    let [left, right] = WheelState::JOINT_NAMES;
     let names_at = r.clone();
     let (mut left_index, mut right_index) = (None, None);
     for i in 0..r.read_len(5)? {

@@ -12,6 +12,7 @@ mod error;
 mod messages;
 mod metadata;
 mod reader;
+pub mod ros;
 pub mod schemas;
 mod writer;
 
