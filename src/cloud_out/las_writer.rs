@@ -71,6 +71,9 @@ impl fmt::Debug for LasWriter {
 struct Sink {
     file: BufWriter<File>,
     abandoned: Arc<AtomicBool>,
+    /// The stream position as the writers above see it; kept on after abandonment, so
+    /// the positions they subtract stay consistent (LAZ's chunk table does).
+    position: u64,
 }
 
 impl Sink {
@@ -92,10 +95,13 @@ impl Sink {
 impl Write for Sink {
     fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
         if self.abandoned() {
+            self.position += buf.len() as u64;
             return Ok(buf.len());
         }
         let result = self.file.write(buf);
-        self.check(result)
+        let written = self.check(result)?;
+        self.position += written as u64;
+        Ok(written)
     }
 
     fn flush(&mut self) -> std::io::Result<()> {
@@ -110,10 +116,17 @@ impl Write for Sink {
 impl Seek for Sink {
     fn seek(&mut self, pos: SeekFrom) -> std::io::Result<u64> {
         if self.abandoned() {
-            return Ok(0);
+            self.position = match pos {
+                SeekFrom::Start(at) => at,
+                SeekFrom::Current(by) | SeekFrom::End(by) => {
+                    self.position.saturating_add_signed(by)
+                }
+            };
+            return Ok(self.position);
         }
         let result = self.file.seek(pos);
-        self.check(result)
+        self.position = self.check(result)?;
+        Ok(self.position)
     }
 }
 
@@ -128,6 +141,7 @@ impl LasWriter {
             state: State::Pending(Sink {
                 file: BufWriter::with_capacity(256 * 1024, file),
                 abandoned: abandoned.clone(),
+                position: 0,
             }),
             compressed,
             path,
