@@ -44,7 +44,39 @@ fn map(recording: &std::path::Path, fusion: &str) -> serde_json::Value {
 fn lab_without_noise_maps_within_a_millimetre() {
     let dir = tempfile::tempdir().unwrap();
     let recording = simulate(dir.path(), &["--no-noise"]);
-    let report = map(&recording, "ekf-fixed-scale");
+    // The chassis rests 0.46 mrad nose-down: a calibration's resting attitude (here the
+    // truth's), without which the height drifts by that much of the 21.9 m.
+    let truth: Vec<_> = RecordingReader::open(&recording)
+        .unwrap()
+        .filter_map(|m| match m.unwrap() {
+            Message::TruthPose(pose) => Some(pose),
+            _ => None,
+        })
+        .collect();
+    let (roll, pitch) = scantwin_core::truth::resting_attitude(&truth).unwrap();
+    let calibration = dir.path().join("cal.toml");
+    std::fs::write(
+        &calibration,
+        format!(
+            "alpha_rad = 0.0\nbeta_rad = 0.0\ngamma_rad = 0.0\nresting_roll_pitch_rad = [{roll:e}, {pitch:e}]\n"
+        ),
+    )
+    .unwrap();
+    let cloud = dir.path().join("fixed.ply");
+    let report = dir.path().join("fixed.json");
+    run_ok(&[
+        "map",
+        s(&recording),
+        "--fusion",
+        "ekf-fixed-scale",
+        "--calibration",
+        s(&calibration),
+        "--out",
+        s(&cloud),
+        "--report",
+        s(&report),
+    ]);
+    let report = json(&report);
     assert_eq!(report["fusion"], "ekf-fixed-scale");
     let rms = report["cloud_error"]["rms_m"].as_f64().unwrap();
     assert!(rms < 1e-3, "cloud error RMS {rms} m: {report:#}");

@@ -10,6 +10,7 @@ mod common;
 
 use scantwin_core::assemble::{MapReport, Mapper, MapperConfig};
 use scantwin_core::frames::PlanarPose;
+use scantwin_core::truth::resting_attitude;
 use scantwin_scenes::Scene;
 use scantwin_sim::SimConfig;
 
@@ -23,7 +24,8 @@ fn map_noiseless(scene: &str, duration_s: f64) -> MapReport {
     }
     .without_noise();
     let (messages, _) = common::simulate(&scene, &config);
-    let first = common::truth_poses(&messages)[0].world_from_base;
+    let truth = common::truth_poses(&messages);
+    let first = truth[0].world_from_base;
     let mut mapper_config = MapperConfig::from_robot(&config.robot);
     mapper_config.ekf.start_pose = PlanarPose::new(
         first.translation.x,
@@ -34,6 +36,11 @@ fn map_noiseless(scene: &str, duration_s: f64) -> MapReport {
     // lab's first straight and wanders by ≈ 1.5·10⁻³ there (6 mm after 4 m), which would
     // score core's estimator, not the simulator's sensors.
     mapper_config.ekf.estimate_odometry_scale = false;
+    // The chassis' resting roll and pitch (0.46 mrad nose-down), as `calibrate` measures
+    // it with the IMU: the height is integrated along the attitude less it (without,
+    // 1.8 mm of height over the 3.6 m).
+    let (roll, pitch) = resting_attitude(&truth[..]).expect("true poses");
+    mapper_config.ekf.resting_roll_pitch_rad = [roll, pitch];
     let mut mapper = Mapper::new(&config.robot, mapper_config);
     let mut points = 0_usize;
     for message in messages {
@@ -58,5 +65,6 @@ fn noiseless_lab_maps_within_half_a_millimetre_of_the_truth() {
         trajectory.final_position_m
     );
     assert!(trajectory.final_position_m < 0.001, "{trajectory:?}");
+    assert!(trajectory.max_z_m < 0.0005, "{trajectory:?}");
     assert!(cloud.rms_m < 0.001, "cloud RMS {} m", cloud.rms_m);
 }
