@@ -27,6 +27,9 @@ pub(crate) fn ahead_and_left(yaw_deg: f64) -> ([f64; 2], [f64; 2]) {
     ([cos, sin], [-sin, cos])
 }
 
+/// A plane as its outward unit normal and a point on it, m.
+pub type PlaneThrough = ([f64; 3], [f64; 3]);
+
 /// How far the tilted floor's slab reaches below the room's floor, m: it never
 /// degenerates at its lowest corner.
 const TILTED_FLOOR_DEPTH_M: f64 = 0.01;
@@ -117,7 +120,7 @@ impl Ramp {
     pub fn landing_and_descent(
         &self,
         floor_z_m: f64,
-    ) -> (Option<([f64; 3], [f64; 3])>, Option<([f64; 3], [f64; 3])>) {
+    ) -> (Option<PlaneThrough>, Option<PlaneThrough>) {
         let (ahead, _) = ahead_and_left(self.yaw_deg);
         let point = |along_m: f64, z_m: f64| {
             [
