@@ -80,8 +80,8 @@ pub enum Degeneracy {
     TurnsInPlaceOnly,
     /// The wheels turned (almost) always in one other ratio: arcs of one curvature.
     OneCurvature {
-        /// The radius of that curvature in wheel-rotation units, `b/2 · (a_R + a_L)/(a_R − a_L)`
-        /// over `b`: the arc's radius over the wheel separation (radii taken equal).
+        /// The arcs' radius over the wheel separation as the wheels' rotations give it
+        /// with the radii taken equal, `(a_R + a_L) / (2 (a_R − a_L))`.
         radius_over_separation: f64,
     },
     /// The information the tuples carry leaves a combination of parameters free.
