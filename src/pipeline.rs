@@ -145,9 +145,11 @@ pub fn run(scene: &Scene, settings: &RunSettings, dir: &Path) -> anyhow::Result<
 
     let mut angle_error_rad = None;
     let mut calibrated = None;
+    let mut resting = None;
     if drives_circle(scene) {
         match calibrate::calibrate_recording(&recording) {
-            Ok((report, _)) => {
+            Ok((report, _, rest)) => {
+                resting = rest;
                 // Against the mount relative to the floor-levelled base (the chassis'
                 // resting attitude included), as `calibrate` scores it.
                 angle_error_rad = Some(match calibrate::compare_with_truth(&recording, &report)? {
@@ -172,7 +174,16 @@ pub fn run(scene: &Scene, settings: &RunSettings, dir: &Path) -> anyhow::Result<
     }
 
     let cloud = dir.join("cloud.ply");
-    let (map_summary, _) = map::map_recording(&recording, calibrated, Fusion::Ekf, None, &cloud)?;
+    // As `map --calibration CAL.toml`: the angles with the resting attitude measured.
+    let (map_summary, _) = map::map_recording_with(
+        &recording,
+        calibrated,
+        resting,
+        Fusion::Ekf,
+        None,
+        &cloud,
+        false,
+    )?;
     let trajectory = map_summary.report.trajectory_error.as_ref();
 
     let truth_dimensions = &summary.truth.dimensions;

@@ -242,11 +242,13 @@ fn score_against_truth(
 /// Calibrates the mount from `recording`: the EKF trajectory poses every valid beam at
 /// its own time, then [`calibrate_mount`] fits the angles. Returns the report and the
 /// lever arm used.
-pub fn calibrate_recording(recording: &Path) -> anyhow::Result<(CalibrationReport, [f64; 3])> {
+pub fn calibrate_recording(
+    recording: &Path,
+) -> anyhow::Result<(CalibrationReport, [f64; 3], Option<[f64; 2]>)> {
     let posed = posed_beams(recording)?;
     let report = calibrate_mount(&posed.beams, posed.lever_arm_m, &posed.config)
         .with_context(|| format!("{}: calibration refused", recording.display()))?;
-    Ok((report, posed.lever_arm_m))
+    Ok((report, posed.lever_arm_m, posed.resting_roll_pitch_rad))
 }
 
 /// What one pass over a circle recording gives calibration.

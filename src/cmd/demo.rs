@@ -89,7 +89,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     simulate::simulate_into(&circle, &config(1), &out.join("calibration"))?;
     println!("2/4 calibrating the mount …");
     let circle_recording = out.join("calibration/recording.mcap");
-    let (calibration, _) = calibrate::calibrate_recording(&circle_recording)?;
+    let (calibration, _, _) = calibrate::calibrate_recording(&circle_recording)?;
     let truth_mount = calibrate::compare_with_truth(&circle_recording, &calibration)?
         .map(|t| t.expected_rad)
         .unwrap_or(PAPER_MOUNT.to_array());
