@@ -376,8 +376,12 @@ pub fn map_recording_with(
     // the resting attitude a calibration from planar poses folded into it.
     let rest = resting_roll_pitch_rad.unwrap_or_default();
     config.ekf.resting_roll_pitch_rad = rest;
+    // The refinement registers and fits planar poses: it maps with planar poses.
+    let refined_planar = refine;
+    config.ekf.imu_attitude = !refine;
     if let Some(angles) = mount_angles {
         let angles = match fusion {
+            _ if refine => angles,
             Fusion::Odometry => angles,
             Fusion::Ekf | Fusion::EkfFixedScale => mount_relative_to_base(angles, rest[0], rest[1]),
         };
@@ -565,6 +569,9 @@ pub fn map_recording_with(
         },
         mount_rad: config.mount.angles.to_array(),
         mount_convention: match fusion {
+            _ if refined_planar => {
+                "planar poses (--refine); the mount relative to the floor-levelled base"
+            }
             Fusion::Odometry => "planar poses; the mount relative to the floor-levelled base",
             Fusion::Ekf | Fusion::EkfFixedScale => {
                 "3D poses (Z, roll and pitch from the IMU's attitude); the mount relative to the base"
@@ -598,8 +605,18 @@ fn noise_floor(
     let true_poses: Vec<StampedPose> = stamps
         .iter()
         .filter_map(|p| {
+            // The true (X, Y, θ) with the estimate's height and attitude: the part of
+            // the error the refinement can correct.
             let t = true_pose_at(truth, p.stamp_ns)?;
-            Some(StampedPose { pose: t, ..*p })
+            Some(StampedPose {
+                pose: PlanarPose {
+                    x_m: t.x_m,
+                    y_m: t.y_m,
+                    yaw_rad: t.yaw_rad,
+                    ..p.pose
+                },
+                ..*p
+            })
         })
         .collect();
     let mut mapper = Mapper::with_poses(robot, config, true_poses);
