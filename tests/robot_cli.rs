@@ -2,6 +2,9 @@
 //! prints agree value for value; `--robot` reaches the recording; a bad description is
 //! one line, exit code 2, nothing written.
 
+// A test crate: its helpers panic on purpose, like the tests that call them.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 mod common;
 
 use std::path::{Path, PathBuf};
@@ -90,7 +93,7 @@ fn simulate_with_a_robot_records_its_nominal_description() {
         "--out",
         s(&out),
     ]);
-    let reader = RecordingReader::open(&out.join("recording.mcap")).unwrap();
+    let reader = RecordingReader::open(out.join("recording.mcap")).unwrap();
     let recorded = reader.robot_description().unwrap();
     assert_eq!(recorded.drive.wheel_radius_m, 0.10);
     assert_eq!(recorded.drive.half_track_m, 0.25);
@@ -226,7 +229,7 @@ fn the_turtlebot_urdf_simulates_and_maps_as_the_reference_robot_without_noise() 
     let (tb3, reference) = (dir.path().join("tb3"), dir.path().join("reference"));
     let urdf = fixture("turtlebot3-like.urdf");
     let rms = noiseless_lab_cloud_rms(&tb3, &urdf, "45");
-    let described = RecordingReader::open(&tb3.join("sim/recording.mcap"))
+    let described = RecordingReader::open(tb3.join("sim/recording.mcap"))
         .unwrap()
         .robot_description()
         .unwrap();

@@ -84,14 +84,9 @@ impl Devices {
             scene.as_ref(),
         )?
         .description();
-        let follower = match &scene {
-            Some(scene) => Some(PlanFollower::new(
-                scene,
-                &robot,
-                ControllerConfig::default(),
-            )),
-            None => None,
-        };
+        let follower = scene
+            .as_ref()
+            .map(|scene| PlanFollower::new(scene, &robot, ControllerConfig::default()));
         let stop = Arc::new(AtomicBool::new(false));
         for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
             signal_hook::flag::register(signal, Arc::clone(&stop))?;

@@ -266,6 +266,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::approx_constant)] // 1.5708: what a URDF writes, not π/2
     fn a_vertical_laser_scan_link_is_the_nominal_mount() {
         // rpy="1.5708 0 1.5708": the scan's 0° along the base's +y, its 90° up, its spin
         // axis along the base's +x.
