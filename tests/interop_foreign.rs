@@ -373,7 +373,7 @@ fn malformed_bags_fail_in_one_line_and_leave_nothing_behind() {
         ),
         ("joints-renamed", "joint `left_wheel_joint` missing"),
     ] {
-        let storage = if cases.len() % 2 == 0 {
+        let storage = if cases.len().is_multiple_of(2) {
             "sqlite3"
         } else {
             "mcap"

@@ -394,7 +394,7 @@ impl BagConverter {
                 if let (Some(base_from_imu), Message::Imu(imu)) = (self.imu_rotation, &mut message)
                 {
                     // world_from_base = world_from_imu · imu_from_base; vectors into base.
-                    imu.orientation = imu.orientation * base_from_imu.inverse();
+                    imu.orientation *= base_from_imu.inverse();
                     imu.angular_velocity_rps = base_from_imu * imu.angular_velocity_rps;
                     imu.linear_acceleration_mps2 = base_from_imu * imu.linear_acceleration_mps2;
                 }
