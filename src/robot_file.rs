@@ -80,9 +80,12 @@ pub fn with_robot(config: SimConfig, spec: &RobotSpec, mount_error: MountAngles)
     let body = spec.body();
     let truth = body.mount.to_array();
     let added = mount_error.to_array();
+    let robot = spec.description();
+    // The nominal robot on the reference chassis is the configuration's default.
+    let nominal = scantwin_scenes::robot::TrueRobot::nominal(&robot);
     SimConfig {
-        robot: spec.description(),
-        body: Some(body),
+        robot,
+        body: (body != nominal).then_some(body),
         mount_error: MountAngles::from_array([
             truth[0] + added[0],
             truth[1] + added[1],
