@@ -11,6 +11,7 @@ use std::time::Instant;
 use anyhow::{Context, anyhow, bail};
 use rayon::prelude::*;
 use scantwin_scenes::Scene;
+use scantwin_scenes::robot::RobotSpec;
 
 use crate::cli::{BaselineArgs, MergeArgs, SweepArgs, SweepCommand, SweepSubcommand};
 use crate::cmd::UsageError;
@@ -117,6 +118,7 @@ fn sweep(args: &SweepArgs, scene_arg: &str, out: &Path) -> anyhow::Result<()> {
             scene_arg,
             out,
             &scene,
+            &robot,
             &grid,
             Path::new(dir),
             count,
@@ -314,6 +316,7 @@ fn emit_slurm(
     scene_arg: &str,
     out_arg: &Path,
     scene: &Scene,
+    robot: &RobotSpec,
     grid: &Grid,
     dir: &Path,
     shards: usize,
@@ -418,7 +421,7 @@ fn emit_slurm(
         .tempdir_in(&csv_dir)
         .with_context(|| format!("{}: cannot create a directory", csv_dir.display()))?;
     progress::hide_step_bars();
-    let metrics = pipeline::run(scene, &first.settings, &work.path().join("run-0"))
+    let metrics = pipeline::run(scene, &first.settings, robot, &work.path().join("run-0"))
         .context("run 0, timed for the time limit")?;
     drop(work);
     std::fs::create_dir_all(dir.join(LOG_DIR))
