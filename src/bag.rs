@@ -55,6 +55,16 @@ pub struct BagArgs {
         default_values_t = ["left_wheel_joint".to_owned(), "right_wheel_joint".to_owned()]
     )]
     pub wheel_joints: Vec<String>,
+    /// The robot a ROS 2 bag was recorded with (a robot.toml, or a URDF with a
+    /// robot.toml of the same name beside it): what the bag cannot say, the wheels'
+    /// geometry and the sensors' figures. Required for a bag; scantwin's own recordings
+    /// carry theirs.
+    #[arg(long, value_name = "FILE")]
+    pub robot: Option<PathBuf>,
+    /// The URDF link of the lidar (default: the first of laser, base_scan, lidar,
+    /// laser_frame).
+    #[arg(long, value_name = "LINK", requires = "robot")]
+    pub lidar_link: Option<String>,
 }
 
 impl BagArgs {
@@ -157,12 +167,7 @@ const MCAP_MAGIC: &[u8] = b"\x89MCAP0\r\n";
 /// directory, a `.db3`, an MCAP without scantwin's robot description) converted under a
 /// staging name beside `beside` (the command's output). `robot` says what the bag cannot
 /// (drive geometry, sensor figures; its lidar mount when the bag has no transform).
-pub fn open_input(
-    path: &Path,
-    args: &BagArgs,
-    robot: &RobotDescription,
-    beside: &Path,
-) -> anyhow::Result<Input> {
+pub fn open_input(path: &Path, args: &BagArgs, beside: &Path) -> anyhow::Result<Input> {
     let files = bag_files(path)?;
     let Some(files) = files else {
         return Ok(Input {
@@ -170,6 +175,14 @@ pub fn open_input(
             path: path.to_owned(),
         });
     };
+    let Some(robot_path) = &args.robot else {
+        bail!(
+            "{}: no robot description (metadata record `scantwin.robot`): a ROS 2 bag needs --robot FILE (robot.toml or URDF)",
+            path.display()
+        );
+    };
+    let robot =
+        &crate::robot_file::load_robot(robot_path, args.lidar_link.as_deref())?.description();
     let mut name = beside.file_name().unwrap_or_default().to_os_string();
     name.push(".bag.mcap");
     let staged = Staged::new(beside.with_file_name(name));

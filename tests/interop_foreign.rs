@@ -274,7 +274,16 @@ fn bags_written_by_rosbags_map_to_the_simulators_cloud() {
         for input in [bag.clone(), storage_file(&bag, extension)] {
             let cloud = dir.path().join(format!("{storage}.ply"));
             let report = dir.path().join(format!("{storage}.json"));
-            run_ok(&["map", s(&input), "--out", s(&cloud), "--report", s(&report)]);
+            run_ok(&[
+                "map",
+                s(&input),
+                "--robot",
+                s(&reference_robot()),
+                "--out",
+                s(&cloud),
+                "--report",
+                s(&report),
+            ]);
             let got = points(&cloud);
             assert_eq!(got.len(), want.len(), "{}", input.display());
             let worst = got
@@ -313,6 +322,8 @@ fn a_bag_of_the_calibration_circle_calibrates_to_the_same_angles() {
         run_ok(&[
             "calibrate",
             s(input),
+            "--robot",
+            s(&reference_robot()),
             "--out",
             s(&out),
             "--report",
@@ -422,6 +433,8 @@ fn malformed_bags_fail_in_one_line_and_leave_nothing_behind() {
             let err = run_err(&[
                 command,
                 s(bag),
+                "--robot",
+                s(&reference_robot()),
                 "--out",
                 s(&target),
                 "--report",
@@ -435,5 +448,39 @@ fn malformed_bags_fail_in_one_line_and_leave_nothing_behind() {
             );
             assert_eq!(listing(&out), before, "{command} {}", bag.display());
         }
+    }
+}
+
+/// The reference robot's description, which the simulated drives of these bags used.
+fn reference_robot() -> std::path::PathBuf {
+    repo_root().join("tests/fixtures/robots/reference.toml")
+}
+
+#[test]
+fn a_bag_without_a_robot_description_is_refused_in_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = dir.path().join("sim");
+    run_ok(&[
+        "simulate",
+        "--scene",
+        "lab",
+        "--out",
+        s(&sim),
+        "--duration",
+        "2",
+    ]);
+    let bag = dir.path().join("bag");
+    write_bag(&sim.join("recording.mcap"), &bag, "sqlite3", None);
+    let before = listing(dir.path());
+    for command in ["map", "calibrate"] {
+        let target = dir.path().join(if command == "map" {
+            "cloud.ply"
+        } else {
+            "cal.toml"
+        });
+        let err = run_err(&[command, s(&bag), "--out", s(&target)]);
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(err.contains("needs --robot"), "{err}");
+        assert_eq!(listing(dir.path()), before, "{command}");
     }
 }

@@ -202,12 +202,33 @@ fn noiseless_lab_cloud_rms(dir: &Path, robot: &Path, seconds: &str) -> f64 {
         s(&out),
     ]);
     let recording = out.join("recording.mcap");
+    // Each chassis rests at its own small pitch on its wheels and caster: a
+    // calibration's resting attitude (here the truth's), without which the height
+    // drifts by that angle times the distance driven, for any robot.
+    let truth: Vec<_> = RecordingReader::open(&recording)
+        .unwrap()
+        .filter_map(|m| match m.unwrap() {
+            scantwin_core::sensor::Message::TruthPose(pose) => Some(pose),
+            _ => None,
+        })
+        .collect();
+    let (roll, pitch) = scantwin_core::truth::resting_attitude(&truth).unwrap();
+    let calibration = dir.join("cal.toml");
+    std::fs::write(
+        &calibration,
+        format!(
+            "alpha_rad = 0.0\nbeta_rad = 0.0\ngamma_rad = 0.0\nresting_roll_pitch_rad = [{roll:e}, {pitch:e}]\n"
+        ),
+    )
+    .unwrap();
     let (cloud, report) = (dir.join("cloud.ply"), dir.join("map.json"));
     run_ok(&[
         "map",
         s(&recording),
         "--fusion",
         "ekf-fixed-scale",
+        "--calibration",
+        s(&calibration),
         "--out",
         s(&cloud),
         "--report",
@@ -221,7 +242,7 @@ fn noiseless_lab_cloud_rms(dir: &Path, robot: &Path, seconds: &str) -> f64 {
 /// The URDF route end to end: the TurtleBot3-like robot simulated without noise on the
 /// lab's first straight and corner maps as the reference robot does, within the
 /// acceptance's 1.5× the reference's error or 2 mm, whichever is larger (measured:
-/// 1.16 mm against 0.69 mm). A wrong lever arm, radius or separation anywhere between
+/// 1.16 mm against 0.69 mm, each with its chassis' resting attitude). A wrong lever arm, radius or separation anywhere between
 /// the URDF and the map would put the walls centimetres off.
 #[test]
 fn the_turtlebot_urdf_simulates_and_maps_as_the_reference_robot_without_noise() {

@@ -31,12 +31,7 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
     }
     // A ROS 2 bag is read through its conversion (staged beside CAL.toml, removed at
     // the end).
-    let input = crate::bag::open_input(
-        &args.recording,
-        &args.bag,
-        &scantwin_core::robot::RobotDescription::default(),
-        &args.out,
-    )?;
+    let input = crate::bag::open_input(&args.recording, &args.bag, &args.out)?;
     if let Some(bag) = input.bag() {
         for note in bag.notes() {
             tracing::warn!("{}: {note}", args.recording.display());

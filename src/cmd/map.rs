@@ -16,7 +16,6 @@ use scantwin_core::refine::{
     CorrectedAnchor, PlaneFitConfig, PlaneFitReport, PlaneFitSkipped, Pose2, RefineConfig,
     RefineReport, fit_to_planes, move_points, refine_trajectory,
 };
-use scantwin_core::robot::RobotDescription;
 use scantwin_core::sensor::{Message, Topic};
 use scantwin_core::trajectory::{StampedPose, TrajectoryError, trajectory_error};
 use scantwin_core::truth::{TruthPose, mount_relative_to_base};
@@ -147,12 +146,7 @@ pub fn run(args: MapArgs) -> anyhow::Result<()> {
     // A ROS 2 bag is mapped through its conversion into a scantwin recording (staged
     // beside the cloud, removed at the end); the robot description says what the bag
     // cannot.
-    let input = crate::bag::open_input(
-        &args.recording,
-        &args.bag,
-        &RobotDescription::default(),
-        &args.out,
-    )?;
+    let input = crate::bag::open_input(&args.recording, &args.bag, &args.out)?;
     if input.bag().is_some() && args.truth_from.is_some() {
         return Err(UsageError(
             "--truth-from scores scantwin recordings made through emulated devices, not ROS 2 bags"
