@@ -46,22 +46,8 @@ fn lab_without_noise_maps_within_a_millimetre() {
     let recording = simulate(dir.path(), &["--no-noise"]);
     // The chassis rests 0.46 mrad nose-down: a calibration's resting attitude (here the
     // truth's), without which the height drifts by that much of the 21.9 m.
-    let truth: Vec<_> = RecordingReader::open(&recording)
-        .unwrap()
-        .filter_map(|m| match m.unwrap() {
-            Message::TruthPose(pose) => Some(pose),
-            _ => None,
-        })
-        .collect();
-    let (roll, pitch) = scantwin_core::truth::resting_attitude(&truth).unwrap();
     let calibration = dir.path().join("cal.toml");
-    std::fs::write(
-        &calibration,
-        format!(
-            "alpha_rad = 0.0\nbeta_rad = 0.0\ngamma_rad = 0.0\nresting_roll_pitch_rad = [{roll:e}, {pitch:e}]\n"
-        ),
-    )
-    .unwrap();
+    common::resting_attitude_calibration(&recording, &calibration);
     let cloud = dir.path().join("fixed.ply");
     let report = dir.path().join("fixed.json");
     run_ok(&[

@@ -205,22 +205,8 @@ fn noiseless_lab_cloud_rms(dir: &Path, robot: &Path, seconds: &str) -> f64 {
     // Each chassis rests at its own small pitch on its wheels and caster: a
     // calibration's resting attitude (here the truth's), without which the height
     // drifts by that angle times the distance driven, for any robot.
-    let truth: Vec<_> = RecordingReader::open(&recording)
-        .unwrap()
-        .filter_map(|m| match m.unwrap() {
-            scantwin_core::sensor::Message::TruthPose(pose) => Some(pose),
-            _ => None,
-        })
-        .collect();
-    let (roll, pitch) = scantwin_core::truth::resting_attitude(&truth).unwrap();
     let calibration = dir.join("cal.toml");
-    std::fs::write(
-        &calibration,
-        format!(
-            "alpha_rad = 0.0\nbeta_rad = 0.0\ngamma_rad = 0.0\nresting_roll_pitch_rad = [{roll:e}, {pitch:e}]\n"
-        ),
-    )
-    .unwrap();
+    common::resting_attitude_calibration(&recording, &calibration);
     let (cloud, report) = (dir.join("cloud.ply"), dir.join("map.json"));
     run_ok(&[
         "map",

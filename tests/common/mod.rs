@@ -202,3 +202,26 @@ pub fn write_room(path: &Path) {
     }
     writer.finish().unwrap();
 }
+
+/// Writes at `path` a calibration with the nominal mount and the resting roll and pitch
+/// of the chassis in `recording`'s truth: what `calibrate` measures, for maps that
+/// should not drift in height by that small angle times the distance driven.
+pub fn resting_attitude_calibration(recording: &Path, path: &Path) {
+    use scantwin_core::recording::RecordingReader;
+    use scantwin_core::sensor::Message;
+    let truth: Vec<_> = RecordingReader::open(recording)
+        .unwrap()
+        .filter_map(|m| match m.unwrap() {
+            Message::TruthPose(pose) => Some(pose),
+            _ => None,
+        })
+        .collect();
+    let (roll, pitch) = scantwin_core::truth::resting_attitude(&truth).unwrap();
+    std::fs::write(
+        path,
+        format!(
+            "alpha_rad = 0.0\nbeta_rad = 0.0\ngamma_rad = 0.0\nresting_roll_pitch_rad = [{roll:e}, {pitch:e}]\n"
+        ),
+    )
+    .unwrap();
+}
