@@ -25,9 +25,27 @@ use serde::Serialize;
 
 use crate::output::Staged;
 
-/// The options of a command that reads bags (`--scan-topic`, …).
+/// The options of a command that reads bags (`--scan-topic`, …, `--robot`).
 #[derive(Debug, Clone, clap::Args)]
 pub struct BagArgs {
+    /// The bag's topics and frames.
+    #[command(flatten)]
+    pub topics: BagTopicArgs,
+    /// The robot a ROS 2 bag was recorded with (a robot.toml, or a URDF with a
+    /// robot.toml of the same name beside it): what the bag cannot say, the wheels'
+    /// geometry and the sensors' figures. Required for a bag; scantwin's own recordings
+    /// carry theirs.
+    #[arg(long, value_name = "FILE")]
+    pub robot: Option<PathBuf>,
+    /// The URDF link of the lidar (default: the first of laser, base_scan, lidar,
+    /// laser_frame).
+    #[arg(long, value_name = "LINK", requires = "robot")]
+    pub lidar_link: Option<String>,
+}
+
+/// The topics and frames of a ROS 2 bag.
+#[derive(Debug, Clone, clap::Args)]
+pub struct BagTopicArgs {
     /// The bag's `sensor_msgs/msg/LaserScan` topic.
     #[arg(long, value_name = "TOPIC", default_value = "/scan")]
     pub scan_topic: String,
@@ -55,19 +73,9 @@ pub struct BagArgs {
         default_values_t = ["left_wheel_joint".to_owned(), "right_wheel_joint".to_owned()]
     )]
     pub wheel_joints: Vec<String>,
-    /// The robot a ROS 2 bag was recorded with (a robot.toml, or a URDF with a
-    /// robot.toml of the same name beside it): what the bag cannot say, the wheels'
-    /// geometry and the sensors' figures. Required for a bag; scantwin's own recordings
-    /// carry theirs.
-    #[arg(long, value_name = "FILE")]
-    pub robot: Option<PathBuf>,
-    /// The URDF link of the lidar (default: the first of laser, base_scan, lidar,
-    /// laser_frame).
-    #[arg(long, value_name = "LINK", requires = "robot")]
-    pub lidar_link: Option<String>,
 }
 
-impl BagArgs {
+impl BagTopicArgs {
     fn topics(&self) -> anyhow::Result<BagTopics> {
         let [left, right] = self.wheel_joints.as_slice() else {
             bail!("--wheel-joints: expected LEFT,RIGHT");
@@ -386,7 +394,7 @@ fn convert(
     robot: &RobotDescription,
     out: &Path,
 ) -> anyhow::Result<BagReport> {
-    let topics = args.topics()?;
+    let topics = args.topics.topics()?;
     let mut bag = Bag::default();
     let mut storage = "mcap";
     for file in files {

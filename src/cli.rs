@@ -382,10 +382,25 @@ pub struct SweepArgs {
     /// With --emit: the number of shards (array tasks).
     #[arg(long, value_name = "N", requires = "emit")]
     pub shards: Option<usize>,
+    /// Score recorded drives of the scene's room instead of simulating: each FILE (a
+    /// scantwin recording, or a ROS 2 bag with --robot) is one run, mapped with the EKF
+    /// (and --calibration's mount) and measured against the room's truth dimensions.
+    /// Without truth poses in a recording its map starts at the origin: the drive is
+    /// taken to start at the scene's start pose.
+    #[arg(long, value_name = "FILE", num_args = 1..,
+          conflicts_with_all = ["params", "seeds", "duration", "shard", "emit",
+                                "write_baseline", "baseline"])]
+    pub recordings: Vec<PathBuf>,
+    /// With --recordings: the calibration to map them with (as `map --calibration`).
+    #[arg(long, value_name = "CAL.toml", requires = "recordings")]
+    pub calibration: Option<PathBuf>,
     #[command(flatten)]
     pub baseline: BaselineArgs,
     #[command(flatten)]
     pub robot: RobotArgs,
+    /// With --recordings: how to read a ROS 2 bag.
+    #[command(flatten)]
+    pub bag: crate::bag::BagTopicArgs,
 }
 
 /// Baselines of `sweep` and `sweep merge`.

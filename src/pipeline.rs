@@ -1,20 +1,27 @@
 //! One run of the pipeline on a simulated scene, scored against its truth:
-//! simulate → (calibrate, on a circle drive) → map (EKF) → measure (room dimensions).
+//! simulate → (calibrate, on a circle drive) → map (EKF) → measure (room dimensions);
+//! or a recorded drive (a scantwin recording or a ROS 2 bag) of a scene's room, mapped
+//! and measured against the room's truth dimensions.
 //!
-//! `sweep` runs it once per grid point; every step goes through the same functions the
-//! subcommands use (`simulate_into`, `calibrate_recording`, `map_recording`,
-//! `measure_into`), so a run equals `simulate` + `calibrate` + `map` + `measure` with the
-//! same settings.
+//! `sweep` runs it once per grid point or recording; every step goes through the same
+//! functions the subcommands use (`simulate_into`, `calibrate_recording`,
+//! `map_recording`, `measure_into`, the bag reader of `map`), so a run equals `simulate`
+//! + `calibrate` + `map` + `measure` with the same settings.
 
 use std::path::Path;
 use std::time::Instant;
 
+use anyhow::Context;
 use scantwin_core::frames::MountAngles;
+use scantwin_core::frames::PlanarPose;
+use scantwin_core::truth::TruthPlane;
 use scantwin_scenes::robot::RobotSpec;
 use scantwin_scenes::{PlanSegment, Scene};
 use scantwin_sim::SimConfig;
 
+use crate::bag::BagArgs;
 use crate::cli::Fusion;
+use crate::cmd::map::CalibrationFile;
 use crate::cmd::{calibrate, map, measure, simulate};
 use crate::robot_file::with_robot;
 
@@ -185,27 +192,126 @@ pub fn run(
         }
     }
 
-    let cloud = dir.join("cloud.ply");
-    // As `map --calibration CAL.toml`: the angles with the resting attitude measured.
-    let (map_summary, _) = map::map_recording_with(
+    let truth = (!summary.truth.dimensions.is_empty()).then(|| dir.join("truth.json"));
+    let names: Vec<String> = summary
+        .truth
+        .dimensions
+        .iter()
+        .map(|d| d.name.clone())
+        .collect();
+    let mut metrics = map_and_measure(
         &recording,
         calibrated,
         resting,
-        Fusion::Ekf,
-        None,
-        &cloud,
-        false,
+        &names,
+        truth.as_deref(),
+        dir,
+        notes,
     )?;
+    metrics.angle_error_rad = angle_error_rad;
+    metrics.wall_s = started.elapsed().as_secs_f64();
+    Ok(metrics)
+}
+
+/// Scores the recorded drive `input` (a scantwin recording, or a ROS 2 bag read with
+/// `bag`) of `scene`'s room in `dir` (created; the caller removes it): mapped with the
+/// EKF and `calibration`'s mount (the nominal mount without one), measured against the
+/// room's truth dimensions. Without truth poses in the recording the map starts at the
+/// origin, so the room's planes are taken into the frame of the scene's start pose,
+/// where the drive is taken to have started.
+pub fn score_recording(
+    input: &Path,
+    bag: &BagArgs,
+    calibration: Option<&CalibrationFile>,
+    scene: &Scene,
+    dir: &Path,
+) -> anyhow::Result<RunMetrics> {
+    #[allow(clippy::disallowed_methods)] // the run reports its own wall time
+    let started = Instant::now();
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("{}: cannot create directory", dir.display()))?;
+    let input = crate::bag::open_input(input, bag, &dir.join("cloud.ply"))?;
+    let recording = input.recording();
+    let mut notes = input.bag().map(|b| b.notes()).unwrap_or_default();
+    let start = match map::first_true_pose(recording)? {
+        Some(_) => None,
+        None => {
+            let s = &scene.robot.start;
+            Some(PlanarPose::new(s.x_m, s.y_m, s.yaw_deg.to_radians()))
+        }
+    };
+    let truth = dir.join("truth.json");
+    write_room_truth(scene, start.as_ref(), &truth)?;
+    if calibration.is_none() {
+        notes.push("mapped with the nominal mount (no --calibration)".to_owned());
+    }
+    let names: Vec<String> = scene
+        .truth_dimensions()
+        .into_iter()
+        .map(|d| d.name)
+        .collect();
+    let mut metrics = map_and_measure(
+        recording,
+        calibration.map(CalibrationFile::angles),
+        calibration.and_then(|c| c.resting_roll_pitch_rad),
+        &names,
+        Some(&truth),
+        dir,
+        notes,
+    )?;
+    metrics.wall_s = started.elapsed().as_secs_f64();
+    Ok(metrics)
+}
+
+/// `scene`'s room planes and dimensions as `measure --truth` reads them, the planes in
+/// the frame whose pose in the scene is `frame` (the scene's own frame for `None`).
+fn write_room_truth(scene: &Scene, frame: Option<&PlanarPose>, path: &Path) -> anyhow::Result<()> {
+    let planes: Vec<TruthPlane> = scene
+        .truth_planes()
+        .into_iter()
+        .map(|plane| match frame {
+            None => plane,
+            // n·p = d in the scene; p = R·q + t for q in the frame: (Rᵀn)·q = d − n·t.
+            Some(pose) => {
+                let (sin, cos) = pose.yaw_rad.sin_cos();
+                let [nx, ny, nz] = plane.normal;
+                TruthPlane {
+                    normal: [cos * nx + sin * ny, -sin * nx + cos * ny, nz],
+                    offset_m: plane.offset_m - (nx * pose.x_m + ny * pose.y_m),
+                    ..plane
+                }
+            }
+        })
+        .collect();
+    let text = serde_json::to_string_pretty(&serde_json::json!({
+        "planes": planes,
+        "dimensions": scene.truth_dimensions(),
+    }))?;
+    std::fs::write(path, text + "\n").with_context(|| format!("{}: cannot write", path.display()))
+}
+
+/// Maps `recording` (as `map --calibration`: the mount `angles` with the resting
+/// attitude measured) into `dir/cloud.ply` and measures the room against `truth` (the
+/// dimensions `names`, in the truth's order); `notes` gathers what was skipped. The
+/// angle errors and the wall time are the caller's.
+fn map_and_measure(
+    recording: &Path,
+    angles: Option<MountAngles>,
+    resting: Option<[f64; 2]>,
+    names: &[String],
+    truth: Option<&Path>,
+    dir: &Path,
+    mut notes: Vec<String>,
+) -> anyhow::Result<RunMetrics> {
+    let cloud = dir.join("cloud.ply");
+    let (map_summary, _) =
+        map::map_recording_with(recording, angles, resting, Fusion::Ekf, None, &cloud, false)?;
     let trajectory = map_summary.report.trajectory_error.as_ref();
 
-    let truth_dimensions = &summary.truth.dimensions;
-    let mut dimension_error_m: Vec<(String, Option<f64>)> = truth_dimensions
-        .iter()
-        .map(|d| (d.name.clone(), None))
-        .collect();
-    if !truth_dimensions.is_empty() {
-        let truth = dir.join("truth.json");
-        match measure::measure_into(&cloud, Some(&truth), &dir.join("measure.json")) {
+    let mut dimension_error_m: Vec<(String, Option<f64>)> =
+        names.iter().map(|name| (name.clone(), None)).collect();
+    if let Some(truth) = truth.filter(|_| !names.is_empty()) {
+        match measure::measure_into(&cloud, Some(truth), &dir.join("measure.json")) {
             Ok((_, measurement)) => {
                 for (name, error) in &mut dimension_error_m {
                     *error = measurement
@@ -229,12 +335,12 @@ pub fn run(
     let prefix = format!("{}/", dir.display());
     let notes = notes.iter().map(|n| n.replace(&prefix, "")).collect();
     Ok(RunMetrics {
-        angle_error_rad,
+        angle_error_rad: None,
         dimension_error_m,
         trajectory_rms_m: trajectory.map(|t| t.rms_position_m),
         trajectory_final_m: trajectory.map(|t| t.final_position_m),
         cloud_rms_m: map_summary.report.cloud_error.as_ref().map(|c| c.rms_m),
-        wall_s: started.elapsed().as_secs_f64(),
+        wall_s: 0.0,
         notes,
     })
 }

@@ -1,7 +1,8 @@
 //! Other people's files: clouds written by Open3D, plyfile and laspy measure as scantwin's
 //! own PLY of the same points; ROS 2 bags written by `rosbags` (MCAP and SQLite) from a
-//! simulated drive map to the simulator's own cloud and calibrate to its angles; and
-//! malformed clouds and bags fail in one line, leaving nothing behind.
+//! simulated drive of a robot described by a URDF map to the simulator's own cloud,
+//! score in `sweep --recordings` as the recording does, and calibrate to its angles;
+//! and malformed clouds and bags fail in one line, leaving nothing behind.
 
 // A test crate: its helpers panic on purpose, like the tests that call them.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -250,10 +251,13 @@ fn points(cloud: &Path) -> Vec<[f32; 3]> {
 fn bags_written_by_rosbags_map_to_the_simulators_cloud() {
     let dir = tempfile::tempdir().unwrap();
     let sim = dir.path().join("sim");
+    let urdf = urdf_robot();
     run_ok(&[
         "simulate",
         "--scene",
         "lab",
+        "--robot",
+        s(&urdf),
         "--out",
         s(&sim),
         "--duration",
@@ -278,7 +282,7 @@ fn bags_written_by_rosbags_map_to_the_simulators_cloud() {
                 "map",
                 s(&input),
                 "--robot",
-                s(&reference_robot()),
+                s(&urdf),
                 "--out",
                 s(&cloud),
                 "--report",
@@ -298,6 +302,64 @@ fn bags_written_by_rosbags_map_to_the_simulators_cloud() {
             assert_eq!(bag_report["lidar_frame"], "laser");
         }
     }
+
+    // Scored by `sweep --recordings`: the recording with its truth (its map in the
+    // scene's frame), the same drive without it and its bag (their maps start at the
+    // origin, the room's planes taken to the scene's start pose) measure the same room.
+    let csv = dir.path().join("recorded.csv");
+    let bag = dir.path().join("bag-mcap");
+    run_ok(&[
+        "sweep",
+        "--scene",
+        "lab",
+        "--recordings",
+        s(&recording),
+        s(&plain),
+        s(&bag),
+        "--robot",
+        s(&urdf),
+        "--jobs",
+        "1",
+        "--out",
+        s(&csv),
+    ]);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 3, "{text}");
+    assert_eq!(&header[..3], ["run", "scene", "input"]);
+    let column = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let value = |row: &[&str], name: &str| -> Option<f64> {
+        let cell = row[column(name)];
+        (!cell.is_empty()).then(|| cell.parse().unwrap())
+    };
+    // Only the recording with its truth has a trajectory to score.
+    assert!(value(&rows[0], "traj_rms_m").is_some(), "{text}");
+    assert!(value(&rows[1], "traj_rms_m").is_none(), "{text}");
+    let dimensions: Vec<&str> = header
+        .iter()
+        .copied()
+        .filter(|h| h.starts_with("dim_"))
+        .collect();
+    let measured: Vec<&str> = dimensions
+        .iter()
+        .copied()
+        .filter(|d| value(&rows[0], d).is_some())
+        .collect();
+    assert!(!measured.is_empty(), "{text}");
+    for d in &measured {
+        let want = value(&rows[0], d).unwrap();
+        // A few mm: the X4's 1 % range noise averaged over a wall's thousands of points.
+        assert!(want.abs() < 0.02, "{d} {want} m: {text}");
+        for row in &rows[1..] {
+            let got = value(row, d).unwrap_or(f64::NAN);
+            assert!(
+                (got - want).abs() <= 1e-6,
+                "{d}: {got} against {want}: {text}"
+            );
+        }
+    }
     assert!(common::partial_files(dir.path()).is_empty());
 }
 
@@ -309,6 +371,8 @@ fn a_bag_of_the_calibration_circle_calibrates_to_the_same_angles() {
         "simulate",
         "--scene",
         "calibration",
+        "--robot",
+        s(&urdf_robot()),
         "--out",
         s(&sim),
         "--mount-error=-0.0058,0.0126,0.0355",
@@ -323,7 +387,7 @@ fn a_bag_of_the_calibration_circle_calibrates_to_the_same_angles() {
             "calibrate",
             s(input),
             "--robot",
-            s(&reference_robot()),
+            s(&urdf_robot()),
             "--out",
             s(&out),
             "--report",
@@ -454,6 +518,12 @@ fn malformed_bags_fail_in_one_line_and_leave_nothing_behind() {
 /// The reference robot's description, which the simulated drives of these bags used.
 fn reference_robot() -> std::path::PathBuf {
     repo_root().join("tests/fixtures/robots/reference.toml")
+}
+
+/// A robot described by a URDF (with the robot.toml of the same name beside it for
+/// what a URDF cannot say), as a ROS robot's bag comes with.
+fn urdf_robot() -> std::path::PathBuf {
+    repo_root().join("tests/fixtures/robots/turtlebot3-like.urdf")
 }
 
 #[test]

@@ -13,8 +13,10 @@ use rayon::prelude::*;
 use scantwin_scenes::Scene;
 use scantwin_scenes::robot::RobotSpec;
 
+use crate::bag::BagArgs;
 use crate::cli::{BaselineArgs, MergeArgs, SweepArgs, SweepCommand, SweepSubcommand};
 use crate::cmd::UsageError;
+use crate::cmd::map::CalibrationFile;
 use crate::output::Staged;
 use crate::pipeline;
 use crate::progress;
@@ -126,26 +128,9 @@ fn sweep(args: &SweepArgs, scene_arg: &str, out: &Path) -> anyhow::Result<()> {
         );
     }
 
-    // Every run works in its own directory: under --keep, else in a temporary one next
-    // to the CSV (removed run by run, and as a whole when the sweep ends or fails).
-    let temporary;
-    let work: PathBuf = match &args.keep {
-        Some(dir) => {
-            std::fs::create_dir_all(dir)
-                .with_context(|| format!("{}: cannot create directory", dir.display()))?;
-            dir.clone()
-        }
-        None => {
-            temporary = crate::output::TempDir::new(
-                tempfile::Builder::new()
-                    .prefix(".scantwin-sweep-")
-                    .tempdir_in(&csv_dir)
-                    .with_context(|| format!("{}: cannot create a directory", csv_dir.display()))?,
-            );
-            temporary.path().to_owned()
-        }
-    };
-
+    if !args.recordings.is_empty() {
+        return sweep_recordings(args, &scene, out, &csv_dir, jobs);
+    }
     let varied = grid.varied();
     let label = |point: &GridPoint| -> String {
         format!("run {} ({})", point.index, key(&point.settings, &varied))
@@ -155,11 +140,6 @@ fn sweep(args: &SweepArgs, scene_arg: &str, out: &Path) -> anyhow::Result<()> {
         .iter()
         .filter(|p| args.shard.is_none_or(|s| s.holds(p.index)))
         .collect();
-
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
-        .build()
-        .context("cannot start the sweep's threads")?;
     let common = grid.common();
     println!(
         "sweeping `{}`: {}{} runs on {jobs} threads{}",
@@ -173,42 +153,23 @@ fn sweep(args: &SweepArgs, scene_arg: &str, out: &Path) -> anyhow::Result<()> {
             format!(", all with {common}")
         }
     );
-    // SIGINT or SIGTERM (Ctrl-C, scancel, a batch time limit) stops the sweep between
-    // runs, so that the runs' directories are removed and no CSV appears; a second one
-    // ends the program at once.
-    let stop = Arc::new(AtomicBool::new(false));
-    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register_conditional_shutdown(signal, 1, Arc::clone(&stop))?;
-        signal_hook::flag::register(signal, Arc::clone(&stop))?;
-    }
     #[allow(clippy::disallowed_methods)] // the sweep reports its own wall time
     let started = Instant::now();
-    progress::hide_step_bars();
-    let bar = progress::overall_bar(points.len() as u64, "sweep");
-    let rows: anyhow::Result<Vec<Row>> = pool.install(|| {
-        points
-            .par_iter()
-            .map(|point| {
-                if stop.load(Ordering::Relaxed) {
-                    bail!("stopped by a signal before {}", label(point));
-                }
-                let dir = work.join(format!("run-{}", point.index));
-                let metrics = pipeline::run(&scene, &point.settings, &robot, &dir)
-                    .with_context(|| label(point))?;
-                if args.keep.is_none() {
-                    let _ = std::fs::remove_dir_all(&dir);
-                }
-                tracing::debug!("{} done in {:.1} s", label(point), metrics.wall_s);
-                bar.inc(1);
-                Ok(Row {
-                    point: **point,
-                    metrics,
-                })
+    let points: Vec<(usize, &GridPoint)> = points.into_iter().map(|p| (p.index, p)).collect();
+    let rows = run_each(
+        &points,
+        args.keep.as_deref(),
+        &csv_dir,
+        jobs,
+        |point| label(point),
+        |point, dir| {
+            let metrics = pipeline::run(&scene, &point.settings, &robot, dir)?;
+            Ok(Row {
+                point: **point,
+                metrics,
             })
-            .collect()
-    });
-    bar.finish_and_clear();
-    let rows = rows?;
+        },
+    )?;
     let wall_s = started.elapsed().as_secs_f64();
 
     if let Some(shard) = args.shard {
@@ -243,6 +204,147 @@ fn sweep(args: &SweepArgs, scene_arg: &str, out: &Path) -> anyhow::Result<()> {
         println!("kept every run's files under {}", dir.display());
     }
     report(&plan, &scene.name, &grid, &rows)
+}
+
+/// Runs `work` on every item on `jobs` threads, each in its own directory `run-<i>`
+/// (`i` the run's number, given with the item): under `keep`, else in a temporary directory in
+/// `csv_dir` removed run by run and as a whole when the sweep ends or fails. SIGINT or
+/// SIGTERM (Ctrl-C, scancel, a batch time limit) stops the sweep between runs, so that
+/// the runs' directories are removed and no CSV appears; a second one ends the program
+/// at once.
+fn run_each<T: Sync, R: Send>(
+    items: &[(usize, T)],
+    keep: Option<&Path>,
+    csv_dir: &Path,
+    jobs: usize,
+    label: impl Fn(&T) -> String + Sync,
+    work: impl Fn(&T, &Path) -> anyhow::Result<R> + Sync,
+) -> anyhow::Result<Vec<R>> {
+    let temporary;
+    let root: PathBuf = match keep {
+        Some(dir) => {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("{}: cannot create directory", dir.display()))?;
+            dir.to_owned()
+        }
+        None => {
+            temporary = crate::output::TempDir::new(
+                tempfile::Builder::new()
+                    .prefix(".scantwin-sweep-")
+                    .tempdir_in(csv_dir)
+                    .with_context(|| format!("{}: cannot create a directory", csv_dir.display()))?,
+            );
+            temporary.path().to_owned()
+        }
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .build()
+        .context("cannot start the sweep's threads")?;
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register_conditional_shutdown(signal, 1, Arc::clone(&stop))?;
+        signal_hook::flag::register(signal, Arc::clone(&stop))?;
+    }
+    progress::hide_step_bars();
+    let bar = progress::overall_bar(items.len() as u64, "sweep");
+    let results: anyhow::Result<Vec<R>> = pool.install(|| {
+        items
+            .par_iter()
+            .map(|(i, item)| {
+                if stop.load(Ordering::Relaxed) {
+                    bail!("stopped by a signal before {}", label(item));
+                }
+                #[allow(clippy::disallowed_methods)] // the run's time for the log
+                let started = Instant::now();
+                let dir = root.join(format!("run-{i}"));
+                let result = work(item, &dir).with_context(|| label(item))?;
+                if keep.is_none() {
+                    let _ = std::fs::remove_dir_all(&dir);
+                }
+                tracing::debug!(
+                    "{} done in {:.1} s",
+                    label(item),
+                    started.elapsed().as_secs_f64()
+                );
+                bar.inc(1);
+                Ok(result)
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    results
+}
+
+/// `sweep --recordings`: every recording or bag is one run of `scene`'s room, scored by
+/// [`pipeline::score_recording`]; one CSV row each, and a line per run on the console.
+fn sweep_recordings(
+    args: &SweepArgs,
+    scene: &Scene,
+    out: &Path,
+    csv_dir: &Path,
+    jobs: usize,
+) -> anyhow::Result<()> {
+    let calibration = args
+        .calibration
+        .as_deref()
+        .map(CalibrationFile::load)
+        .transpose()?;
+    let bag = BagArgs {
+        topics: args.bag.clone(),
+        robot: args.robot.robot.clone(),
+        lidar_link: args.robot.lidar_link.clone(),
+    };
+    let inputs: Vec<(usize, &Path)> = args
+        .recordings
+        .iter()
+        .map(PathBuf::as_path)
+        .enumerate()
+        .collect();
+    for (_, input) in &inputs {
+        if !input.exists() {
+            bail!("{}: no such file or directory", input.display());
+        }
+    }
+    println!(
+        "sweeping {} recordings of `{}` on {jobs} threads",
+        inputs.len(),
+        scene.name
+    );
+    #[allow(clippy::disallowed_methods)] // the sweep reports its own wall time
+    let started = Instant::now();
+    let runs = run_each(
+        &inputs,
+        args.keep.as_deref(),
+        csv_dir,
+        jobs,
+        |input| input.display().to_string(),
+        |input, dir| pipeline::score_recording(input, &bag, calibration.as_ref(), scene, dir),
+    )?;
+    let runs: Vec<(String, pipeline::RunMetrics)> = inputs
+        .iter()
+        .map(|(_, input)| input.display().to_string())
+        .zip(runs)
+        .collect();
+    table::write_recordings_csv(out, &scene.name, &runs)?;
+    for (i, (input, metrics)) in runs.iter().enumerate() {
+        let scores: Vec<String> = table::metrics(metrics)
+            .into_iter()
+            .filter(|(name, _)| name != "wall_s")
+            .filter_map(|(name, value)| value.map(|v| format!("{name} {v:.4}")))
+            .collect();
+        println!("run {i} ({input}): {}", scores.join(", "));
+        for note in &metrics.notes {
+            println!("  note: {note}");
+        }
+    }
+    println!(
+        "{} runs in {:.1} s; wrote {}",
+        runs.len(),
+        started.elapsed().as_secs_f64(),
+        out.display()
+    );
+    Ok(())
 }
 
 /// The summary, the notes, the baseline written and the baseline verdict of a finished

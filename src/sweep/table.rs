@@ -118,6 +118,37 @@ pub fn write_csv(
     Ok(())
 }
 
+/// Writes the CSV of `sweep --recordings` (under `.partial`, renamed when complete):
+/// `run`, `scene`, `input` (the recording or bag as given), every metric, `notes`.
+pub fn write_recordings_csv(
+    path: &Path,
+    scene: &str,
+    runs: &[(String, RunMetrics)],
+) -> anyhow::Result<()> {
+    let mut text = String::new();
+    let mut header: Vec<String> = vec!["run".into(), "scene".into(), "input".into()];
+    if let Some((_, first)) = runs.first() {
+        header.extend(metrics(first).into_iter().map(|(name, _)| name));
+    }
+    header.push("notes".into());
+    let _ = writeln!(text, "{}", header.join(","));
+    for (i, (input, m)) in runs.iter().enumerate() {
+        let mut cells = vec![i.to_string(), csv_cell(scene), csv_cell(input)];
+        cells.extend(
+            metrics(m)
+                .into_iter()
+                .map(|(_, v)| v.map_or_else(String::new, |v| format!("{v}"))),
+        );
+        cells.push(csv_cell(&m.notes.join("; ")));
+        let _ = writeln!(text, "{}", cells.join(","));
+    }
+    let staged = Staged::new(path.to_owned());
+    std::fs::write(staged.staging(), text)
+        .with_context(|| format!("{}: cannot write", path.display()))?;
+    staged.commit()?;
+    Ok(())
+}
+
 /// The records of a CSV (RFC 4180 quotes) with the line each starts on, from 1.
 /// Every record ends with a newline.
 pub fn parse_csv(text: &str) -> Result<Vec<(usize, Vec<String>)>, String> {
