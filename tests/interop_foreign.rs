@@ -397,11 +397,16 @@ fn a_bag_of_the_calibration_circle_calibrates_to_the_same_angles() {
         ["alpha_rad", "beta_rad", "gamma_rad"].map(|k| report[k].as_f64().unwrap())
     };
     let want = angles(&plain, "reference");
-    let bag = dir.path().join("bag");
-    write_bag(&recording, &bag, "sqlite3", None);
-    let got = angles(&bag, "bag");
-    for k in 0..3 {
-        assert!((got[k] - want[k]).abs() <= 1e-9, "{got:?} against {want:?}");
+    for storage in ["sqlite3", "mcap"] {
+        let bag = dir.path().join(format!("bag-{storage}"));
+        write_bag(&recording, &bag, storage, None);
+        let got = angles(&bag, storage);
+        for k in 0..3 {
+            assert!(
+                (got[k] - want[k]).abs() <= 1e-9,
+                "{storage}: {got:?} against {want:?}"
+            );
+        }
     }
 }
 

@@ -328,6 +328,15 @@ fn bad_parameters_are_one_line_exit_2_and_write_nothing() {
         (vec!["--jobs", "0"], "--jobs 0"),
         (vec!["--tolerance", "0.1"], "required"),
         (
+            vec!["--recordings", "missing.mcap"],
+            "missing.mcap: no such file",
+        ),
+        (
+            vec!["--recordings", "a.mcap", "--param", "slip=0.1"],
+            "cannot be used with",
+        ),
+        (vec!["--calibration", "cal.toml"], "--recordings"),
+        (
             vec!["--baseline", "b.json", "--tolerance", "nope=0.1"],
             "unknown metric",
         ),
@@ -344,6 +353,38 @@ fn bad_parameters_are_one_line_exit_2_and_write_nothing() {
         std::fs::read_dir(dir.path()).unwrap().count(),
         0,
         "files written"
+    );
+}
+
+#[test]
+fn a_recording_that_cannot_be_mapped_fails_the_sweep_and_leaves_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = dir.path().join("sim");
+    scantwin()
+        .args(["simulate", "--scene", "lab", "--duration", "0.05", "--out"])
+        .arg(&sim)
+        .output()
+        .unwrap();
+    let before = std::fs::read_dir(dir.path()).unwrap().count();
+    let csv = dir.path().join("results.csv");
+    // 0.05 s: no lidar revolution is complete, so `map` has nothing to map.
+    let out = scantwin()
+        .args(["sweep", "--scene", "lab", "--recordings"])
+        .arg(sim.join("recording.mcap"))
+        .args(["--out", s(&csv)])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1), "{out:?}");
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("recording.mcap") && err.contains("nothing to map"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        before,
+        "files left behind"
     );
 }
 

@@ -303,7 +303,10 @@ fn sweep_recordings(
         .collect();
     for (_, input) in &inputs {
         if !input.exists() {
-            bail!("{}: no such file or directory", input.display());
+            return Err(usage(format!(
+                "--recordings {}: no such file or directory",
+                input.display()
+            )));
         }
     }
     println!(
