@@ -53,6 +53,16 @@ pub struct EkfConfig {
     pub odometry_scale_sigma: f64,
     /// Random walk of k per √metre of wheel travel (the floor and the load change).
     pub odometry_scale_walk_per_sqrt_m: f64,
+    /// k is observed from whole turns (`turns.rs`): a turn is under way while the
+    /// gyro's heading rate, less its bias, exceeds this, rad/s. 1°/s is ten σ of the
+    /// HI219's gyro noise: a straight does not start one.
+    pub turn_rate_rps: f64,
+    /// The smallest turn that observes k, rad: over 0.5 rad the encoders' quantisation
+    /// (one count of either wheel at each end, ≈ 1 mrad) is 2·10⁻³ of the turn, so its
+    /// errors-in-variables bias on k, `(σ/A)²`, is under 10⁻⁵.
+    pub turn_min_rad: f64,
+    /// χ² gate of a turn's observation of k (one degree of freedom).
+    pub turn_gate_chi2: f64,
     /// Use IMU yaw updates.
     pub use_yaw: bool,
     /// Use gyro rate updates.
@@ -109,6 +119,9 @@ impl EkfConfig {
             estimate_odometry_scale: true,
             odometry_scale_sigma: 0.05,
             odometry_scale_walk_per_sqrt_m: 0.001,
+            turn_rate_rps: 1.0_f64.to_radians(),
+            turn_min_rad: 0.5,
+            turn_gate_chi2: 10.83,
             use_yaw: true,
             use_gyro: true,
             estimate_gyro_bias: true,

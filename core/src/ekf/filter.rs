@@ -8,6 +8,7 @@ use nalgebra::UnitQuaternion;
 use super::attitude::{AttitudeFilter, AttitudeNoise, base_from_imu};
 use super::motion_model::{BIAS, OFFSET, OMEGA, SCALE, THETA, X, Y};
 use super::smoother::SmootherLog;
+use super::turns::{TurnFigures, TurnObservation, TurnTracker};
 use super::{
     ControlJacobian, EkfConfig, EkfStats, FusionMode, STATE_DIM, StateJacobian, StateMatrix,
     StateVector, WheelIncrement, predict_mean, prediction_jacobians,
@@ -54,10 +55,15 @@ struct ImuReading {
 ///   `P' = F P Fᵀ + G Σᵤ Gᵀ + Q` ([`super::prediction_jacobians`]); each wheel's
 ///   distance Δ has variance `f²·|Δ|·1 m` ([`EkfConfig`]), and `Q` holds the random walks
 ///   of b, o and k (k's per metre of mean wheel travel `(|Δl| + |Δr|)/2`).
-/// * **Odometry scale** k starts at 1 with [`EkfConfig::odometry_scale_sigma`]. No
-///   update observes it directly: yaw and gyro see it through θ and ω in every turn
-///   (the wheels' `k·(Δr − Δl)/(2d)` against the IMU), and the cross-covariance built up
-///   since carries the correction into the position driven with the wrong scale.
+/// * **Odometry scale** k starts at 1 with [`EkfConfig::odometry_scale_sigma`]. Whole
+///   turns observe it: the gyro's heading change integrated over a turn against the
+///   encoders' rotation `Σ (Δr − Δl)/(2d)` over the same interval, `h = k·A + b·T`
+///   (`turns.rs`, with the errors-in-variables reason why not per reading); the heading
+///   and its rate are predicted with k but carry no covariance with it
+///   ([`super::StateJacobian::without_turn_scale`]). The cross-covariance
+///   `P_{X,k}`, `P_{Y,k}` built up since carries the correction into the position
+///   driven with the wrong scale. Counted in [`EkfStats::turns`]; without gyro updates
+///   ([`EkfConfig::use_gyro`] off) k keeps its prior.
 /// * **Updates** on the *predicted* state (the correction of the paper's Eq. 9, `docs/model.md`):
 ///   `x = x⁻ + K (z − h(x⁻))`, `K = P⁻Hᵀ(HP⁻Hᵀ + R)⁻¹`, `P = (I − KH)P⁻(I − KH)ᵀ + KRKᵀ`
 ///   (Joseph form of Eq. 10). IMU yaw: `h(x) = θ + o`, the innovation wrapped to
@@ -99,6 +105,7 @@ pub struct Ekf {
     output: VecDeque<StampedPose>,
     stats: EkfStats,
     smoother: Option<SmootherLog>,
+    turns: TurnTracker,
 }
 
 impl Ekf {
@@ -114,6 +121,21 @@ impl Ekf {
             bias_walk_rps_per_sqrt_s: config.gyro_bias_walk_rps_per_sqrt_s,
             gate_chi2: config.attitude_gate_chi2,
         };
+        // A count's distance on each wheel; the rotation over an interval has the
+        // truncation error of its two ends, each uniform over a count: q²/6 per wheel.
+        let counts_per_rev = f64::from(robot.encoder.counts_per_rev.max(1));
+        let count_m = |radius_m: f64| std::f64::consts::TAU * radius_m / counts_per_rev;
+        let track_m = 2.0 * robot.drive.half_track_m;
+        let quantisation_variance = (count_m(robot.drive.left_radius_m()).powi(2)
+            + count_m(robot.drive.right_radius_m()).powi(2))
+            / 6.0
+            / track_m.powi(2);
+        let turns = TurnTracker::new(TurnFigures {
+            rate_rps: config.turn_rate_rps,
+            min_rad: config.turn_min_rad,
+            gyro_sigma_rps: config.gyro_sigma_rps,
+            quantisation_variance,
+        });
         Self {
             config,
             drive: robot.drive,
@@ -129,6 +151,7 @@ impl Ekf {
             output: VecDeque::new(),
             stats: EkfStats::default(),
             smoother: None,
+            turns,
         }
     }
 
@@ -362,9 +385,17 @@ impl Ekf {
             None => increment,
         };
         let (f, g) = prediction_jacobians(&state.x, increment, self.drive.half_track_m);
+        let f = f.without_turn_scale();
         let variance =
             |distance_m: f64| self.config.distance_sigma_fraction.powi(2) * distance_m.abs();
         let sigma_u = [variance(increment.left_m), variance(increment.right_m)];
+        if estimates_scale {
+            // The heading's turn per unit k, and its variance from the wheels' noise.
+            let (_, turn_rad) = increment.arc(self.drive.half_track_m);
+            let track_m = 2.0 * self.drive.half_track_m;
+            self.turns
+                .add_encoders(turn_rad, (sigma_u[0] + sigma_u[1]) / track_m.powi(2));
+        }
         // Q's random walks, on the diagonal.
         let mut walks = [0.0; STATE_DIM];
         if self.config.estimate_gyro_bias {
@@ -410,10 +441,54 @@ impl Ekf {
             }
             None => r,
         });
-        match heading_rate {
-            None => self.stats.gyro.non_finite += 1,
-            Some(_) if !self.config.use_gyro => self.stats.gyro.ignored += 1,
-            Some(rate) => self.update_gyro(rate),
+        // A turn integrates every finite rate, gated or not: the gate guards the rate
+        // update against ω's prediction (at a turn's edge the wheels may have stopped
+        // while the gyro still reads the turn), and the turn's own gate catches a rate
+        // that the encoders did not see.
+        let used_rate = match heading_rate {
+            None => {
+                self.stats.gyro.non_finite += 1;
+                None
+            }
+            Some(_) if !self.config.use_gyro => {
+                self.stats.gyro.ignored += 1;
+                None
+            }
+            Some(rate) => {
+                self.update_gyro(rate);
+                Some(rate)
+            }
+        };
+        if self.estimates_scale() {
+            let bias = self.state.map_or(0.0, |s| s.x[BIAS]);
+            match used_rate {
+                Some(rate) => {
+                    if let Some(turn) = self.turns.sample(reading.stamp_ns, rate - bias) {
+                        self.update_turn(&turn);
+                    }
+                }
+                None => self.turns.gap(),
+            }
+        }
+    }
+
+    /// A whole turn's observation of k (and of the gyro bias over its duration).
+    fn update_turn(&mut self, turn: &TurnObservation) {
+        let Some(state) = self.state.as_mut() else {
+            return;
+        };
+        let k = state.x[SCALE];
+        // The bias' walk about its value at the turn's end, integrated over the turn.
+        let walk =
+            self.config.gyro_bias_walk_rps_per_sqrt_s.powi(2) * turn.duration_s.powi(3) / 3.0;
+        let variance = turn.gyro_variance + walk + k * k * turn.encoder_variance;
+        // The turn's rates were taken less the bias: what is left is its error over T.
+        let innovation = turn.gyro_rad - k * turn.encoder_rad;
+        let h = [(SCALE, turn.encoder_rad), (BIAS, turn.duration_s)];
+        if scalar_update(state, &h, innovation, variance, self.config.turn_gate_chi2) {
+            self.stats.turns.accepted += 1;
+        } else {
+            self.stats.turns.gated += 1;
         }
     }
 

@@ -7,6 +7,7 @@ mod filter;
 mod motion_model;
 mod smoother;
 mod stats;
+mod turns;
 
 pub use attitude::{AttitudeFilter, AttitudeNoise, RESET_AFTER, base_from_imu, base_roll_pitch};
 pub use config::{EkfConfig, FusionMode};

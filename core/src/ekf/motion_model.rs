@@ -20,9 +20,11 @@
 //!
 //! Why k: slip and tyre radius make the encoders misread distance by a few per cent,
 //! in straights and turns alike, and no sensor sees distance directly. A turn does: the
-//! wheels' differential rotation `(Δr − Δl)/(2d)` against the IMU's yaw change (and ω
-//! against the gyro) measures k, and the cross-covariance `P_{X,k}`, `P_{Y,k}` built up
+//! wheels' differential rotation `(Δr − Δl)/(2d)` summed over the turn against the
+//! gyro's integrated yaw change measures k (`turns.rs`: per reading, the encoders'
+//! quantisation would bias it), and the cross-covariance `P_{X,k}`, `P_{Y,k}` built up
 //! along the straight before the turn carries the correction back into the position.
+//! The filter therefore propagates P with [`StateJacobian::without_turn_scale`].
 
 use nalgebra::{SMatrix, SVector};
 
@@ -174,6 +176,20 @@ impl StateJacobian {
         Self::OFF_DIAGONAL
             .into_iter()
             .zip(self.off_diagonal.iter().copied())
+    }
+
+    /// The same Jacobian without the heading's and the rate's dependence on k
+    /// (`∂θ'/∂k = ∂ω'/∂k = 0`): the filter observes k from whole turns instead of from
+    /// every yaw and gyro reading, whose Jacobian would be evaluated at the encoders'
+    /// quantised rotation (`turns.rs`). The position keeps `∂X'/∂k`, `∂Y'/∂k`, so the
+    /// correction of k still carries into the distance driven with it.
+    pub fn without_turn_scale(mut self) -> Self {
+        for (entry, (row, column)) in self.off_diagonal.iter_mut().zip(Self::OFF_DIAGONAL) {
+            if column == SCALE && (row == THETA || row == OMEGA) {
+                *entry = 0.0;
+            }
+        }
+        self
     }
 
     /// F as a dense matrix.

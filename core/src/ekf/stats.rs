@@ -36,6 +36,9 @@ pub struct EkfStats {
     /// Restarts of the attitude after a lasting jump ([`super::RESET_AFTER`]
     /// rejections in a row).
     pub attitude_resets: u64,
+    /// Whole turns that observed the odometry scale (`gated`: rejected by
+    /// [`super::EkfConfig::turn_gate_chi2`]).
+    pub turns: SensorCounts,
     /// Poses emitted.
     pub poses: u64,
 }
