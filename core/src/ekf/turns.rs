@@ -146,7 +146,7 @@ impl TurnTracker {
         }
         // The turn has ended (or made a whole turn), or none is under way.
         let observation = (self.turning && self.turn.encoder_rad.abs() >= self.figures.min_rad)
-            .then(|| TurnObservation {
+            .then_some(TurnObservation {
                 gyro_rad: self.gyro_rad,
                 encoder_rad: self.turn.encoder_rad,
                 duration_s: self.duration_s,
