@@ -2,8 +2,8 @@
 //! encoders are exact but for their quantisation (and the simulator's rolling-radius
 //! residue, ≲ 5·10⁻⁵ on straights), so k must stay at 1 along the first straight, where
 //! nothing observes it, and the first whole turn must find it within the σ it claims.
-//! Before k was observed from whole turns, the per-reading updates (their Jacobian at
-//! the encoders' quantised rotation) drew it down along the straight.
+//! With k observed per reading instead (the default), the updates' Jacobian at the
+//! encoders' quantised rotation draws it down along the straight.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -28,7 +28,7 @@ struct Sample {
 }
 
 /// `duration_s` of the lab with the noise off, `robot` (a fixture) or the reference
-/// robot, through the EKF as `map` configures it.
+/// robot, through the EKF with k observed from whole turns.
 fn run(robot: Option<&str>, duration_s: f64) -> (Vec<Sample>, EkfStats) {
     let scene = Scene::resolve("lab").unwrap();
     let mut config = SimConfig {
@@ -47,7 +47,11 @@ fn run(robot: Option<&str>, duration_s: f64) -> (Vec<Sample>, EkfStats) {
     let mut messages = Vec::new();
     while sim.step(&mut messages).unwrap() {}
     messages.sort_by_key(Message::stamp_ns);
-    let mut ekf = Ekf::new(&config.robot, EkfConfig::from_robot(&config.robot));
+    let ekf_config = EkfConfig {
+        odometry_scale_from_turns: true,
+        ..EkfConfig::from_robot(&config.robot)
+    };
+    let mut ekf = Ekf::new(&config.robot, ekf_config);
     let (mut start_yaw, mut true_turn_rad) = (None, 0.0);
     let mut samples = Vec::new();
     for message in &messages {

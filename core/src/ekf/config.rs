@@ -53,7 +53,14 @@ pub struct EkfConfig {
     pub odometry_scale_sigma: f64,
     /// Random walk of k per √metre of wheel travel (the floor and the load change).
     pub odometry_scale_walk_per_sqrt_m: f64,
-    /// k is observed from whole turns (`turns.rs`): a turn is under way while the
+    /// Observe k from whole turns (`turns.rs`) instead of from every yaw and gyro
+    /// reading (whose Jacobian, at the encoders' quantised rotation, draws k down along
+    /// straights). Off by default: with only the turns observing it, k is known to
+    /// ≈ 1.7 % a turn under the wheels' 1 %/√m noise, and the reference robot's lab
+    /// maps worse (`docs/model.md`); on a base whose quantisation dominates (0.10 m
+    /// wheels) it maps ten times better.
+    pub odometry_scale_from_turns: bool,
+    /// With [`Self::odometry_scale_from_turns`]: a turn is under way while the
     /// gyro's heading rate, less its bias, exceeds this, rad/s. 1°/s is ten σ of the
     /// HI219's gyro noise: a straight does not start one.
     pub turn_rate_rps: f64,
@@ -119,6 +126,7 @@ impl EkfConfig {
             estimate_odometry_scale: true,
             odometry_scale_sigma: 0.05,
             odometry_scale_walk_per_sqrt_m: 0.001,
+            odometry_scale_from_turns: false,
             turn_rate_rps: 1.0_f64.to_radians(),
             turn_min_rad: 0.5,
             turn_gate_chi2: 10.83,

@@ -55,8 +55,10 @@ struct ImuReading {
 ///   `P' = F P Fᵀ + G Σᵤ Gᵀ + Q` ([`super::prediction_jacobians`]); each wheel's
 ///   distance Δ has variance `f²·|Δ|·1 m` ([`EkfConfig`]), and `Q` holds the random walks
 ///   of b, o and k (k's per metre of mean wheel travel `(|Δl| + |Δr|)/2`).
-/// * **Odometry scale** k starts at 1 with [`EkfConfig::odometry_scale_sigma`]. Whole
-///   turns observe it: the gyro's heading change integrated over a turn against the
+/// * **Odometry scale** k starts at 1 with [`EkfConfig::odometry_scale_sigma`]. By
+///   default yaw and gyro see it through θ and ω at every reading (the wheels'
+///   `k·(Δr − Δl)/(2d)` against the IMU). With
+///   [`EkfConfig::odometry_scale_from_turns`] whole turns observe it instead: the gyro's heading change integrated over a turn against the
 ///   encoders' rotation `Σ (Δr − Δl)/(2d)` over the same interval, `h = k·A + b·T`
 ///   (`turns.rs`, with the errors-in-variables reason why not per reading); the heading
 ///   and its rate are predicted with k but carry no covariance with it
@@ -385,11 +387,16 @@ impl Ekf {
             None => increment,
         };
         let (f, g) = prediction_jacobians(&state.x, increment, self.drive.half_track_m);
-        let f = f.without_turn_scale();
+        let from_turns = estimates_scale && self.config.odometry_scale_from_turns;
+        let f = if from_turns {
+            f.without_turn_scale()
+        } else {
+            f
+        };
         let variance =
             |distance_m: f64| self.config.distance_sigma_fraction.powi(2) * distance_m.abs();
         let sigma_u = [variance(increment.left_m), variance(increment.right_m)];
-        if estimates_scale {
+        if from_turns {
             // The heading's turn per unit k, and its variance from the wheels' noise.
             let (_, turn_rad) = increment.arc(self.drive.half_track_m);
             let track_m = 2.0 * self.drive.half_track_m;
@@ -459,7 +466,7 @@ impl Ekf {
                 Some(rate)
             }
         };
-        if self.estimates_scale() {
+        if self.estimates_scale() && self.config.odometry_scale_from_turns {
             let bias = self.state.map_or(0.0, |s| s.x[BIAS]);
             match used_rate {
                 Some(rate) => {

@@ -20,11 +20,13 @@
 //!
 //! Why k: slip and tyre radius make the encoders misread distance by a few per cent,
 //! in straights and turns alike, and no sensor sees distance directly. A turn does: the
-//! wheels' differential rotation `(Δr − Δl)/(2d)` summed over the turn against the
-//! gyro's integrated yaw change measures k (`turns.rs`: per reading, the encoders'
-//! quantisation would bias it), and the cross-covariance `P_{X,k}`, `P_{Y,k}` built up
-//! along the straight before the turn carries the correction back into the position.
-//! The filter therefore propagates P with [`StateJacobian::without_turn_scale`].
+//! wheels' differential rotation `(Δr − Δl)/(2d)` against the IMU's yaw change (and ω
+//! against the gyro) measures k (summed over whole turns, `turns.rs`, the encoders'
+//! quantisation does not bias it as it does per reading), and the cross-covariance
+//! `P_{X,k}`, `P_{Y,k}` built up along the straight before the turn carries the
+//! correction back into the position.
+//! With [`crate::ekf::EkfConfig::odometry_scale_from_turns`] the filter therefore
+//! propagates P with [`StateJacobian::without_turn_scale`].
 
 use nalgebra::{SMatrix, SVector};
 
