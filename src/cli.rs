@@ -463,6 +463,24 @@ pub struct BenchArgs {
     /// `mapping`: seconds of drive in the synthetic recording (an hour is 18 M beams).
     #[arg(long, default_value_t = 3600.0)]
     pub duration_s: f64,
+    /// `rays`: the mesh to cast against (.obj, or .stl ASCII or binary).
+    #[arg(long, value_name = "MESH")]
+    pub mesh: Option<PathBuf>,
+    /// `rays`: the rays to cast, little-endian float32, six per ray (origin xyz,
+    /// direction xyz of unit length), as another ray caster reads them.
+    #[arg(long, value_name = "RAYS.bin", conflicts_with = "fan")]
+    pub rays: Option<PathBuf>,
+    /// `rays`: cast the simulator's own scan fans (714 beams a fan, in a vertical plane,
+    /// swept along the mesh) instead of --rays.
+    #[arg(long)]
+    pub fan: bool,
+    /// `rays --fan`: how many fan rays.
+    #[arg(long, value_name = "N", default_value_t = 2_000_000, requires = "fan")]
+    pub count: usize,
+    /// `rays --fan`: also write the fan rays to RAYS.bin (the format of --rays), so that
+    /// another ray caster casts the same rays.
+    #[arg(long, value_name = "RAYS.bin", requires = "fan")]
+    pub write_rays: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -494,6 +512,9 @@ pub enum BenchTarget {
     /// Mapping a long synthetic recording: points/s and peak memory (streaming keeps it
     /// bounded).
     Mapping,
+    /// Ray casts against a mesh, on one thread: rays/s and the hit fraction (--mesh with
+    /// --rays or --fan).
+    Rays,
 }
 
 /// Parses `A,B,C` into three finite floats.

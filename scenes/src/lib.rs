@@ -48,6 +48,7 @@ pub use builtin::{builtin, builtin_names};
 pub use error::SceneError;
 pub use generate::{CLEARANCE_M, GENERATED_PREFIX, generate_toml, generated, generated_seed};
 pub use geometry::{Shape, Solid};
+pub use mesh::read_mesh_file;
 pub use plan::{PlanSegment, StartPose, TurnDirection};
 pub use scene::{
     BoxFace, BoxObstacle, FrictionZone, Material, MeshObstacle, Ramp, RobotPlan, Room, Scene,

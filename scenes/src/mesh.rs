@@ -40,6 +40,27 @@ impl MeshFormat {
     }
 }
 
+/// Reads a mesh file (`.obj`, or `.stl` ASCII or binary) as a solid in the file's own
+/// coordinates: the triangles a scene's mesh obstacle of that file has before it is
+/// placed. The error names the file.
+pub fn read_mesh_file(path: &std::path::Path) -> Result<crate::Solid, String> {
+    let name = path.display();
+    let format = path
+        .to_str()
+        .and_then(MeshFormat::of_path)
+        .ok_or_else(|| format!("{name}: expected a file ending in .obj or .stl"))?;
+    let bytes = std::fs::read(path).map_err(|e| format!("{name}: cannot read: {e}"))?;
+    let mesh = parse_mesh(&bytes, format).map_err(|e| format!("{name}: {e}"))?;
+    Ok(crate::Solid {
+        name: name.to_string(),
+        shape: crate::Shape::TriMesh {
+            vertices_m: mesh.vertices_m,
+            triangles: mesh.triangles,
+        },
+        reflectivity: 1.0,
+    })
+}
+
 /// Parses a mesh file's bytes into triangles in the file's own coordinates.
 pub(crate) fn parse_mesh(bytes: &[u8], format: MeshFormat) -> Result<MeshGeometry, String> {
     let mesh = match format {

@@ -1,4 +1,5 @@
-//! Throughput of the simulator on this machine (`scantwin bench sim`).
+//! Throughput of the simulator on this machine (`scantwin bench sim`, `scantwin bench
+//! rays`).
 //!
 //! Two figures: lidar rays per wall second through the lidar's parry scene, for push-
 //! broom rays (a vertical fan swept along a line, as the robot makes them) in a scene's
@@ -66,22 +67,92 @@ impl RayBench {
         })
     }
 
+    /// The lidar's view of one mesh (`bench rays --mesh`): its triangles and nothing
+    /// else; the fans of [`RayBench::fans`] sweep along the mesh's longest horizontal
+    /// side through the middle of its bounding box, 0.3 m above its bottom.
+    pub fn of_mesh(mesh: Solid) -> Result<Self, SimError> {
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        let triangles = match &mesh.shape {
+            Shape::TriMesh {
+                vertices_m,
+                triangles,
+            } => {
+                for v in vertices_m {
+                    for k in 0..3 {
+                        lo[k] = lo[k].min(v[k]);
+                        hi[k] = hi[k].max(v[k]);
+                    }
+                }
+                triangles.len()
+            }
+            _ => 0,
+        };
+        let middle = |k: usize| 0.5 * (lo[k] + hi[k]);
+        Ok(Self {
+            scene: LidarScene::new(&[mesh])?,
+            origin: Vector3::new(lo[0], middle(1), (lo[2] + 0.3).min(middle(2))),
+            triangles,
+        })
+    }
+
     /// Triangles in the scene's meshes.
     pub fn triangles(&self) -> usize {
         self.triangles
+    }
+
+    /// `count` rays of the simulator's scan fans, as [`RayBench::cast_push_broom`]
+    /// casts them: origin xyz and unit direction xyz per ray.
+    pub fn fans(&self, count: usize) -> Vec<[f32; 6]> {
+        (0..count)
+            .map(|k| {
+                let (o, d) = self.push_broom_ray(k);
+                [o.x, o.y, o.z, d.x, d.y, d.z].map(|v| v as f32)
+            })
+            .collect()
+    }
+
+    /// Casts the given rays (origin xyz, unit direction xyz) up to 10 m, one after the
+    /// other on the calling thread; how many hit.
+    pub fn cast_rays(&self, rays: &[[f32; 6]]) -> usize {
+        rays.iter()
+            .filter(|r| {
+                let o = Vector3::new(f64::from(r[0]), f64::from(r[1]), f64::from(r[2]));
+                let d = Vector3::new(f64::from(r[3]), f64::from(r[4]), f64::from(r[5]));
+                self.scene.cast(&o, &d, 10.0).is_some()
+            })
+            .count()
+    }
+
+    /// The rays per wall second and the hit count of the best of `repeats` casts of
+    /// `rays`.
+    pub fn time_rays(&self, rays: &[[f32; 6]], repeats: usize) -> (f64, usize) {
+        let mut best = f64::INFINITY;
+        let mut hits = 0;
+        for _ in 0..repeats.max(1) {
+            let wall = clock();
+            hits = std::hint::black_box(self.cast_rays(rays));
+            best = best.min(seconds(wall.elapsed()));
+        }
+        (rays.len() as f64 / best, hits)
+    }
+
+    /// Ray `k` of the push-broom fans: 714 beams a fan in the lidar's vertical plane,
+    /// origins advancing 0.2 m/s × 1/7 s per fan along +x, wrapping every 4 m.
+    fn push_broom_ray(&self, k: usize) -> (Vector3<f64>, Vector3<f64>) {
+        let beams = 714;
+        let fan = k / beams;
+        let angle = -PI + TAU * (k % beams) as f64 / beams as f64;
+        let o = self.origin + Vector3::new((0.2 / 7.0 * fan as f64) % 4.0, 0.0, 0.0);
+        (o, Vector3::new(0.0, angle.cos(), angle.sin()))
     }
 
     /// Casts `rays` push-broom rays (fans of 714 beams in the lidar's vertical plane,
     /// origins advancing 0.2 m/s × 1/7 s per fan along +x, wrapping every 4 m) and
     /// returns how many hit.
     pub fn cast_push_broom(&self, rays: usize) -> usize {
-        let beams = 714;
         let mut hits = 0;
         for k in 0..rays {
-            let fan = k / beams;
-            let angle = -PI + TAU * (k % beams) as f64 / beams as f64;
-            let o = self.origin + Vector3::new((0.2 / 7.0 * fan as f64) % 4.0, 0.0, 0.0);
-            let dir = Vector3::new(0.0, angle.cos(), angle.sin());
+            let (o, dir) = self.push_broom_ray(k);
             hits += usize::from(self.scene.cast(&o, &dir, 10.0).is_some());
         }
         hits

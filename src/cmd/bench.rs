@@ -1,7 +1,8 @@
-//! `scantwin bench sim|mapping`: the simulator's throughput, and mapping's throughput
-//! and peak memory on a long recording, on this machine, printed (benchmarks are figures
-//! to read, never timed assertions).
+//! `scantwin bench sim|mapping|rays`: the simulator's throughput, mapping's throughput
+//! and peak memory on a long recording, and ray casts against a mesh, on this machine,
+//! printed (benchmarks are figures to read, never timed assertions).
 
+use anyhow::Context;
 use nalgebra::{UnitQuaternion, Vector3};
 use scantwin_core::recording::RecordingWriter;
 use scantwin_core::robot::RobotDescription;
@@ -10,6 +11,7 @@ use scantwin_scenes::Scene;
 
 use crate::cli::{BenchArgs, BenchTarget, Fusion};
 use crate::cmd::map::map_recording;
+use crate::cmd::{InputError, UsageError};
 
 /// Rays cast per figure: enough for a stable rate, a second or two of work.
 const BENCH_RAYS: usize = 4_000_000;
@@ -34,7 +36,98 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             println!("(one thread; release build for meaningful figures)");
         }
         BenchTarget::Mapping => mapping(args.duration_s)?,
+        BenchTarget::Rays => rays(&args)?,
     }
+    Ok(())
+}
+
+/// `bench rays --mesh MESH (--rays RAYS.bin | --fan)`: the given rays, or the
+/// simulator's scan fans, cast against the mesh on this thread; the best of three.
+fn rays(args: &BenchArgs) -> anyhow::Result<()> {
+    let usage = |m: &str| anyhow::Error::from(UsageError(m.to_owned()));
+    let input = |m: String| anyhow::Error::from(InputError(m));
+    let mesh_path = args
+        .mesh
+        .as_deref()
+        .ok_or_else(|| usage("bench rays: give --mesh MESH"))?;
+    let mesh = scantwin_scenes::read_mesh_file(mesh_path).map_err(input)?;
+    let bench = scantwin_sim::RayBench::of_mesh(mesh)?;
+    let (what, rays) = match (&args.rays, args.fan) {
+        (Some(path), _) => (
+            format!("rays of {}", path.display()),
+            read_rays(path).map_err(input)?,
+        ),
+        (None, true) => {
+            let rays = bench.fans(args.count);
+            if let Some(path) = &args.write_rays {
+                write_rays(path, &rays)?;
+            }
+            ("scan-fan rays".to_owned(), rays)
+        }
+        (None, false) => return Err(usage("bench rays: give --rays RAYS.bin or --fan")),
+    };
+    anyhow::ensure!(!rays.is_empty(), "bench rays: no rays to cast");
+    let (rays_per_s, hits) = bench.time_rays(&rays, 3);
+    println!(
+        "{}: {} triangles; {} {what}: {:.2} M rays/s, hit fraction {:.4} (one thread, best of 3, reach 10 m)",
+        mesh_path.display(),
+        bench.triangles(),
+        rays.len(),
+        rays_per_s / 1e6,
+        hits as f64 / rays.len() as f64
+    );
+    if let Some(path) = &args.write_rays {
+        println!("wrote the rays to {}", path.display());
+    }
+    Ok(())
+}
+
+/// Rays as `bench rays --rays` reads them: little-endian float32, six per ray (origin
+/// xyz, direction xyz of unit length). The error names the file and the ray.
+fn read_rays(path: &std::path::Path) -> Result<Vec<[f32; 6]>, String> {
+    let name = path.display();
+    let bytes = std::fs::read(path).map_err(|e| format!("{name}: cannot read: {e}"))?;
+    if bytes.len() % 24 != 0 {
+        return Err(format!(
+            "{name}: {} bytes is not a whole number of rays (24 bytes each: six little-endian float32)",
+            bytes.len()
+        ));
+    }
+    bytes
+        .chunks_exact(24)
+        .enumerate()
+        .map(|(i, chunk)| {
+            let mut ray = [0f32; 6];
+            for (k, v) in ray.iter_mut().enumerate() {
+                let mut le = [0u8; 4];
+                le.copy_from_slice(&chunk[4 * k..4 * k + 4]);
+                *v = f32::from_le_bytes(le);
+            }
+            let norm = (ray[3] * ray[3] + ray[4] * ray[4] + ray[5] * ray[5]).sqrt();
+            if ray.iter().any(|v| !v.is_finite()) {
+                return Err(format!("{name}: ray {i}: a value is not finite: {ray:?}"));
+            }
+            // float32 rounding of a unit vector is a few 1e-7.
+            if (norm - 1.0).abs() > 1e-4 {
+                return Err(format!(
+                    "{name}: ray {i}: the direction's length is {norm}, not 1"
+                ));
+            }
+            Ok(ray)
+        })
+        .collect()
+}
+
+/// Writes rays in the format [`read_rays`] reads, staged.
+fn write_rays(path: &std::path::Path, rays: &[[f32; 6]]) -> anyhow::Result<()> {
+    let bytes: Vec<u8> = rays
+        .iter()
+        .flat_map(|r| r.iter().flat_map(|v| v.to_le_bytes()))
+        .collect();
+    let staged = crate::output::Staged::new(path.to_owned());
+    std::fs::write(staged.staging(), bytes)
+        .with_context(|| format!("{}: cannot write", path.display()))?;
+    staged.commit()?;
     Ok(())
 }
 
