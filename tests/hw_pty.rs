@@ -753,10 +753,8 @@ fn a_pty_recording_maps_within_twice_the_cloud_error_of_the_simulations_own() {
 /// `record --robot` and `live --robot` write its description into their recordings,
 /// and `map --truth-from` of the recording scores within 1.2× the cloud RMS of the
 /// simulation's own (the reference robot's ratio is 1.12–1.14, see the test above).
-/// An acceptance run in real time (≈ 15 s of wall time), on demand:
-/// `cargo nextest run --test hw_pty --run-ignored all -E 'test(large_base)'`.
+/// It runs in real time: about 15 s of wall time.
 #[test]
-#[ignore = "acceptance run in real time; run on demand"]
 fn the_large_base_records_and_maps_live_with_its_description() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let robot_file =
