@@ -3,24 +3,28 @@
 use std::path::Path;
 
 use anyhow::Context;
+use scantwin_core::calibrate::odometry::{
+    DriveTupleConfig, OdometryConfig, calibrate_odometry, drive_tuples,
+};
 use scantwin_core::calibrate::{
     CalibrationConfig, CalibrationReport, GyroOdometryInfo, GyroRate, PosedBeam, calibrate_mount,
     gyro_odometry,
 };
 use scantwin_core::ekf::{Ekf, EkfConfig, base_from_imu, base_roll_pitch};
-use scantwin_core::frames::beam_point_in_lidar;
+use scantwin_core::frames::{PlanarPose, beam_point_in_lidar, wrap_angle};
+use scantwin_core::odometry::DiffDrive;
 use scantwin_core::planes::{
     ExtractionConfig, Plane, PointSet, RansacConfig, extract_planes, match_truth_planes,
 };
 use scantwin_core::recording::RecordingReader;
-use scantwin_core::sensor::Message;
-use scantwin_core::trajectory::Trajectory;
+use scantwin_core::sensor::{Message, WheelState};
+use scantwin_core::trajectory::{StampedPose, Trajectory};
 use scantwin_core::truth::{
     SimulationTruth, TruthPlane, TruthPose, mount_relative_to_floor, resting_attitude,
 };
 
 use crate::cli::CalibrateArgs;
-use crate::cmd::map::{CalibrationFile, first_true_pose};
+use crate::cmd::map::{CalibrationFile, OdometryIntrinsics, first_true_pose};
 use crate::output::Staged;
 
 pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
@@ -41,12 +45,17 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
     let (beams, lever_arm_m) = (&posed.beams, posed.lever_arm_m);
     let report = calibrate_mount(beams, lever_arm_m, &posed.config)
         .with_context(|| format!("{}: calibration refused", args.recording.display()))?;
+    // The trajectory the angles were solved with: the gyro's heading, the distances the
+    // room's planes fixed; the odometry's tuples are cut from it.
+    let corrected = report.trajectory.as_ref().and_then(|c| c.apply(beams));
+    let odometry = calibrate_drive_odometry(&posed, corrected.as_deref());
     let file = CalibrationFile {
         alpha_rad: report.alpha_rad,
         beta_rad: report.beta_rad,
         gamma_rad: report.gamma_rad,
         sigma_rad: Some(report.sigma_rad),
         resting_roll_pitch_rad: posed.resting_roll_pitch_rad,
+        odometry: odometry.as_ref().ok().map(OdometryReport::intrinsics),
     };
     let staged = Staged::new(args.out.clone());
     let text = format!(
@@ -63,7 +72,6 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
         .as_ref()
         .and_then(|truth| score_against_truth(truth, &posed.truth_poses, &report));
     // The surfaces and the clouds with the trajectory the angles were solved with.
-    let corrected = report.trajectory.as_ref().and_then(|c| c.apply(beams));
     let beams = corrected.as_deref().unwrap_or(beams);
     let truth_planes = posed.truth.as_ref().map_or(&[][..], |t| &t.planes[..]);
     let surfaces = surfaces_before_after(truth_planes, beams, lever_arm_m, &report)?;
@@ -83,6 +91,15 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
                 serde_json::to_value(posed.resting_roll_pitch_rad)?,
             );
             object.insert("mount_convention".into(), MOUNT_CONVENTION.into());
+            match &odometry {
+                Ok(odometry) => {
+                    object.insert("odometry".into(), serde_json::to_value(odometry)?);
+                }
+                Err(why) => {
+                    object.insert("odometry".into(), serde_json::Value::Null);
+                    object.insert("odometry_refused".into(), why.clone().into());
+                }
+            }
             if let Some(bag) = input.bag() {
                 object.insert("bag".into(), serde_json::to_value(bag)?);
             }
@@ -176,6 +193,10 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
             );
         }
     }
+    match &odometry {
+        Ok(odometry) => print_odometry(odometry),
+        Err(why) => println!("odometry: not calibrated: {why}"),
+    }
     if let Some(truth) = &truth {
         println!(
             "against the recording's truth (injected mount with the chassis' resting roll \
@@ -193,6 +214,209 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// The odometry's intrinsics and their covariance (`CAL.json`'s `odometry`).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct OdometryReport {
+    /// r_L, m.
+    pub wheel_radius_left_m: f64,
+    /// r_R, m.
+    pub wheel_radius_right_m: f64,
+    /// b, m.
+    pub wheel_separation_m: f64,
+    /// σ of r_L, m.
+    pub wheel_radius_left_sigma_m: f64,
+    /// σ of r_R, m.
+    pub wheel_radius_right_sigma_m: f64,
+    /// σ of b, m.
+    pub wheel_separation_sigma_m: f64,
+    /// Correlation of (r_L, r_R, b).
+    pub correlation: [[f64; 3]; 3],
+    /// The recording's nominal drive: `wheel_radius_left_m`, `wheel_radius_right_m`,
+    /// `wheel_separation_m`.
+    pub nominal: [f64; 3],
+    /// The tuples' sensor on the base `(x m, y m, θ rad)`: the tuples are the base's own
+    /// motion, so 0 within its σ (a check of the trajectory they were cut from).
+    pub sensor_pose: [f64; 3],
+    /// σ of `sensor_pose`.
+    pub sensor_pose_sigma: [f64; 3],
+    /// Covariance of `(r_L, r_R, b, ℓx, ℓy, ℓθ)`, m and rad.
+    pub covariance: [[f64; 6]; 6],
+    /// σ of the tuples' disagreement with the estimate `(x m, y m, θ rad)`.
+    pub tuple_noise: [f64; 3],
+    /// The rotation step's condition number (refused above 75).
+    pub rotation_condition: f64,
+    /// Tuples cut from the drive, the interval of each, s.
+    pub tuples: usize,
+    pub tuple_interval_s: f64,
+    /// Tuples of the final solve, and those rejected as outliers.
+    pub tuples_used: usize,
+    pub tuples_rejected: usize,
+    /// The same calibration from the recording's true poses (scoring only: what the
+    /// simulated motion itself says), `[r_L, r_R, b]`, m.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub from_true_poses: Option<[f64; 3]>,
+}
+
+impl OdometryReport {
+    /// What `CAL.toml` keeps.
+    fn intrinsics(&self) -> OdometryIntrinsics {
+        OdometryIntrinsics {
+            wheel_radius_left_m: self.wheel_radius_left_m,
+            wheel_radius_right_m: self.wheel_radius_right_m,
+            wheel_separation_m: self.wheel_separation_m,
+            sigma_m: Some([
+                self.wheel_radius_left_sigma_m,
+                self.wheel_radius_right_sigma_m,
+                self.wheel_separation_sigma_m,
+            ]),
+            correlation: Some(self.correlation),
+        }
+    }
+}
+
+/// The odometry's intrinsics from the calibration drive (Censi et al. 2013): tuples of
+/// the wheels' angles against `corrected`, the trajectory the mount was solved with
+/// (the gyro's heading less its bias, the distances the room's planes fixed). `Err`
+/// says why not: no gyro heading, no trajectory correction, or a drive that does not
+/// determine every parameter (the solver's verdict).
+fn calibrate_drive_odometry(
+    posed: &PosedRecording,
+    corrected: Option<&[PosedBeam]>,
+) -> Result<OdometryReport, String> {
+    if posed.gyro_odometry.is_none() {
+        return Err("no /imu: the tuples' rotations need the gyro's heading".into());
+    }
+    let corrected = corrected.ok_or_else(|| {
+        "the mount calibration solved no trajectory correction to take the distances from"
+            .to_owned()
+    })?;
+    let mut beams: Vec<&PosedBeam> = corrected.iter().collect();
+    beams.sort_by_key(|b| b.stamp_ns);
+    let mut positions = Trajectory::new();
+    for beam in beams {
+        positions.push(StampedPose::exact(
+            beam.stamp_ns,
+            PlanarPose::from_isometry(&beam.world_from_base),
+        ));
+    }
+    // The heading from the gyro (its bias removed), the position from the correction;
+    // across a turn in place, whose beams the mount solve left out, the position is
+    // interpolated (the base stays put) while the gyro carries the turn.
+    let mut trajectory = Trajectory::new();
+    let mut cursor = positions.cursor();
+    for wheel in &posed.wheels {
+        let (Some(heading), Some(position)) = (
+            posed.trajectory.pose_at(wheel.stamp_ns),
+            cursor.pose_at(wheel.stamp_ns),
+        ) else {
+            continue;
+        };
+        trajectory.push(StampedPose::exact(
+            wheel.stamp_ns,
+            PlanarPose::new(position.x_m, position.y_m, heading.yaw_rad),
+        ));
+    }
+    let settings = DriveTupleConfig::default();
+    let tuples = drive_tuples(&posed.wheels, &trajectory, &settings);
+    let calibration = calibrate_odometry(&tuples, &OdometryConfig::default())
+        .map_err(|e| format!("{} tuples of {} s: {e}", tuples.len(), settings.interval_s))?;
+    let from_true_poses = (!posed.truth_poses.is_empty())
+        .then(|| {
+            let mut truth = Trajectory::new();
+            for pose in &posed.truth_poses {
+                truth.push(StampedPose::exact(
+                    pose.stamp_ns,
+                    PlanarPose::from_isometry(&pose.world_from_base),
+                ));
+            }
+            let tuples = drive_tuples(&posed.wheels, &truth, &settings);
+            let p = calibrate_odometry(&tuples, &OdometryConfig::default())
+                .ok()?
+                .parameters;
+            Some([
+                p.wheel_radius_left_m,
+                p.wheel_radius_right_m,
+                p.wheel_separation_m,
+            ])
+        })
+        .flatten();
+    let p = calibration.parameters;
+    let sigma = calibration.sigma();
+    let correlation = calibration.correlation();
+    let drive = &posed.drive;
+    Ok(OdometryReport {
+        wheel_radius_left_m: p.wheel_radius_left_m,
+        wheel_radius_right_m: p.wheel_radius_right_m,
+        wheel_separation_m: p.wheel_separation_m,
+        wheel_radius_left_sigma_m: sigma[0],
+        wheel_radius_right_sigma_m: sigma[1],
+        wheel_separation_sigma_m: sigma[2],
+        correlation: std::array::from_fn(|i| std::array::from_fn(|j| correlation[i][j])),
+        nominal: [
+            drive.left_radius_m(),
+            drive.right_radius_m(),
+            2.0 * drive.half_track_m,
+        ],
+        sensor_pose: [p.sensor_x_m, p.sensor_y_m, p.sensor_theta_rad],
+        sensor_pose_sigma: [sigma[3], sigma[4], sigma[5]],
+        covariance: calibration.covariance,
+        tuple_noise: calibration.sensor_noise,
+        rotation_condition: calibration.rotation_condition,
+        tuples: tuples.len(),
+        tuple_interval_s: settings.interval_s,
+        tuples_used: calibration.used.len(),
+        tuples_rejected: calibration.rejected.len(),
+        from_true_poses,
+    })
+}
+
+/// The odometry's table on the console.
+fn print_odometry(odometry: &OdometryReport) {
+    println!(
+        "odometry: {} tuples of {} s ({} rejected), rotation condition {:.1}",
+        odometry.tuples,
+        odometry.tuple_interval_s,
+        odometry.tuples_rejected,
+        odometry.rotation_condition
+    );
+    let truth = odometry.from_true_poses;
+    println!(
+        "          nominal (m)   estimate (m)   σ (m)      off nominal{}",
+        if truth.is_some() {
+            "   from true poses (m)"
+        } else {
+            ""
+        }
+    );
+    for (k, (name, value, sigma)) in [
+        (
+            "r_L",
+            odometry.wheel_radius_left_m,
+            odometry.wheel_radius_left_sigma_m,
+        ),
+        (
+            "r_R",
+            odometry.wheel_radius_right_m,
+            odometry.wheel_radius_right_sigma_m,
+        ),
+        (
+            "b",
+            odometry.wheel_separation_m,
+            odometry.wheel_separation_sigma_m,
+        ),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let nominal = odometry.nominal[k];
+        println!(
+            "{name:<9} {nominal:>10.6}    {value:>10.6}     {sigma:.1e}    {:+6.3} %{}",
+            (value / nominal - 1.0) * 100.0,
+            truth.map_or(String::new(), |t| format!("      {:>10.6}", t[k]))
+        );
+    }
 }
 
 /// The estimate against a simulated recording's truth.
@@ -279,6 +503,12 @@ struct PosedRecording {
     /// The simulation's truth, if the recording carries it, and its true poses.
     truth: Option<SimulationTruth>,
     truth_poses: Vec<TruthPose>,
+    /// Every wheel reading, in time order: the odometry calibration's wheel angles.
+    wheels: Vec<WheelState>,
+    /// The recording's nominal drive.
+    drive: DiffDrive,
+    /// The trajectory the beams were posed by (the gyro odometry's, with `/imu`).
+    trajectory: Trajectory,
 }
 
 /// One pass over `recording`: the posed beams, and the truth to score them against.
@@ -356,6 +586,17 @@ fn posed_beams(recording: &Path) -> anyhow::Result<PosedRecording> {
         .flat_map(|scan| scan.valid_beams())
         .filter_map(|(_, angle_rad, range_m, stamp_ns)| {
             let pose = trajectory.pose_at(stamp_ns)?;
+            // A turn in place (the odometry calibration's) shows the mount nothing a
+            // circle does not, and turns the beams' timing into heading: left out.
+            let window = MOUNT_TURN_WINDOW_NS;
+            if let (Some(before), Some(after)) = (
+                trajectory.pose_at(stamp_ns - window),
+                trajectory.pose_at(stamp_ns + window),
+            ) && wrap_angle(after.yaw_rad - before.yaw_rad).abs()
+                > MOUNT_MAX_TURN_RATE_RPS * 2e-9 * window as f64
+            {
+                return None;
+            }
             Some(PosedBeam {
                 world_from_base: pose.world_from_base(),
                 point_in_lidar: beam_point_in_lidar(range_m, angle_rad),
@@ -378,11 +619,20 @@ fn posed_beams(recording: &Path) -> anyhow::Result<PosedRecording> {
             .then(|| [resting.0, resting.1].map(|a| a / f64::from(resting.2))),
         truth,
         truth_poses,
+        wheels,
+        drive: robot.drive,
+        trajectory,
     })
 }
 
 /// How `CAL.toml`'s and `CAL.json`'s angles are meant.
 pub const MOUNT_CONVENTION: &str = "alpha/beta/gamma: the lidar relative to the floor-levelled base (planar poses; the chassis' resting roll and pitch folded in); resting_roll_pitch_rad: that resting attitude, measured by the IMU over the drive; map with 3D poses removes it (mount relative to the base)";
+
+/// Beams posed while the base turns faster than this, rad/s, are left out of the mount
+/// solve (the calibration circles turn at ≤ 0.24 rad/s, the turns in place at 0.52).
+const MOUNT_MAX_TURN_RATE_RPS: f64 = 0.35;
+/// Half the time over which that turn rate is measured, ns.
+const MOUNT_TURN_WINDOW_NS: i64 = 100_000_000;
 
 /// Above this yaw σ, rad, `calibrate` suggests a wider circle.
 const YAW_ADVICE_SIGMA_RAD: f64 = 0.5e-3;

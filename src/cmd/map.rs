@@ -11,6 +11,7 @@ use scantwin_core::assemble::{CloudError, CloudPoint, MapReport, Mapper, MapperC
 use scantwin_core::density::mean_nearest_neighbour_distance;
 use scantwin_core::ekf::FusionMode;
 use scantwin_core::frames::{MountAngles, PlanarPose};
+use scantwin_core::odometry::DiffDrive;
 use scantwin_core::recording::RecordingReader;
 use scantwin_core::refine::{
     CorrectedAnchor, PlaneFitConfig, PlaneFitReport, PlaneFitSkipped, Pose2, RefineConfig,
@@ -49,6 +50,87 @@ pub struct CalibrationFile {
     /// this attitude folded in (`calibrate::MOUNT_CONVENTION`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub resting_roll_pitch_rad: Option<[f64; 2]>,
+    /// The odometry's intrinsics calibrated with the mount (`[odometry]`), when the
+    /// drive determined them; without it `map` uses the recording's nominal drive.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub odometry: Option<OdometryIntrinsics>,
+}
+
+/// `CAL.toml`'s `[odometry]`: the wheel radii and the wheel separation as the
+/// calibration drive measured them (the encoders' angles against the gyro's heading and
+/// the distances the room's walls fix).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OdometryIntrinsics {
+    /// r_L, m.
+    pub wheel_radius_left_m: f64,
+    /// r_R, m.
+    pub wheel_radius_right_m: f64,
+    /// b, the distance between the wheels' contacts, m.
+    pub wheel_separation_m: f64,
+    /// σ of (r_L, r_R, b), m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma_m: Option<[f64; 3]>,
+    /// Correlation of (r_L, r_R, b).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub correlation: Option<[[f64; 3]; 3]>,
+}
+
+impl OdometryIntrinsics {
+    /// `nominal` (the recording's drive) with these radii and this separation: the
+    /// radii as multipliers of its `wheel_radius_m`, the half track `b / 2`.
+    pub fn drive(&self, nominal: &DiffDrive) -> DiffDrive {
+        DiffDrive {
+            wheel_radius_m: nominal.wheel_radius_m,
+            half_track_m: 0.5 * self.wheel_separation_m,
+            left_radius_multiplier: self.wheel_radius_left_m / nominal.wheel_radius_m,
+            right_radius_multiplier: self.wheel_radius_right_m / nominal.wheel_radius_m,
+        }
+    }
+
+    /// The checks of a robot description's drive: radii 5 mm – 0.5 m, a separation above
+    /// them and at most 4 m, σ finite and not negative.
+    fn check(&self, path: &Path) -> anyhow::Result<()> {
+        for (key, value) in [
+            ("wheel_radius_left_m", self.wheel_radius_left_m),
+            ("wheel_radius_right_m", self.wheel_radius_right_m),
+        ] {
+            if !(value.is_finite() && (0.005..=0.5).contains(&value)) {
+                bail!(
+                    "{}: `odometry.{key}` = {value}: expected a wheel radius of 0.005 to 0.5 m",
+                    path.display()
+                );
+            }
+        }
+        let b = self.wheel_separation_m;
+        let largest = self.wheel_radius_left_m.max(self.wheel_radius_right_m);
+        if !(b.is_finite() && b > largest && b <= 4.0) {
+            bail!(
+                "{}: `odometry.wheel_separation_m` = {b}: expected more than the wheel radius and at most 4 m",
+                path.display()
+            );
+        }
+        if let Some(sigma) = self.sigma_m
+            && sigma.iter().any(|s| !(s.is_finite() && *s >= 0.0))
+        {
+            bail!(
+                "{}: `odometry.sigma_m` = {sigma:?}: expected finite σ ≥ 0 (m)",
+                path.display()
+            );
+        }
+        if let Some(correlation) = self.correlation
+            && correlation
+                .iter()
+                .flatten()
+                .any(|c| !(c.is_finite() && c.abs() <= 1.0 + 1e-9))
+        {
+            bail!(
+                "{}: `odometry.correlation`: expected finite correlations within ±1",
+                path.display()
+            );
+        }
+        Ok(())
+    }
 }
 
 impl CalibrationFile {
@@ -78,6 +160,9 @@ impl CalibrationFile {
                 "{}: `resting_roll_pitch_rad` = {rest:?}: expected finite angles within ±0.5 rad",
                 path.display()
             );
+        }
+        if let Some(odometry) = &file.odometry {
+            odometry.check(path)?;
         }
         Ok(file)
     }

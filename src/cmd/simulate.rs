@@ -37,6 +37,15 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
             "not completed"
         }
     );
+    let [left, right] = summary.encoder_scale_errors;
+    println!(
+        "encoders: per-run scale errors left {:+.4} %, right {:+.4} % (the wheels roll \
+         r·(1 + e) per encoder radian, r the true radius); rolling radii {:.6} / {:.6} m",
+        left * 100.0,
+        right * 100.0,
+        summary.rolling_radius_m[0],
+        summary.rolling_radius_m[1]
+    );
     println!(
         "wrote {} and {}",
         args.out.join("recording.mcap").display(),

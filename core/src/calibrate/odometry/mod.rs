@@ -17,17 +17,23 @@
 //! rounds, each dropping the 1 % of tuples with the largest translation and the 1 %
 //! with the largest rotation disagreement.
 //!
+//! A drive without a scan matcher gives its tuples through [`drive_tuples`]: the wheels'
+//! angles against a trajectory of the base from other sensors (the gyro's heading and
+//! the mount calibration's positions solved against the room's planes).
+//!
 //! What a drive determines ([`check_observability`], [`Verdict`]): straight lines alone
 //! leave b and the sensor's position free (they show only in turns); turns in place
 //! alone give only `(r_L + r_R)/b`, no scale; arcs of any one curvature give two of the
 //! three combinations of r_L, r_R, b. Two different wheel-speed ratios — straights and
 //! turns in place, or circles of two radii — determine all six.
 
+mod drive;
 mod error;
 mod model;
 mod solve;
 mod tuple;
 
+pub use drive::{DriveTupleConfig, drive_tuples};
 pub use error::{Degeneracy, OdometryError, Parameter, Verdict};
 pub use model::OdometryParameters;
 pub use solve::{
