@@ -182,9 +182,10 @@ pub struct MapArgs {
     /// A calibration from `scantwin calibrate` (default: the recording's nominal mount).
     #[arg(long)]
     pub calibration: Option<PathBuf>,
-    /// Trajectory estimator.
-    #[arg(long, value_enum, default_value_t = Fusion::Ekf)]
-    pub fusion: Fusion,
+    /// Trajectory estimator (default: `ekf`; `ekf-fixed-scale` when --calibration holds
+    /// calibrated odometry intrinsics, `[odometry]`).
+    #[arg(long, value_enum)]
+    pub fusion: Option<Fusion>,
     /// The cloud; its extension (any case) selects the format: `.ply` (binary PLY, float
     /// x y z, double time, uint scan), `.las` (ASPRS LAS 1.2, point format 1: 0.1 mm
     /// scale, GPS time = beam time in s, point source id = scan index mod 65536) or `.laz`

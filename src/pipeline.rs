@@ -191,6 +191,7 @@ pub fn run(
         &recording,
         calibrated,
         resting,
+        None,
         Fusion::Ekf,
         None,
         &cloud,

@@ -182,8 +182,15 @@ impl CalibrationFile {
 pub struct MapSummary {
     /// The recording.
     pub recording: String,
-    /// `ekf` or `odometry`.
+    /// `ekf`, `ekf-fixed-scale` or `odometry`.
     pub fusion: &'static str,
+    /// Why that fusion: `--fusion`, `default`, or `default with the calibration's
+    /// odometry intrinsics`.
+    pub fusion_choice: &'static str,
+    /// The calibrated odometry intrinsics used (`CAL.toml`'s `[odometry]`), if any;
+    /// without, the recording's nominal drive.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub odometry: Option<OdometryIntrinsics>,
     /// The mount angles used, rad, as `mount_convention` says.
     pub mount_rad: [f64; 3],
     /// How the mount and the poses are meant.
@@ -255,15 +262,29 @@ pub fn run(args: MapArgs) -> anyhow::Result<()> {
     let recording = aligned
         .as_ref()
         .map_or(input.recording(), |(staged, _)| staged.staging());
+    // Calibrated intrinsics make the wheels' distance right: the scale need not be
+    // learned online (in turns only, drifting on straights), so the fixed-scale EKF is
+    // the default; an explicit --fusion wins.
+    let odometry = calibration.and_then(|c| c.odometry);
+    let (fusion, fusion_choice) = match (args.fusion, odometry) {
+        (Some(fusion), _) => (fusion, "--fusion"),
+        (None, Some(_)) => (
+            Fusion::EkfFixedScale,
+            "default with the calibration's odometry intrinsics",
+        ),
+        (None, None) => (Fusion::Ekf, "default"),
+    };
     let (mut summary, estimated) = map_recording_with(
         recording,
         calibration.map(|c| c.angles()),
         calibration.and_then(|c| c.resting_roll_pitch_rad),
-        args.fusion,
+        odometry,
+        fusion,
         args.voxel,
         &args.out,
         args.refine,
     )?;
+    summary.fusion_choice = fusion_choice;
     if recording != args.recording.as_path() {
         let staging = recording.display().to_string();
         let original = args.recording.display().to_string();
@@ -315,10 +336,17 @@ fn print_summary(summary: &MapSummary) {
             a.clock_offset_spread_ns as f64 * 1e-6
         );
     }
+    if let Some(o) = &summary.odometry {
+        println!(
+            "odometry: calibrated r_L {:.6} m, r_R {:.6} m, b {:.6} m",
+            o.wheel_radius_left_m, o.wheel_radius_right_m, o.wheel_separation_m
+        );
+    }
     println!(
-        "{} points ({} fusion), density d̄ = {}",
+        "{} points ({} fusion, {}), density d̄ = {}",
         summary.points,
         summary.fusion,
+        summary.fusion_choice,
         summary
             .density_m
             .map_or("n/a".to_owned(), |d| format!("{d:.4} m"))
@@ -393,7 +421,16 @@ pub fn map_recording(
     voxel_m: Option<f64>,
     out: &Path,
 ) -> anyhow::Result<(MapSummary, Vec<StampedPose>)> {
-    map_recording_with(recording, mount_angles, None, fusion, voxel_m, out, false)
+    map_recording_with(
+        recording,
+        mount_angles,
+        None,
+        None,
+        fusion,
+        voxel_m,
+        out,
+        false,
+    )
 }
 
 /// What `--refine` did (`MAP.json`'s `refine` section).
@@ -464,6 +501,7 @@ pub fn map_recording_with(
     recording: &Path,
     mount_angles: Option<MountAngles>,
     resting_roll_pitch_rad: Option<[f64; 2]>,
+    odometry: Option<OdometryIntrinsics>,
     fusion: Fusion,
     voxel_m: Option<f64>,
     out: &Path,
@@ -471,7 +509,7 @@ pub fn map_recording_with(
 ) -> anyhow::Result<(MapSummary, Vec<StampedPose>)> {
     let format = CloudFormat::from_path(out).map_err(|e| UsageError(format!("--out {e}")))?;
     let reader = RecordingReader::open(recording)?;
-    let robot = reader.robot_description().with_context(|| {
+    let mut robot = reader.robot_description().with_context(|| {
         format!(
             "{}: no robot description (metadata record `scantwin.robot`): record it with scantwin, or add the robot's geometry",
             recording.display()
@@ -479,6 +517,11 @@ pub fn map_recording_with(
     })?;
     drop(reader);
     let start = first_true_pose(recording)?;
+    // The calibrated wheel radii and separation replace the recording's nominal ones in
+    // the odometry and the EKF.
+    if let Some(odometry) = &odometry {
+        robot.drive = odometry.drive(&robot.drive);
+    }
 
     let mut config = MapperConfig::from_robot(&robot);
     // The poses carry the chassis' attitude: the mount relative to the base, without
@@ -686,6 +729,8 @@ pub fn map_recording_with(
                 "3D poses (Z, roll and pitch from the IMU's attitude); the mount relative to the base"
             }
         },
+        fusion_choice: "default",
+        odometry,
         points,
         voxel_m,
         density_m,

@@ -159,7 +159,12 @@ mod tests {
         let truth = truth();
         let (wheels, trajectory) = drive(
             &truth,
-            &[(3.0, 5.0, 6.0), (2.0, 0.0, 0.0), (1.0, -8.0, 8.0), (2.0, 4.0, 4.0)],
+            &[
+                (3.0, 5.0, 6.0),
+                (2.0, 0.0, 0.0),
+                (1.0, -8.0, 8.0),
+                (2.0, 4.0, 4.0),
+            ],
         );
         let config = DriveTupleConfig {
             interval_s: 1.0,
