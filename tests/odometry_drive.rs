@@ -113,6 +113,8 @@ fn calibration_drive_recovers_the_true_wheels() {
         s(&map),
     ]);
     let summary = json(&map);
+    let cloud = dir.path().join("cloud.ply");
+    let recording = sim.join("recording.mcap");
     assert_eq!(summary["fusion"], "ekf-fixed-scale", "{summary:#}");
     assert_eq!(
         summary["odometry"]["wheel_radius_left_m"].as_f64(),
@@ -124,11 +126,11 @@ fn calibration_drive_recovers_the_true_wheels() {
     for (calibration, extra, fusion) in [(&cal, Some("ekf"), "ekf"), (&mount_only, None, "ekf")] {
         let mut args = vec![
             "map",
-            s(&sim.join("recording.mcap")),
+            s(&recording),
             "--calibration",
             s(calibration),
             "--out",
-            s(&dir.path().join("cloud.ply")),
+            s(&cloud),
             "--report",
             s(&map),
         ];
