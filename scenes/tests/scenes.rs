@@ -175,17 +175,16 @@ fn lab_is_the_papers_room_driven_in_a_closed_loop_at_20_cm_per_s() {
 }
 
 #[test]
-fn calibration_drives_a_circle_of_83_cm_turning_in_place_halfway_in_view_of_the_room() {
+fn calibration_drives_a_circle_of_83_cm_then_turns_in_place_in_view_of_the_room() {
     let scene = load("calibration");
-    // Half the circle, two turns in place (the odometry calibration's second
-    // wheel-speed ratio), the other half.
+    // The circle, then two turns in place (the odometry calibration's second
+    // wheel-speed ratio).
     assert!(matches!(
         scene.robot.plan.as_slice(),
         [
-            PlanSegment::Circle { radius_m: r1, turns: t1, .. },
+            PlanSegment::Circle { radius_m, turns, .. },
             PlanSegment::Turn { angle_deg, .. },
-            PlanSegment::Circle { radius_m: r2, turns: t2, .. },
-        ] if *r1 == 0.83 && *r2 == 0.83 && *t1 == 0.5 && *t2 == 0.5 && *angle_deg == 720.0
+        ] if *radius_m == 0.83 && *turns == 1.0 && *angle_deg == 720.0
     ));
     let trajectory = scene.robot.trajectory();
     assert!((trajectory.length_m() - TAU * 0.83).abs() < 1e-9);

@@ -301,17 +301,38 @@ fn calibrate_drive_odometry(
             PlanarPose::from_isometry(&beam.world_from_base),
         ));
     }
-    // The heading from the gyro (its bias removed), the position from the correction;
-    // across a turn in place, whose beams the mount solve left out, the position is
-    // interpolated (the base stays put) while the gyro carries the turn.
+    // The heading from the gyro (its bias removed), the position from the correction.
+    // Over a turn in place, whose beams the mount solve left out, the gyro carries the
+    // turn and the position is interpolated between the corrected poses around it (the
+    // base stays put), or beyond the corrected span moves as the gyro odometry does
+    // from the nearest corrected pose.
+    let (Some(first), Some(last)) = (positions.poses().next(), positions.poses().last()) else {
+        return Err("the corrected trajectory is empty".into());
+    };
+    let (first, last) = (*first, *last);
     let mut trajectory = Trajectory::new();
     let mut cursor = positions.cursor();
     for wheel in &posed.wheels {
-        let (Some(heading), Some(position)) = (
-            posed.trajectory.pose_at(wheel.stamp_ns),
-            cursor.pose_at(wheel.stamp_ns),
-        ) else {
+        let Some(heading) = posed.trajectory.pose_at(wheel.stamp_ns) else {
             continue;
+        };
+        let position = match cursor.pose_at(wheel.stamp_ns) {
+            Some(position) => position,
+            None => {
+                let anchor = if wheel.stamp_ns < first.stamp_ns {
+                    first
+                } else {
+                    last
+                };
+                let Some(at_anchor) = posed.trajectory.pose_at(anchor.stamp_ns) else {
+                    continue;
+                };
+                PlanarPose {
+                    x_m: anchor.pose.x_m + heading.x_m - at_anchor.x_m,
+                    y_m: anchor.pose.y_m + heading.y_m - at_anchor.y_m,
+                    ..anchor.pose
+                }
+            }
         };
         trajectory.push(StampedPose::exact(
             wheel.stamp_ns,
