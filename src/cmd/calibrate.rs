@@ -613,10 +613,12 @@ fn posed_beams(recording: &Path) -> anyhow::Result<PosedRecording> {
             if let (Some(before), Some(after)) = (
                 trajectory.pose_at(stamp_ns - window),
                 trajectory.pose_at(stamp_ns + window),
-            ) && wrap_angle(after.yaw_rad - before.yaw_rad).abs()
-                > MOUNT_MAX_TURN_RATE_RPS * 2e-9 * window as f64
-            {
-                return None;
+            ) {
+                let turned = wrap_angle(after.yaw_rad - before.yaw_rad).abs();
+                let moved = (after.x_m - before.x_m).hypot(after.y_m - before.y_m);
+                if turned > MOUNT_MIN_TURN_RAD && moved < MOUNT_MIN_RADIUS_M * turned {
+                    return None;
+                }
             }
             Some(PosedBeam {
                 world_from_base: pose.world_from_base(),
@@ -649,11 +651,12 @@ fn posed_beams(recording: &Path) -> anyhow::Result<PosedRecording> {
 /// How `CAL.toml`'s and `CAL.json`'s angles are meant.
 pub const MOUNT_CONVENTION: &str = "alpha/beta/gamma: the lidar relative to the floor-levelled base (planar poses; the chassis' resting roll and pitch folded in); resting_roll_pitch_rad: that resting attitude, measured by the IMU over the drive; map with 3D poses removes it (mount relative to the base)";
 
-/// Beams posed while the base turns faster than this, rad/s, are left out of the mount
-/// solve (the calibration circles turn at ≤ 0.24 rad/s, the turns in place at 0.52).
-const MOUNT_MAX_TURN_RATE_RPS: f64 = 0.35;
-/// Half the time over which that turn rate is measured, ns.
+/// Beams posed while the base turns in place are left out of the mount solve: over
+/// ±`MOUNT_TURN_WINDOW_NS` it turned more than `MOUNT_MIN_TURN_RAD` on an arc tighter
+/// than `MOUNT_MIN_RADIUS_M` (the calibration circles' radii are 0.83 m and 1.8 m).
 const MOUNT_TURN_WINDOW_NS: i64 = 100_000_000;
+const MOUNT_MIN_TURN_RAD: f64 = 0.01;
+const MOUNT_MIN_RADIUS_M: f64 = 0.3;
 
 /// Above this yaw σ, rad, `calibrate` suggests a wider circle.
 const YAW_ADVICE_SIGMA_RAD: f64 = 0.5e-3;
