@@ -158,10 +158,12 @@ pub fn run(
     let mut angle_error_rad = None;
     let mut calibrated = None;
     let mut resting = None;
+    let mut odometry = None;
     if drives_circle(scene) {
-        match calibrate::calibrate_recording(&recording) {
-            Ok((report, _, rest)) => {
+        match calibrate::calibrate_recording_with_odometry(&recording) {
+            Ok((report, _, rest, intrinsics)) => {
                 resting = rest;
+                odometry = intrinsics;
                 // Against the mount relative to the floor-levelled base (the chassis'
                 // resting attitude included), as `calibrate` scores it.
                 angle_error_rad = Some(match calibrate::compare_with_truth(&recording, &report)? {
@@ -186,16 +188,16 @@ pub fn run(
     }
 
     let cloud = dir.join("cloud.ply");
-    // As `map --calibration CAL.toml`: the angles with the resting attitude measured.
+    // As `map --calibration CAL.toml`: the angles with the resting attitude measured,
+    // and the calibrated odometry intrinsics with the fixed-scale EKF when the drive
+    // determined them.
+    let fusion = if odometry.is_some() {
+        Fusion::EkfFixedScale
+    } else {
+        Fusion::Ekf
+    };
     let (map_summary, _) = map::map_recording_with(
-        &recording,
-        calibrated,
-        resting,
-        None,
-        Fusion::Ekf,
-        None,
-        &cloud,
-        false,
+        &recording, calibrated, resting, odometry, fusion, None, &cloud, false,
     )?;
     let trajectory = map_summary.report.trajectory_error.as_ref();
 

@@ -501,10 +501,36 @@ fn score_against_truth(
 pub fn calibrate_recording(
     recording: &Path,
 ) -> anyhow::Result<(CalibrationReport, [f64; 3], Option<[f64; 2]>)> {
+    let (report, lever, rest, _) = calibrate_recording_with_odometry(recording)?;
+    Ok((report, lever, rest))
+}
+
+/// As [`calibrate_recording`], with the odometry intrinsics `CAL.toml` would hold
+/// (`None` when the drive does not determine them).
+pub fn calibrate_recording_with_odometry(
+    recording: &Path,
+) -> anyhow::Result<(
+    CalibrationReport,
+    [f64; 3],
+    Option<[f64; 2]>,
+    Option<OdometryIntrinsics>,
+)> {
     let posed = posed_beams(recording)?;
     let report = calibrate_mount(&posed.beams, posed.lever_arm_m, &posed.config)
         .with_context(|| format!("{}: calibration refused", recording.display()))?;
-    Ok((report, posed.lever_arm_m, posed.resting_roll_pitch_rad))
+    let corrected = report
+        .trajectory
+        .as_ref()
+        .and_then(|c| c.apply(&posed.beams));
+    let odometry = calibrate_drive_odometry(&posed, corrected.as_deref())
+        .ok()
+        .map(|o| o.intrinsics());
+    Ok((
+        report,
+        posed.lever_arm_m,
+        posed.resting_roll_pitch_rad,
+        odometry,
+    ))
 }
 
 /// What one pass over a circle recording gives calibration.
