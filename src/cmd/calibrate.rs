@@ -505,16 +505,18 @@ pub fn calibrate_recording(
     Ok((report, lever, rest))
 }
 
-/// As [`calibrate_recording`], with the odometry intrinsics `CAL.toml` would hold
-/// (`None` when the drive does not determine them).
-pub fn calibrate_recording_with_odometry(
-    recording: &Path,
-) -> anyhow::Result<(
+/// The mount's report, the lever arm, the resting roll and pitch, and the odometry
+/// intrinsics of a calibration.
+pub type CalibratedRecording = (
     CalibrationReport,
     [f64; 3],
     Option<[f64; 2]>,
     Option<OdometryIntrinsics>,
-)> {
+);
+
+/// As [`calibrate_recording`], with the odometry intrinsics `CAL.toml` would hold
+/// (`None` when the drive does not determine them).
+pub fn calibrate_recording_with_odometry(recording: &Path) -> anyhow::Result<CalibratedRecording> {
     let posed = posed_beams(recording)?;
     let report = calibrate_mount(&posed.beams, posed.lever_arm_m, &posed.config)
         .with_context(|| format!("{}: calibration refused", recording.display()))?;
