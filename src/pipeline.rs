@@ -21,7 +21,7 @@ use scantwin_sim::SimConfig;
 
 use crate::bag::BagArgs;
 use crate::cli::Fusion;
-use crate::cmd::map::CalibrationFile;
+use crate::cmd::map::{CalibrationFile, OdometryIntrinsics};
 use crate::cmd::{calibrate, map, measure, simulate};
 use crate::robot_file::with_robot;
 
@@ -165,10 +165,12 @@ pub fn run(
     let mut angle_error_rad = None;
     let mut calibrated = None;
     let mut resting = None;
+    let mut odometry = None;
     if drives_circle(scene) {
-        match calibrate::calibrate_recording(&recording) {
-            Ok((report, _, rest)) => {
+        match calibrate::calibrate_recording_with_odometry(&recording) {
+            Ok((report, _, rest, intrinsics)) => {
                 resting = rest;
+                odometry = intrinsics;
                 // Against the mount relative to the floor-levelled base (the chassis'
                 // resting attitude included), as `calibrate` scores it.
                 angle_error_rad = Some(match calibrate::compare_with_truth(&recording, &report)? {
@@ -203,6 +205,7 @@ pub fn run(
         &recording,
         calibrated,
         resting,
+        odometry,
         &names,
         truth.as_deref(),
         dir,
@@ -254,6 +257,7 @@ pub fn score_recording(
         recording,
         calibration.map(CalibrationFile::angles),
         calibration.and_then(|c| c.resting_roll_pitch_rad),
+        calibration.and_then(|c| c.odometry),
         &names,
         Some(&truth),
         dir,
@@ -291,21 +295,30 @@ fn write_room_truth(scene: &Scene, frame: Option<&PlanarPose>, path: &Path) -> a
 }
 
 /// Maps `recording` (as `map --calibration`: the mount `angles` with the resting
-/// attitude measured) into `dir/cloud.ply` and measures the room against `truth` (the
+/// attitude measured, and the calibrated `odometry` intrinsics with the fixed-scale EKF
+/// when there are some) into `dir/cloud.ply` and measures the room against `truth` (the
 /// dimensions `names`, in the truth's order); `notes` gathers what was skipped. The
 /// angle errors and the wall time are the caller's.
+#[allow(clippy::too_many_arguments)] // the inputs of `map --calibration` and `measure`
 fn map_and_measure(
     recording: &Path,
     angles: Option<MountAngles>,
     resting: Option<[f64; 2]>,
+    odometry: Option<OdometryIntrinsics>,
     names: &[String],
     truth: Option<&Path>,
     dir: &Path,
     mut notes: Vec<String>,
 ) -> anyhow::Result<RunMetrics> {
     let cloud = dir.join("cloud.ply");
-    let (map_summary, _) =
-        map::map_recording_with(recording, angles, resting, Fusion::Ekf, None, &cloud, false)?;
+    let fusion = if odometry.is_some() {
+        Fusion::EkfFixedScale
+    } else {
+        Fusion::Ekf
+    };
+    let (map_summary, _) = map::map_recording_with(
+        recording, angles, resting, odometry, fusion, None, &cloud, false,
+    )?;
     let trajectory = map_summary.report.trajectory_error.as_ref();
 
     let mut dimension_error_m: Vec<(String, Option<f64>)> =

@@ -11,6 +11,7 @@ use scantwin_core::assemble::{CloudError, CloudPoint, MapReport, Mapper, MapperC
 use scantwin_core::density::mean_nearest_neighbour_distance;
 use scantwin_core::ekf::FusionMode;
 use scantwin_core::frames::{MountAngles, PlanarPose};
+use scantwin_core::odometry::DiffDrive;
 use scantwin_core::recording::RecordingReader;
 use scantwin_core::refine::{
     CorrectedAnchor, PlaneFitConfig, PlaneFitReport, PlaneFitSkipped, Pose2, RefineConfig,
@@ -49,6 +50,87 @@ pub struct CalibrationFile {
     /// this attitude folded in (`calibrate::MOUNT_CONVENTION`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub resting_roll_pitch_rad: Option<[f64; 2]>,
+    /// The odometry's intrinsics calibrated with the mount (`[odometry]`), when the
+    /// drive determined them; without it `map` uses the recording's nominal drive.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub odometry: Option<OdometryIntrinsics>,
+}
+
+/// `CAL.toml`'s `[odometry]`: the wheel radii and the wheel separation as the
+/// calibration drive measured them (the encoders' angles against the gyro's heading and
+/// the distances the room's walls fix).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OdometryIntrinsics {
+    /// r_L, m.
+    pub wheel_radius_left_m: f64,
+    /// r_R, m.
+    pub wheel_radius_right_m: f64,
+    /// b, the distance between the wheels' contacts, m.
+    pub wheel_separation_m: f64,
+    /// σ of (r_L, r_R, b), m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma_m: Option<[f64; 3]>,
+    /// Correlation of (r_L, r_R, b).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub correlation: Option<[[f64; 3]; 3]>,
+}
+
+impl OdometryIntrinsics {
+    /// `nominal` (the recording's drive) with these radii and this separation: the
+    /// radii as multipliers of its `wheel_radius_m`, the half track `b / 2`.
+    pub fn drive(&self, nominal: &DiffDrive) -> DiffDrive {
+        DiffDrive {
+            wheel_radius_m: nominal.wheel_radius_m,
+            half_track_m: 0.5 * self.wheel_separation_m,
+            left_radius_multiplier: self.wheel_radius_left_m / nominal.wheel_radius_m,
+            right_radius_multiplier: self.wheel_radius_right_m / nominal.wheel_radius_m,
+        }
+    }
+
+    /// The checks of a robot description's drive: radii 5 mm – 0.5 m, a separation above
+    /// them and at most 4 m, σ finite and not negative.
+    fn check(&self, path: &Path) -> anyhow::Result<()> {
+        for (key, value) in [
+            ("wheel_radius_left_m", self.wheel_radius_left_m),
+            ("wheel_radius_right_m", self.wheel_radius_right_m),
+        ] {
+            if !(value.is_finite() && (0.005..=0.5).contains(&value)) {
+                bail!(
+                    "{}: `odometry.{key}` = {value}: expected a wheel radius of 0.005 to 0.5 m",
+                    path.display()
+                );
+            }
+        }
+        let b = self.wheel_separation_m;
+        let largest = self.wheel_radius_left_m.max(self.wheel_radius_right_m);
+        if !(b.is_finite() && b > largest && b <= 4.0) {
+            bail!(
+                "{}: `odometry.wheel_separation_m` = {b}: expected more than the wheel radius and at most 4 m",
+                path.display()
+            );
+        }
+        if let Some(sigma) = self.sigma_m
+            && sigma.iter().any(|s| !(s.is_finite() && *s >= 0.0))
+        {
+            bail!(
+                "{}: `odometry.sigma_m` = {sigma:?}: expected finite σ ≥ 0 (m)",
+                path.display()
+            );
+        }
+        if let Some(correlation) = self.correlation
+            && correlation
+                .iter()
+                .flatten()
+                .any(|c| !(c.is_finite() && c.abs() <= 1.0 + 1e-9))
+        {
+            bail!(
+                "{}: `odometry.correlation`: expected finite correlations within ±1",
+                path.display()
+            );
+        }
+        Ok(())
+    }
 }
 
 impl CalibrationFile {
@@ -79,6 +161,9 @@ impl CalibrationFile {
                 path.display()
             );
         }
+        if let Some(odometry) = &file.odometry {
+            odometry.check(path)?;
+        }
         Ok(file)
     }
 
@@ -97,8 +182,15 @@ impl CalibrationFile {
 pub struct MapSummary {
     /// The recording.
     pub recording: String,
-    /// `ekf` or `odometry`.
+    /// `ekf`, `ekf-fixed-scale` or `odometry`.
     pub fusion: &'static str,
+    /// Why that fusion: `--fusion`, `default`, or `default with the calibration's
+    /// odometry intrinsics`.
+    pub fusion_choice: &'static str,
+    /// The calibrated odometry intrinsics used (`CAL.toml`'s `[odometry]`), if any;
+    /// without, the recording's nominal drive.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub odometry: Option<OdometryIntrinsics>,
     /// The mount angles used, rad, as `mount_convention` says.
     pub mount_rad: [f64; 3],
     /// How the mount and the poses are meant.
@@ -170,15 +262,29 @@ pub fn run(args: MapArgs) -> anyhow::Result<()> {
     let recording = aligned
         .as_ref()
         .map_or(input.recording(), |(staged, _)| staged.staging());
+    // Calibrated intrinsics make the wheels' distance right: the scale need not be
+    // learned online (in turns only, drifting on straights), so the fixed-scale EKF is
+    // the default; an explicit --fusion wins.
+    let odometry = calibration.and_then(|c| c.odometry);
+    let (fusion, fusion_choice) = match (args.fusion, odometry) {
+        (Some(fusion), _) => (fusion, "--fusion"),
+        (None, Some(_)) => (
+            Fusion::EkfFixedScale,
+            "default with the calibration's odometry intrinsics",
+        ),
+        (None, None) => (Fusion::Ekf, "default"),
+    };
     let (mut summary, estimated) = map_recording_with(
         recording,
         calibration.map(|c| c.angles()),
         calibration.and_then(|c| c.resting_roll_pitch_rad),
-        args.fusion,
+        odometry,
+        fusion,
         args.voxel,
         &args.out,
         args.refine,
     )?;
+    summary.fusion_choice = fusion_choice;
     if recording != args.recording.as_path() {
         let staging = recording.display().to_string();
         let original = args.recording.display().to_string();
@@ -230,10 +336,17 @@ fn print_summary(summary: &MapSummary) {
             a.clock_offset_spread_ns as f64 * 1e-6
         );
     }
+    if let Some(o) = &summary.odometry {
+        println!(
+            "odometry: calibrated r_L {:.6} m, r_R {:.6} m, b {:.6} m",
+            o.wheel_radius_left_m, o.wheel_radius_right_m, o.wheel_separation_m
+        );
+    }
     println!(
-        "{} points ({} fusion), density d̄ = {}",
+        "{} points ({} fusion, {}), density d̄ = {}",
         summary.points,
         summary.fusion,
+        summary.fusion_choice,
         summary
             .density_m
             .map_or("n/a".to_owned(), |d| format!("{d:.4} m"))
@@ -308,7 +421,16 @@ pub fn map_recording(
     voxel_m: Option<f64>,
     out: &Path,
 ) -> anyhow::Result<(MapSummary, Vec<StampedPose>)> {
-    map_recording_with(recording, mount_angles, None, fusion, voxel_m, out, false)
+    map_recording_with(
+        recording,
+        mount_angles,
+        None,
+        None,
+        fusion,
+        voxel_m,
+        out,
+        false,
+    )
 }
 
 /// What `--refine` did (`MAP.json`'s `refine` section).
@@ -379,6 +501,7 @@ pub fn map_recording_with(
     recording: &Path,
     mount_angles: Option<MountAngles>,
     resting_roll_pitch_rad: Option<[f64; 2]>,
+    odometry: Option<OdometryIntrinsics>,
     fusion: Fusion,
     voxel_m: Option<f64>,
     out: &Path,
@@ -386,7 +509,7 @@ pub fn map_recording_with(
 ) -> anyhow::Result<(MapSummary, Vec<StampedPose>)> {
     let format = CloudFormat::from_path(out).map_err(|e| UsageError(format!("--out {e}")))?;
     let reader = RecordingReader::open(recording)?;
-    let robot = reader.robot_description().with_context(|| {
+    let mut robot = reader.robot_description().with_context(|| {
         format!(
             "{}: no robot description (metadata record `scantwin.robot`): record it with scantwin, or add the robot's geometry",
             recording.display()
@@ -394,6 +517,11 @@ pub fn map_recording_with(
     })?;
     drop(reader);
     let start = first_true_pose(recording)?;
+    // The calibrated wheel radii and separation replace the recording's nominal ones in
+    // the odometry and the EKF.
+    if let Some(odometry) = &odometry {
+        robot.drive = odometry.drive(&robot.drive);
+    }
 
     let mut config = MapperConfig::from_robot(&robot);
     // The poses carry the chassis' attitude: the mount relative to the base, without
@@ -601,6 +729,8 @@ pub fn map_recording_with(
                 "3D poses (Z, roll and pitch from the IMU's attitude); the mount relative to the base"
             }
         },
+        fusion_choice: "default",
+        odometry,
         points,
         voxel_m,
         density_m,
