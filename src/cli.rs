@@ -384,8 +384,9 @@ pub struct SweepArgs {
     #[arg(long, value_name = "N", requires = "emit")]
     pub shards: Option<usize>,
     /// Score recorded drives of the scene's room instead of simulating: each FILE (a
-    /// scantwin recording, or a ROS 2 bag with --robot) is one run, mapped with the EKF
-    /// (and --calibration's mount) and measured against the room's truth dimensions.
+    /// scantwin recording, or a ROS 2 bag with --robot) is one run, mapped as `map
+    /// --calibration` maps (the nominal mount and the EKF without one) and measured
+    /// against the room's truth dimensions.
     /// Without truth poses in a recording its map starts at the origin: the drive is
     /// taken to start at the scene's start pose.
     #[arg(long, value_name = "FILE", num_args = 1..,

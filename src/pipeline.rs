@@ -217,9 +217,9 @@ pub fn run(
 }
 
 /// Scores the recorded drive `input` (a scantwin recording, or a ROS 2 bag read with
-/// `bag`) of `scene`'s room in `dir` (created; the caller removes it): mapped with the
-/// EKF and `calibration`'s mount (the nominal mount without one), measured against the
-/// room's truth dimensions. Without truth poses in the recording the map starts at the
+/// `bag`) of `scene`'s room in `dir` (created; the caller removes it): mapped as `map
+/// --calibration` maps it (the nominal mount and the EKF without a calibration),
+/// measured against the room's truth dimensions. Without truth poses in the recording the map starts at the
 /// origin, so the room's planes are taken into the frame of the scene's start pose,
 /// where the drive is taken to have started.
 pub fn score_recording(
