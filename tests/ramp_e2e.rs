@@ -147,3 +147,74 @@ fn without_orientation_the_poses_are_planar_and_an_attitude_jump_is_counted() {
     let max_z = report["trajectory_error"]["max_z_m"].as_f64().unwrap();
     assert!(max_z < 0.010, "height error {max_z} m");
 }
+
+/// The ramp's whole loop and the same loop on a level floor (the scene without its
+/// ramp), default noise, 2 % slip, seed 3, both mapped with the calibration of the
+/// `calibration` drive in the same conditions (the mount and the wheels, hence the
+/// fixed-scale EKF): the ramp's cloud error against the true hits within 1.2× the
+/// level loop's, and its height within 10 mm of the truth at every pose.
+#[test]
+fn the_calibrated_ramp_maps_as_well_as_the_level_loop() {
+    let dir = tempfile::tempdir().unwrap();
+    let common = ["--seed", "3", "--slip", "0.02"];
+    let simulate = |scene: &str, out: &std::path::Path| {
+        let mut args = vec!["simulate", "--scene", scene, "--out", s(out)];
+        args.extend(common);
+        run_ok(&args);
+        out.join("recording.mcap")
+    };
+    let circle = simulate("calibration", &dir.path().join("circle"));
+    let cal = dir.path().join("cal.toml");
+    run_ok(&["calibrate", s(&circle), "--out", s(&cal)]);
+
+    let ramp_text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/builtin/ramp.toml"),
+    )
+    .unwrap();
+    let (before, rest) = ramp_text.split_once("[[ramp]]").unwrap();
+    let after = &rest[rest.find("\n[robot]").unwrap()..];
+    let level = dir.path().join("ramp-level.toml");
+    std::fs::write(
+        &level,
+        format!("{before}{after}").replacen("name = \"ramp\"", "name = \"ramp-level\"", 1),
+    )
+    .unwrap();
+
+    let mapped = |scene: &str, name: &str| {
+        let recording = simulate(scene, &dir.path().join(name));
+        let report = dir.path().join(format!("{name}.json"));
+        run_ok(&[
+            "map",
+            s(&recording),
+            "--calibration",
+            s(&cal),
+            "--out",
+            s(&dir.path().join(format!("{name}.ply"))),
+            "--report",
+            s(&report),
+        ]);
+        json(&report)
+    };
+    let ramp = mapped("ramp", "ramp");
+    let flat = mapped(s(&level), "level");
+    assert_eq!(
+        ramp["fusion"], "ekf-fixed-scale",
+        "{:#}",
+        ramp["fusion_choice"]
+    );
+    let rms = |r: &serde_json::Value| r["cloud_error"]["rms_m"].as_f64().unwrap();
+    let max_z = ramp["trajectory_error"]["max_z_m"].as_f64().unwrap();
+    println!(
+        "cloud RMS ramp {:.4} m, level {:.4} m: ratio {:.2}; ramp height error max {max_z:.4} m",
+        rms(&ramp),
+        rms(&flat),
+        rms(&ramp) / rms(&flat)
+    );
+    assert!(
+        rms(&ramp) <= 1.2 * rms(&flat),
+        "{} vs {}",
+        rms(&ramp),
+        rms(&flat)
+    );
+    assert!(max_z < 0.010, "height error {max_z} m");
+}
