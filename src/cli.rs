@@ -465,7 +465,7 @@ pub struct BenchArgs {
     /// `mapping`: seconds of drive in the synthetic recording (an hour is 18 M beams).
     #[arg(long, default_value_t = 3600.0)]
     pub duration_s: f64,
-    /// `rays`: the mesh to cast against (.obj, or .stl ASCII or binary).
+    /// `rays`: the mesh to cast against (.obj, .stl or .ply, ASCII or binary).
     #[arg(long, value_name = "MESH")]
     pub mesh: Option<PathBuf>,
     /// `rays`: the rays to cast, little-endian float32, six per ray (origin xyz,

@@ -128,7 +128,7 @@ impl Scene {
 fn load_mesh(mesh: &MeshObstacle, base_dir: Option<&Path>) -> Result<MeshGeometry, String> {
     let format = MeshFormat::of_path(&mesh.path).ok_or_else(|| {
         format!(
-            "expected a file ending in .obj or .stl, got `{}`",
+            "expected a file ending in .obj, .stl or .ply, got `{}`",
             mesh.path
         )
     })?;

@@ -332,7 +332,10 @@ impl<'a> Validator<'a> {
             if crate::mesh::MeshFormat::of_path(&m.path).is_none() {
                 self.fail(
                     key("path"),
-                    format!("expected a file ending in .obj or .stl, got `{}`", m.path),
+                    format!(
+                        "expected a file ending in .obj, .stl or .ply, got `{}`",
+                        m.path
+                    ),
                 )?;
             }
             self.finite_all(&key("position_m"), &m.position_m)?;
