@@ -20,7 +20,6 @@ use scantwin_scenes::{PlanSegment, Scene};
 use scantwin_sim::SimConfig;
 
 use crate::bag::BagArgs;
-use crate::cli::Fusion;
 use crate::cmd::map::{CalibrationFile, OdometryIntrinsics};
 use crate::cmd::{calibrate, map, measure, simulate};
 use crate::robot_file::with_robot;
@@ -311,11 +310,7 @@ fn map_and_measure(
     mut notes: Vec<String>,
 ) -> anyhow::Result<RunMetrics> {
     let cloud = dir.join("cloud.ply");
-    let fusion = if odometry.is_some() {
-        Fusion::EkfFixedScale
-    } else {
-        Fusion::Ekf
-    };
+    let fusion = map::default_fusion(odometry.as_ref());
     let (map_summary, _) = map::map_recording_with(
         recording, angles, resting, odometry, fusion, None, &cloud, false,
     )?;

@@ -2,7 +2,6 @@
 //! and peak memory on a long recording, and ray casts against a mesh, on this machine,
 //! printed (benchmarks are figures to read, never timed assertions).
 
-use anyhow::Context;
 use nalgebra::{UnitQuaternion, Vector3};
 use scantwin_core::recording::RecordingWriter;
 use scantwin_core::robot::RobotDescription;
@@ -124,11 +123,7 @@ fn write_rays(path: &std::path::Path, rays: &[[f32; 6]]) -> anyhow::Result<()> {
         .iter()
         .flat_map(|r| r.iter().flat_map(|v| v.to_le_bytes()))
         .collect();
-    let staged = crate::output::Staged::new(path.to_owned());
-    std::fs::write(staged.staging(), bytes)
-        .with_context(|| format!("{}: cannot write", path.display()))?;
-    staged.commit()?;
-    Ok(())
+    crate::output::write_file(path, bytes)
 }
 
 /// The X4's rates: 7 scans/s of 720 beams (5 kHz); wheels at 50 Hz, the IMU at 100 Hz.

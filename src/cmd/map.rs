@@ -32,6 +32,18 @@ use crate::truth_align::TruthAlignment;
 /// Above this many points the density is computed on an even subsample.
 const DENSITY_MAX_POINTS: usize = 4_000_000;
 
+/// The fusion a map uses unless told otherwise: calibrated intrinsics make the wheels'
+/// distance right, so the scale need not be learned online (in turns only, drifting on
+/// straights) and the fixed-scale EKF is the default; without them, the EKF that
+/// learns the scale.
+pub fn default_fusion(odometry: Option<&OdometryIntrinsics>) -> Fusion {
+    if odometry.is_some() {
+        Fusion::EkfFixedScale
+    } else {
+        Fusion::Ekf
+    }
+}
+
 /// A calibration file (`CAL.toml`), as `scantwin calibrate` writes it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -262,17 +274,15 @@ pub fn run(args: MapArgs) -> anyhow::Result<()> {
     let recording = aligned
         .as_ref()
         .map_or(input.recording(), |(staged, _)| staged.staging());
-    // Calibrated intrinsics make the wheels' distance right: the scale need not be
-    // learned online (in turns only, drifting on straights), so the fixed-scale EKF is
-    // the default; an explicit --fusion wins.
+    // An explicit --fusion wins over the default.
     let odometry = calibration.and_then(|c| c.odometry);
     let (fusion, fusion_choice) = match (args.fusion, odometry) {
         (Some(fusion), _) => (fusion, "--fusion"),
         (None, Some(_)) => (
-            Fusion::EkfFixedScale,
+            default_fusion(odometry.as_ref()),
             "default with the calibration's odometry intrinsics",
         ),
-        (None, None) => (Fusion::Ekf, "default"),
+        (None, None) => (default_fusion(None), "default"),
     };
     let (mut summary, estimated) = map_recording_with(
         recording,

@@ -5,9 +5,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
-use anyhow::Context;
-
-use crate::output::Staged;
+use crate::output::write_file;
 use crate::pipeline::RunMetrics;
 use crate::sweep::grid::{Grid, GridPoint, Param};
 use crate::sweep::shard::{GridIdentity, IDENTITY_COLUMNS, Shard, duration_text};
@@ -103,19 +101,21 @@ pub fn write_csv(
                 .iter()
                 .map(|p| p.format(p.value(&row.point.settings))),
         );
-        cells.extend(
-            metrics(&row.metrics)
-                .into_iter()
-                .map(|(_, v)| v.map_or_else(String::new, |v| format!("{v}"))),
-        );
-        cells.push(csv_cell(&row.metrics.notes.join("; ")));
+        cells.extend(metric_cells(&row.metrics));
         let _ = writeln!(text, "{}", cells.join(","));
     }
-    let staged = Staged::new(path.to_owned());
-    std::fs::write(staged.staging(), text)
-        .with_context(|| format!("{}: cannot write", path.display()))?;
-    staged.commit()?;
-    Ok(())
+    write_file(path, text)
+}
+
+/// A row's metric cells and its `notes` cell, as the CSVs print them: numbers in their
+/// shortest exact form, empty where there is none.
+fn metric_cells(m: &RunMetrics) -> Vec<String> {
+    let mut cells: Vec<String> = metrics(m)
+        .into_iter()
+        .map(|(_, v)| v.map_or_else(String::new, |v| format!("{v}")))
+        .collect();
+    cells.push(csv_cell(&m.notes.join("; ")));
+    cells
 }
 
 /// Writes the CSV of `sweep --recordings` (under `.partial`, renamed when complete):
@@ -134,19 +134,10 @@ pub fn write_recordings_csv(
     let _ = writeln!(text, "{}", header.join(","));
     for (i, (input, m)) in runs.iter().enumerate() {
         let mut cells = vec![i.to_string(), csv_cell(scene), csv_cell(input)];
-        cells.extend(
-            metrics(m)
-                .into_iter()
-                .map(|(_, v)| v.map_or_else(String::new, |v| format!("{v}"))),
-        );
-        cells.push(csv_cell(&m.notes.join("; ")));
+        cells.extend(metric_cells(m));
         let _ = writeln!(text, "{}", cells.join(","));
     }
-    let staged = Staged::new(path.to_owned());
-    std::fs::write(staged.staging(), text)
-        .with_context(|| format!("{}: cannot write", path.display()))?;
-    staged.commit()?;
-    Ok(())
+    write_file(path, text)
 }
 
 /// The records of a CSV (RFC 4180 quotes) with the line each starts on, from 1.
