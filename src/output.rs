@@ -125,14 +125,21 @@ pub struct TempDir {
 }
 
 impl TempDir {
-    /// Lists `dir` for removal on a signal.
-    pub fn new(dir: tempfile::TempDir) -> Self {
+    /// Creates a directory named `prefix` and a random suffix in `parent`, listed for
+    /// removal on a signal. The registry is held while it is created and listed, so a
+    /// signal in between (whose thread takes the registry first) still removes it.
+    pub fn create_in(parent: &Path, prefix: &str) -> anyhow::Result<Self> {
+        let mut list = registry();
+        let dir = tempfile::Builder::new()
+            .prefix(prefix)
+            .tempdir_in(parent)
+            .with_context(|| format!("{}: cannot create a directory", parent.display()))?;
         let path = dir.path().to_owned();
-        register(Temporary::Dir(path.clone()));
-        Self {
+        list.push(Temporary::Dir(path.clone()));
+        Ok(Self {
             dir: Some(dir),
             path,
-        }
+        })
     }
 
     /// The directory.
@@ -229,8 +236,9 @@ mod tests {
     #[test]
     fn a_temporary_directory_is_listed_until_dropped() {
         let parent = tempfile::tempdir().unwrap();
-        let dir = TempDir::new(tempfile::tempdir_in(parent.path()).unwrap());
+        let dir = TempDir::create_in(parent.path(), ".run-").unwrap();
         let path = dir.path().to_owned();
+        assert!(path.starts_with(parent.path()) && path.is_dir());
         assert!(registry().contains(&Temporary::Dir(path.clone())));
         drop(dir);
         assert!(!path.exists());

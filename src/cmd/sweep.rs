@@ -228,12 +228,7 @@ fn run_each<T: Sync, R: Send>(
             dir.to_owned()
         }
         None => {
-            temporary = crate::output::TempDir::new(
-                tempfile::Builder::new()
-                    .prefix(".scantwin-sweep-")
-                    .tempdir_in(csv_dir)
-                    .with_context(|| format!("{}: cannot create a directory", csv_dir.display()))?,
-            );
+            temporary = crate::output::TempDir::create_in(csv_dir, ".scantwin-sweep-")?;
             temporary.path().to_owned()
         }
     };
