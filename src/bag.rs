@@ -7,7 +7,7 @@
 //! [`BagConverter`], put in stamp order (ties in the bag's order) and written with core's
 //! [`RecordingWriter`] under a staging name beside the command's output, with a robot
 //! description whose lidar mount comes from `/tf_static`: the staged copy is removed
-//! when the command ends, whatever way it ends ([`crate::output::Staged`]).
+//! when the command ends, whatever way it ends ([`scantwin::output::Staged`]).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -23,7 +23,7 @@ use scantwin_core::robot::RobotDescription;
 use scantwin_core::sensor::Message;
 use serde::Serialize;
 
-use crate::output::Staged;
+use scantwin::output::Staged;
 
 /// The options of a command that reads bags (`--scan-topic`, …, `--robot`).
 #[derive(Debug, Clone, clap::Args)]
@@ -190,7 +190,7 @@ pub fn open_input(path: &Path, args: &BagArgs, beside: &Path) -> anyhow::Result<
         );
     };
     let robot =
-        &crate::robot_file::load_robot(robot_path, args.lidar_link.as_deref())?.description();
+        &scantwin::robot_file::load_robot(robot_path, args.lidar_link.as_deref())?.description();
     let mut name = beside.file_name().unwrap_or_default().to_os_string();
     name.push(".bag.mcap");
     let staged = Staged::new(beside.with_file_name(name));

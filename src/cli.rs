@@ -523,7 +523,7 @@ pub enum BenchTarget {
 /// `--out` of `map`: a path whose extension names a cloud format.
 fn parse_cloud_path(text: &str) -> Result<PathBuf, String> {
     let path = PathBuf::from(text);
-    crate::cloud_out::CloudFormat::from_path(&path)?;
+    scantwin::cloud_out::CloudFormat::from_path(&path)?;
     Ok(path)
 }
 

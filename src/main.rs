@@ -9,16 +9,9 @@ use clap::Parser;
 
 mod bag;
 mod cli;
-mod cloud_out;
 mod cmd;
-mod figures;
-mod output;
 mod pipeline;
-mod progress;
-mod robot_file;
 mod sweep;
-mod truth_align;
-mod viewer;
 
 fn main() -> ExitCode {
     let cli = match cli::Cli::try_parse() {
@@ -39,11 +32,11 @@ fn main() -> ExitCode {
     match cmd::run(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
-            if let Some(usage) = err.downcast_ref::<cmd::UsageError>() {
+            if let Some(usage) = err.downcast_ref::<scantwin::error::UsageError>() {
                 eprintln!("scantwin: {usage} (see --help)");
                 return ExitCode::from(2);
             }
-            if let Some(input) = err.downcast_ref::<cmd::InputError>() {
+            if let Some(input) = err.downcast_ref::<scantwin::error::InputError>() {
                 eprintln!("scantwin: error: {input}");
                 return ExitCode::from(2);
             }

@@ -22,7 +22,7 @@ use scantwin_sim::SimConfig;
 use crate::bag::BagArgs;
 use crate::cmd::map::{CalibrationFile, OdometryIntrinsics};
 use crate::cmd::{calibrate, map, measure, simulate};
-use crate::robot_file::with_robot;
+use scantwin::robot_file::with_robot;
 
 /// The σ an IMU switched off declares (as `SimConfig::without_noise` does): small but
 /// not zero, so the filter's covariances stay invertible.

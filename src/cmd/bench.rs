@@ -123,7 +123,7 @@ fn write_rays(path: &std::path::Path, rays: &[[f32; 6]]) -> anyhow::Result<()> {
         .iter()
         .flat_map(|r| r.iter().flat_map(|v| v.to_le_bytes()))
         .collect();
-    crate::output::write_file(path, bytes)
+    scantwin::output::write_file(path, bytes)
 }
 
 /// The X4's rates: 7 scans/s of 720 beams (5 kHz); wheels at 50 Hz, the IMU at 100 Hz.

@@ -25,13 +25,13 @@ use scantwin_core::truth::{
 
 use crate::cli::CalibrateArgs;
 use crate::cmd::map::{CalibrationFile, OdometryIntrinsics, first_true_pose};
-use crate::output::Staged;
+use scantwin::output::Staged;
 
 pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
     // Refuse an impossible --rrd before the work, not after it.
     #[cfg(not(feature = "viewer"))]
     if let Some(path) = &args.rrd {
-        crate::viewer::write_calibration_rrd(path, &[], &[])?;
+        scantwin::viewer::write_calibration_rrd(path, &[], &[])?;
     }
     // A ROS 2 bag is read through its conversion (staged beside CAL.toml, removed at
     // the end).
@@ -126,7 +126,7 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
                 })
                 .collect()
         };
-        crate::viewer::write_calibration_rrd(
+        scantwin::viewer::write_calibration_rrd(
             path,
             &cloud(scantwin_core::frames::MountAngles::default()),
             &cloud(report.angles()),

@@ -13,7 +13,7 @@ use serde::Serialize;
 
 use super::InputError;
 use crate::cli::CalibrateOdometryArgs;
-use crate::output::Staged;
+use scantwin::output::Staged;
 
 /// ODO.json: the reference's keys (`axle`, `l_diam`, `r_diam` in m, `l_x`, `l_y` m,
 /// `l_theta` rad, `covariance` of the radii, the axle and the pose), then σ, the

@@ -2,7 +2,7 @@
 //! calibration circle with the paper's mount error and wheel slip, calibrate, simulate
 //! the lab's closed loop, map it with the nominal and the calibrated mount (odometry
 //! only and EKF), measure the room, and write `DIR/report.md` with its figures
-//! (`DIR/fig*.png`, drawn by [`crate::figures`]) and, with the `viewer` feature,
+//! (`DIR/fig*.png`, drawn by [`scantwin::figures`]) and, with the `viewer` feature,
 //! `DIR/demo.rrd`.
 
 use std::fmt::Write as _;
@@ -24,7 +24,7 @@ use scantwin_sim::SimConfig;
 use crate::cli::{DemoArgs, Fusion};
 use crate::cmd::map::{MapSummary, map_recording};
 use crate::cmd::{calibrate, measure, simulate};
-use crate::figures::{
+use scantwin::figures::{
     self, DeviationPanel, DeviationSeries, DimensionPanel, LmHistory, TopView, Track,
 };
 use scantwin_core::planes::Measurement;
@@ -93,7 +93,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     let truth_mount = calibrate::compare_with_truth(&circle_recording, &calibration)?
         .map(|t| t.expected_rad)
         .unwrap_or(PAPER_MOUNT.to_array());
-    crate::output::write_file(
+    scantwin::output::write_file(
         &out.join("calibration/calibration.json"),
         serde_json::to_string_pretty(&calibration)? + "\n",
     )?;
@@ -122,7 +122,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     ] {
         let cloud = out.join(format!("lab/{file}.ply"));
         let (summary, trajectory) = map_recording(&lab_recording, mount, fusion, None, &cloud)?;
-        crate::output::write_file(
+        scantwin::output::write_file(
             &out.join(format!("lab/{file}.json")),
             serde_json::to_string_pretty(&summary)? + "\n",
         )?;
@@ -188,7 +188,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         started.elapsed().as_secs_f64(),
     );
     let report_path = out.join("report.md");
-    crate::output::write_file(&report_path, &report)?;
+    scantwin::output::write_file(&report_path, &report)?;
     print_summary(&calibration, truth_mount, &maps, out, &report_path);
     println!(
         "figures: {}",
@@ -206,7 +206,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
 fn write_rrd(out: &Path, recording: &Path, map: &MapRun) -> anyhow::Result<Option<PathBuf>> {
     let path = out.join("demo.rrd");
     if cfg!(feature = "viewer") {
-        crate::viewer::write_map_rrd(&path, recording, &map.cloud, &map.trajectory)?;
+        scantwin::viewer::write_map_rrd(&path, recording, &map.cloud, &map.trajectory)?;
         Ok(Some(path))
     } else {
         println!(

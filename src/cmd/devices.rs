@@ -25,7 +25,7 @@ use scantwin_sim::{ControllerConfig, PlanFollower};
 use tracing::{info, warn};
 
 use crate::cli::DeviceArgs;
-use crate::robot_file::resolve_robot;
+use scantwin::robot_file::resolve_robot;
 
 /// Wall time between forced chunk flushes of the recording, ns.
 const FLUSH_EVERY_NS: i64 = 1_000_000_000;

@@ -30,7 +30,7 @@ use scantwin_scenes::Scene;
 use scantwin_sim::{SimConfig, Simulation};
 
 use crate::cli::EmulateArgs;
-use crate::robot_file::{resolve_robot, with_robot};
+use scantwin::robot_file::{resolve_robot, with_robot};
 
 /// Longest sleep of the loop: host commands are answered within this.
 const TICK: Duration = Duration::from_millis(2);

@@ -38,10 +38,10 @@ use scantwin_core::trajectory::StampedPose;
 use super::UsageError;
 use super::devices::{Devices, Poll, Recorder};
 use crate::cli::LiveArgs;
-use crate::cloud_out::{CloudFormat, CloudWriter};
-use crate::output::Staged;
-use crate::progress;
-use crate::viewer::LiveViewer;
+use scantwin::cloud_out::{CloudFormat, CloudWriter};
+use scantwin::output::Staged;
+use scantwin::progress;
+use scantwin::viewer::LiveViewer;
 
 /// The reorder window's margin over a scan period, ns (see the module docs).
 pub const LIVE_WINDOW_MARGIN_NS: i64 = 150_000_000;

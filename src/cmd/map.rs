@@ -23,11 +23,11 @@ use scantwin_core::truth::{TruthPose, mount_relative_to_base};
 use serde::{Deserialize, Serialize};
 
 use crate::cli::{Fusion, MapArgs};
-use crate::cloud_out::{CloudFormat, CloudWriter};
+use scantwin::cloud_out::{CloudFormat, CloudWriter};
 use crate::cmd::UsageError;
-use crate::output::Staged;
-use crate::progress;
-use crate::truth_align::TruthAlignment;
+use scantwin::output::Staged;
+use scantwin::progress;
+use scantwin::truth_align::TruthAlignment;
 
 /// Above this many points the density is computed on an even subsample.
 const DENSITY_MAX_POINTS: usize = 4_000_000;
@@ -259,14 +259,14 @@ pub fn run(args: MapArgs) -> anyhow::Result<()> {
         .into());
     }
     // With --truth-from, the recording is mapped through a copy with the aligned truth
-    // (crate::truth_align), removed at the end.
+    // (scantwin::truth_align), removed at the end.
     let aligned = match &args.truth_from {
         Some(simulation) => {
             let mut name = args.out.file_name().unwrap_or_default().to_os_string();
             name.push(".truth.mcap");
             let staged = Staged::new(args.out.with_file_name(name));
             let alignment =
-                crate::truth_align::write_aligned(&args.recording, simulation, staged.staging())?;
+                scantwin::truth_align::write_aligned(&args.recording, simulation, staged.staging())?;
             Some((staged, alignment))
         }
         None => None,
@@ -328,7 +328,7 @@ pub fn run(args: MapArgs) -> anyhow::Result<()> {
         staged.commit()?;
     }
     if let Some(path) = &args.rrd {
-        crate::viewer::write_map_rrd(path, recording, &args.out, &estimated)?;
+        scantwin::viewer::write_map_rrd(path, recording, &args.out, &estimated)?;
     }
     Ok(())
 }

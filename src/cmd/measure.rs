@@ -15,8 +15,8 @@ use serde::de::DeserializeOwned;
 use serde_json::{Map, Value};
 
 use crate::cli::MeasureArgs;
-use crate::cloud_out::read_cloud;
-use crate::output::Staged;
+use scantwin::cloud_out::read_cloud;
+use scantwin::output::Staged;
 
 /// MEASURE.json: the inputs, the settings, then the measurement's `points`, `planes`,
 /// `dimensions`, `missing_dimensions` and `floor` (its tilt, when `L3` was measured).

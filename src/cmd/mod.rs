@@ -1,7 +1,5 @@
 //! One module per subcommand; `run` dispatches.
 
-use std::fmt;
-
 use crate::cli::Command;
 
 mod bench;
@@ -19,32 +17,7 @@ mod scenes;
 pub(crate) mod simulate;
 mod sweep;
 
-/// Arguments that parse but do not fit together (`--seeds` with `--param seed=…`, a
-/// parameter given twice): one line, exit code 2 like clap's own usage errors, nothing
-/// written.
-#[derive(Debug)]
-pub struct UsageError(pub String);
-
-impl fmt::Display for UsageError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for UsageError {}
-
-/// An input file whose content cannot be used (a bad line, data that determine
-/// nothing): one line naming the file (and line), exit code 2, nothing written.
-#[derive(Debug)]
-pub struct InputError(pub String);
-
-impl fmt::Display for InputError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for InputError {}
+pub use scantwin::error::{InputError, UsageError};
 
 /// Runs one subcommand.
 pub fn run(command: Command) -> anyhow::Result<()> {

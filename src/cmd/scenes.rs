@@ -8,7 +8,7 @@ use anyhow::Context;
 use scantwin_scenes::{GENERATED_PREFIX, Scene, builtin_names, generate_toml, generated};
 
 use crate::cli::{ScenesAction, ScenesArgs};
-use crate::output::Staged;
+use scantwin::output::Staged;
 
 pub fn run(args: ScenesArgs) -> anyhow::Result<()> {
     match args.action {

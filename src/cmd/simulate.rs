@@ -12,9 +12,9 @@ use scantwin_scenes::robot::RobotSpec;
 use scantwin_sim::SimConfig;
 
 use crate::cli::SimulateArgs;
-use crate::output::Staged;
-use crate::progress;
-use crate::robot_file::{resolve_robot, with_robot};
+use scantwin::output::Staged;
+use scantwin::progress;
+use scantwin::robot_file::{resolve_robot, with_robot};
 
 pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
     let scene = Scene::resolve(&args.scene)?;

@@ -17,10 +17,10 @@ use crate::bag::BagArgs;
 use crate::cli::{BaselineArgs, MergeArgs, SweepArgs, SweepCommand, SweepSubcommand};
 use crate::cmd::UsageError;
 use crate::cmd::map::CalibrationFile;
-use crate::output::Staged;
+use scantwin::output::Staged;
 use crate::pipeline;
-use crate::progress;
-use crate::robot_file::resolve_robot;
+use scantwin::progress;
+use scantwin::robot_file::resolve_robot;
 use crate::sweep::baseline::{self, Baseline, Tolerances};
 use crate::sweep::grid::{Grid, GridPoint, key};
 use crate::sweep::merge;
@@ -228,7 +228,7 @@ fn run_each<T: Sync, R: Send>(
             dir.to_owned()
         }
         None => {
-            temporary = crate::output::TempDir::create_in(csv_dir, ".scantwin-sweep-")?;
+            temporary = scantwin::output::TempDir::create_in(csv_dir, ".scantwin-sweep-")?;
             temporary.path().to_owned()
         }
     };

@@ -1,0 +1,16 @@
+//! scantwin as a library: the pipelines the command line runs, callable from Rust.
+//!
+//! The crates underneath do the work — `scantwin_core` (estimation, calibration,
+//! mapping, measurement; pure), `scantwin_sim` (the simulated robot), `scantwin_scenes`
+//! (rooms and robot descriptions), `scantwin_hw` (the devices' drivers) — and this crate
+//! strings them into whole jobs on files: each entry point takes a request and returns
+//! an outcome that the command line prints and its JSON reports serialise.
+
+pub mod cloud_out;
+pub mod error;
+pub mod figures;
+pub mod output;
+pub mod progress;
+pub mod robot_file;
+pub mod truth_align;
+pub mod viewer;
