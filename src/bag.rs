@@ -7,7 +7,7 @@
 //! [`BagConverter`], put in stamp order (ties in the bag's order) and written with core's
 //! [`RecordingWriter`] under a staging name beside the command's output, with a robot
 //! description whose lidar mount comes from `/tf_static`: the staged copy is removed
-//! when the command ends, whatever way it ends ([`scantwin::output::Staged`]).
+//! when the command ends, whatever way it ends ([`Staged`]).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -23,73 +23,21 @@ use scantwin_core::robot::RobotDescription;
 use scantwin_core::sensor::Message;
 use serde::Serialize;
 
-use scantwin::output::Staged;
+use crate::output::Staged;
 
-/// The options of a command that reads bags (`--scan-topic`, …, `--robot`).
-#[derive(Debug, Clone, clap::Args)]
-pub struct BagArgs {
+/// How to read a ROS 2 bag: its topics and frames, and the robot it was recorded with.
+#[derive(Debug, Clone, Default)]
+pub struct BagOptions {
     /// The bag's topics and frames.
-    #[command(flatten)]
-    pub topics: BagTopicArgs,
+    pub topics: BagTopics,
     /// The robot a ROS 2 bag was recorded with (a robot.toml, or a URDF with a
     /// robot.toml of the same name beside it): what the bag cannot say, the wheels'
     /// geometry and the sensors' figures. Required for a bag; scantwin's own recordings
     /// carry theirs.
-    #[arg(long, value_name = "FILE")]
     pub robot: Option<PathBuf>,
     /// The URDF link of the lidar (default: the first of laser, base_scan, lidar,
     /// laser_frame).
-    #[arg(long, value_name = "LINK", requires = "robot")]
     pub lidar_link: Option<String>,
-}
-
-/// The topics and frames of a ROS 2 bag.
-#[derive(Debug, Clone, clap::Args)]
-pub struct BagTopicArgs {
-    /// The bag's `sensor_msgs/msg/LaserScan` topic.
-    #[arg(long, value_name = "TOPIC", default_value = "/scan")]
-    pub scan_topic: String,
-    /// The bag's `sensor_msgs/msg/Imu` topic (none in the bag: wheels only).
-    #[arg(long, value_name = "TOPIC", default_value = "/imu")]
-    pub imu_topic: String,
-    /// The bag's `sensor_msgs/msg/JointState` topic with the wheel joints.
-    #[arg(long, value_name = "TOPIC", default_value = "/joint_states")]
-    pub joint_states_topic: String,
-    /// The bag's `nav_msgs/msg/Odometry` topic, used when it has no joint states.
-    #[arg(long, value_name = "TOPIC", default_value = "/odom")]
-    pub odom_topic: String,
-    /// The bag's `tf2_msgs/msg/TFMessage` topic with the sensors' mounts.
-    #[arg(long, value_name = "TOPIC", default_value = "/tf_static")]
-    pub tf_static_topic: String,
-    /// The robot's base frame in the transforms.
-    #[arg(long, value_name = "FRAME", default_value = "base_link")]
-    pub base_frame: String,
-    /// The left and right wheel joints of the JointState.
-    #[arg(
-        long,
-        value_name = "LEFT,RIGHT",
-        value_delimiter = ',',
-        num_args = 2,
-        default_values_t = ["left_wheel_joint".to_owned(), "right_wheel_joint".to_owned()]
-    )]
-    pub wheel_joints: Vec<String>,
-}
-
-impl BagTopicArgs {
-    fn topics(&self) -> anyhow::Result<BagTopics> {
-        let [left, right] = self.wheel_joints.as_slice() else {
-            bail!("--wheel-joints: expected LEFT,RIGHT");
-        };
-        Ok(BagTopics {
-            scan: self.scan_topic.clone(),
-            imu: self.imu_topic.clone(),
-            joint_states: self.joint_states_topic.clone(),
-            odom: self.odom_topic.clone(),
-            tf_static: self.tf_static_topic.clone(),
-            base_frame: self.base_frame.clone(),
-            wheel_joints: [left.clone(), right.clone()],
-        })
-    }
 }
 
 /// What the conversion of a bag did (`MAP.json`'s and `CAL.json`'s `bag`).
@@ -175,7 +123,7 @@ const MCAP_MAGIC: &[u8] = b"\x89MCAP0\r\n";
 /// directory, a `.db3`, an MCAP without scantwin's robot description) converted under a
 /// staging name beside `beside` (the command's output). `robot` says what the bag cannot
 /// (drive geometry, sensor figures; its lidar mount when the bag has no transform).
-pub fn open_input(path: &Path, args: &BagArgs, beside: &Path) -> anyhow::Result<Input> {
+pub fn open_input(path: &Path, options: &BagOptions, beside: &Path) -> anyhow::Result<Input> {
     let files = bag_files(path)?;
     let Some(files) = files else {
         return Ok(Input {
@@ -183,18 +131,18 @@ pub fn open_input(path: &Path, args: &BagArgs, beside: &Path) -> anyhow::Result<
             path: path.to_owned(),
         });
     };
-    let Some(robot_path) = &args.robot else {
+    let Some(robot_path) = &options.robot else {
         bail!(
             "{}: no robot description (metadata record `scantwin.robot`): a ROS 2 bag needs --robot FILE (robot.toml or URDF)",
             path.display()
         );
     };
     let robot =
-        &scantwin::robot_file::load_robot(robot_path, args.lidar_link.as_deref())?.description();
+        &crate::robot_file::load_robot(robot_path, options.lidar_link.as_deref())?.description();
     let mut name = beside.file_name().unwrap_or_default().to_os_string();
     name.push(".bag.mcap");
     let staged = Staged::new(beside.with_file_name(name));
-    let report = convert(&files, path, args, robot, staged.staging())?;
+    let report = convert(&files, path, &options.topics, robot, staged.staging())?;
     Ok(Input {
         staged: Some((staged, report)),
         path: path.to_owned(),
@@ -390,11 +338,10 @@ impl Bag {
 fn convert(
     files: &[PathBuf],
     name: &Path,
-    args: &BagArgs,
+    topics: &BagTopics,
     robot: &RobotDescription,
     out: &Path,
 ) -> anyhow::Result<BagReport> {
-    let topics = args.topics.topics()?;
     let mut bag = Bag::default();
     let mut storage = "mcap";
     for file in files {

@@ -2,7 +2,10 @@
 
 use std::path::PathBuf;
 
+use anyhow::bail;
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use scantwin::bag::BagOptions;
+use scantwin_core::recording::ros::BagTopics;
 
 /// A simulation-first digital twin of a push-broom 2D-lidar mobile 3D scanner.
 #[derive(Debug, Parser)]
@@ -147,7 +150,7 @@ pub struct CalibrateArgs {
     pub rrd: Option<PathBuf>,
     /// How to read a ROS 2 bag.
     #[command(flatten)]
-    pub bag: crate::bag::BagArgs,
+    pub bag: BagArgs,
 }
 
 #[derive(Debug, Args)]
@@ -213,7 +216,7 @@ pub struct MapArgs {
     pub truth_from: Option<PathBuf>,
     /// How to read a ROS 2 bag.
     #[command(flatten)]
-    pub bag: crate::bag::BagArgs,
+    pub bag: BagArgs,
 }
 
 #[derive(Debug, Args)]
@@ -351,8 +354,8 @@ pub struct SweepArgs {
     /// seed (integers, instead of --seeds). One left out keeps its default: angles 0,
     /// slip 0, noise factors 1.
     #[arg(long = "param", value_name = "NAME=V1,V2,…", allow_hyphen_values = true,
-          value_parser = crate::sweep::grid::parse_axis)]
-    pub params: Vec<crate::sweep::grid::Axis>,
+          value_parser = scantwin::sweep::grid::parse_axis)]
+    pub params: Vec<scantwin::sweep::grid::Axis>,
     /// Seeds 0..N per grid point [default: 1].
     #[arg(long, value_name = "N")]
     pub seeds: Option<u32>,
@@ -372,9 +375,9 @@ pub struct SweepArgs {
     /// Run only shard K of N (K from 0): the runs whose index modulo N is K, each with
     /// its index, parameters and seed as in the whole grid. Writes a shard CSV for
     /// `sweep merge` (docs/sweep-shard-csv.md); baselines are for the merge.
-    #[arg(long, value_name = "K/N", value_parser = crate::sweep::shard::parse_shard,
+    #[arg(long, value_name = "K/N", value_parser = scantwin::sweep::shard::parse_shard,
           conflicts_with_all = ["emit", "write_baseline", "baseline"])]
-    pub shard: Option<crate::sweep::shard::Shard>,
+    pub shard: Option<scantwin::sweep::shard::Shard>,
     /// Instead of running, write a Slurm array job to DIR: `slurm DIR` writes
     /// DIR/sweep.sbatch (one task per shard, `sbatch DIR/sweep.sbatch` submits it and
     /// the merge job that writes --out) and DIR/merge.sbatch. Needs --shards.
@@ -402,7 +405,7 @@ pub struct SweepArgs {
     pub robot: RobotArgs,
     /// With --recordings: how to read a ROS 2 bag.
     #[command(flatten)]
-    pub bag: crate::bag::BagTopicArgs,
+    pub bag: BagTopicArgs,
 }
 
 /// Baselines of `sweep` and `sweep merge`.
@@ -420,8 +423,8 @@ pub struct BaselineArgs {
     /// without its own; without +ABS, ABS is 0.1 mrad for angles and 1 mm for lengths
     /// [default: 0.05].
     #[arg(long, value_name = "[METRIC=]REL[+ABS]", requires = "baseline",
-          value_parser = crate::sweep::baseline::parse_tolerance)]
-    pub tolerance: Vec<crate::sweep::baseline::Tolerance>,
+          value_parser = scantwin::sweep::baseline::parse_tolerance)]
+    pub tolerance: Vec<scantwin::sweep::baseline::Tolerance>,
 }
 
 /// The long help's closing text of `sweep`.
@@ -600,5 +603,94 @@ mod tests {
     fn clap_definition_is_consistent() {
         use clap::CommandFactory;
         Cli::command().debug_assert();
+    }
+}
+
+/// The options of a command that reads bags (`--scan-topic`, …, `--robot`).
+#[derive(Debug, Clone, Args)]
+pub struct BagArgs {
+    /// The bag's topics and frames.
+    #[command(flatten)]
+    pub topics: BagTopicArgs,
+    /// The robot a ROS 2 bag was recorded with (a robot.toml, or a URDF with a
+    /// robot.toml of the same name beside it): what the bag cannot say, the wheels'
+    /// geometry and the sensors' figures. Required for a bag; scantwin's own recordings
+    /// carry theirs.
+    #[arg(long, value_name = "FILE")]
+    pub robot: Option<PathBuf>,
+    /// The URDF link of the lidar (default: the first of laser, base_scan, lidar,
+    /// laser_frame).
+    #[arg(long, value_name = "LINK", requires = "robot")]
+    pub lidar_link: Option<String>,
+}
+
+/// The topics and frames of a ROS 2 bag.
+#[derive(Debug, Clone, Args)]
+pub struct BagTopicArgs {
+    /// The bag's `sensor_msgs/msg/LaserScan` topic.
+    #[arg(long, value_name = "TOPIC", default_value = "/scan")]
+    pub scan_topic: String,
+    /// The bag's `sensor_msgs/msg/Imu` topic (none in the bag: wheels only).
+    #[arg(long, value_name = "TOPIC", default_value = "/imu")]
+    pub imu_topic: String,
+    /// The bag's `sensor_msgs/msg/JointState` topic with the wheel joints.
+    #[arg(long, value_name = "TOPIC", default_value = "/joint_states")]
+    pub joint_states_topic: String,
+    /// The bag's `nav_msgs/msg/Odometry` topic, used when it has no joint states.
+    #[arg(long, value_name = "TOPIC", default_value = "/odom")]
+    pub odom_topic: String,
+    /// The bag's `tf2_msgs/msg/TFMessage` topic with the sensors' mounts.
+    #[arg(long, value_name = "TOPIC", default_value = "/tf_static")]
+    pub tf_static_topic: String,
+    /// The robot's base frame in the transforms.
+    #[arg(long, value_name = "FRAME", default_value = "base_link")]
+    pub base_frame: String,
+    /// The left and right wheel joints of the JointState.
+    #[arg(
+        long,
+        value_name = "LEFT,RIGHT",
+        value_delimiter = ',',
+        num_args = 2,
+        default_values_t = ["left_wheel_joint".to_owned(), "right_wheel_joint".to_owned()]
+    )]
+    pub wheel_joints: Vec<String>,
+}
+
+impl BagTopicArgs {
+    /// The topics and frames to read.
+    pub fn topics(&self) -> anyhow::Result<BagTopics> {
+        let [left, right] = self.wheel_joints.as_slice() else {
+            bail!("--wheel-joints: expected LEFT,RIGHT");
+        };
+        Ok(BagTopics {
+            scan: self.scan_topic.clone(),
+            imu: self.imu_topic.clone(),
+            joint_states: self.joint_states_topic.clone(),
+            odom: self.odom_topic.clone(),
+            tf_static: self.tf_static_topic.clone(),
+            base_frame: self.base_frame.clone(),
+            wheel_joints: [left.clone(), right.clone()],
+        })
+    }
+}
+
+impl BagArgs {
+    /// The library's options for reading a bag.
+    pub fn options(&self) -> anyhow::Result<BagOptions> {
+        Ok(BagOptions {
+            topics: self.topics.topics()?,
+            robot: self.robot.clone(),
+            lidar_link: self.lidar_link.clone(),
+        })
+    }
+}
+
+impl From<Fusion> for scantwin::mapping::Fusion {
+    fn from(fusion: Fusion) -> Self {
+        match fusion {
+            Fusion::Ekf => Self::Ekf,
+            Fusion::EkfFixedScale => Self::EkfFixedScale,
+            Fusion::Odometry => Self::Odometry,
+        }
     }
 }

@@ -4,8 +4,8 @@
 //! and measured against the room's truth dimensions.
 //!
 //! `sweep` runs it once per grid point or recording; every step goes through the same
-//! functions the subcommands use (`simulate_into`, `calibrate_recording`,
-//! `map_recording`, `measure_into`, the bag reader of `map`), so a run equals `simulate`
+//! functions the subcommands use ([`simulate_into`], [`calibrate_recording`],
+//! [`map_recording`], [`measure`], the bag reader of `map`), so a run equals `simulate`
 //! + `calibrate` + `map` + `measure` with the same settings.
 
 use std::path::Path;
@@ -19,10 +19,12 @@ use scantwin_scenes::robot::RobotSpec;
 use scantwin_scenes::{PlanSegment, Scene};
 use scantwin_sim::SimConfig;
 
-use crate::bag::BagArgs;
-use crate::cmd::map::{CalibrationFile, OdometryIntrinsics};
-use crate::cmd::{calibrate, map, measure, simulate};
-use scantwin::robot_file::with_robot;
+use crate::bag::BagOptions;
+use crate::calibration::{CalibrationFile, OdometryIntrinsics, calibrate_recording};
+use crate::mapping::{MapSettings, default_fusion, first_true_pose, map_recording};
+use crate::measure::{MeasureRequest, measure};
+use crate::robot_file::with_robot;
+use crate::simulate::simulate_into;
 
 /// The σ an IMU switched off declares (as `SimConfig::without_noise` does): small but
 /// not zero, so the filter's covariances stay invertible.
@@ -157,7 +159,7 @@ pub fn run(
     #[allow(clippy::disallowed_methods)] // the run reports its own wall time
     let started = Instant::now();
     let config = settings.sim_config(robot)?;
-    let summary = simulate::simulate_into(scene, &config, dir)?;
+    let summary = simulate_into(scene, &config, dir)?;
     let recording = dir.join("recording.mcap");
     let mut notes = Vec::new();
 
@@ -166,13 +168,14 @@ pub fn run(
     let mut resting = None;
     let mut odometry = None;
     if drives_circle(scene) {
-        match calibrate::calibrate_recording_with_odometry(&recording) {
-            Ok((report, _, rest, intrinsics)) => {
-                resting = rest;
-                odometry = intrinsics;
+        match calibrate_recording(&recording) {
+            Ok(calibration) => {
+                let report = &calibration.report;
+                resting = calibration.resting_roll_pitch_rad;
+                odometry = calibration.odometry.as_ref().ok().map(|o| o.intrinsics());
                 // Against the mount relative to the floor-levelled base (the chassis'
                 // resting attitude included), as `calibrate` scores it.
-                angle_error_rad = Some(match calibrate::compare_with_truth(&recording, &report)? {
+                angle_error_rad = Some(match &calibration.truth {
                     Some(truth) => truth.error_rad,
                     None => {
                         let truth = config.mount_error;
@@ -183,11 +186,7 @@ pub fn run(
                         ]
                     }
                 });
-                calibrated = Some(MountAngles {
-                    alpha_rad: report.alpha_rad,
-                    beta_rad: report.beta_rad,
-                    gamma_rad: report.gamma_rad,
-                });
+                calibrated = Some(calibration.angles());
             }
             Err(err) => notes.push(format!("calibration: {err:#}")),
         }
@@ -223,7 +222,7 @@ pub fn run(
 /// where the drive is taken to have started.
 pub fn score_recording(
     input: &Path,
-    bag: &BagArgs,
+    bag: &BagOptions,
     calibration: Option<&CalibrationFile>,
     scene: &Scene,
     dir: &Path,
@@ -235,7 +234,7 @@ pub fn score_recording(
     let input = crate::bag::open_input(input, bag, &dir.join("cloud.ply"))?;
     let recording = input.recording();
     let mut notes = input.bag().map(|b| b.notes()).unwrap_or_default();
-    let start = match map::first_true_pose(recording)? {
+    let start = match first_true_pose(recording)? {
         Some(_) => None,
         None => {
             let s = &scene.robot.start;
@@ -310,17 +309,28 @@ fn map_and_measure(
     mut notes: Vec<String>,
 ) -> anyhow::Result<RunMetrics> {
     let cloud = dir.join("cloud.ply");
-    let fusion = map::default_fusion(odometry.as_ref());
-    let (map_summary, _) = map::map_recording_with(
-        recording, angles, resting, odometry, fusion, None, &cloud, false,
-    )?;
+    let settings = MapSettings {
+        mount_angles: angles,
+        resting_roll_pitch_rad: resting,
+        odometry,
+        fusion: default_fusion(odometry.as_ref()),
+        voxel_m: None,
+        refine: false,
+    };
+    let map_summary = map_recording(recording, &settings, &cloud)?.summary;
     let trajectory = map_summary.report.trajectory_error.as_ref();
 
     let mut dimension_error_m: Vec<(String, Option<f64>)> =
         names.iter().map(|name| (name.clone(), None)).collect();
     if let Some(truth) = truth.filter(|_| !names.is_empty()) {
-        match measure::measure_into(&cloud, Some(truth), &dir.join("measure.json")) {
-            Ok((_, measurement)) => {
+        let request = MeasureRequest {
+            cloud: cloud.clone(),
+            truth: Some(truth.to_owned()),
+            report: dir.join("measure.json"),
+        };
+        match measure(&request) {
+            Ok(outcome) => {
+                let measurement = outcome.measurement;
                 for (name, error) in &mut dimension_error_m {
                     *error = measurement
                         .dimensions

@@ -3,21 +3,21 @@
 use crate::cli::Command;
 
 mod bench;
-pub(crate) mod calibrate;
+mod calibrate;
 mod calibrate_odometry;
 mod demo;
 mod devices;
 mod emulate;
 mod live;
-pub(crate) mod map;
-pub(crate) mod measure;
+mod map;
+mod measure;
 mod record;
 mod robot;
 mod scenes;
-pub(crate) mod simulate;
+mod simulate;
 mod sweep;
 
-pub use scantwin::error::{InputError, UsageError};
+pub use scantwin::error::UsageError;
 
 /// Runs one subcommand.
 pub fn run(command: Command) -> anyhow::Result<()> {

@@ -28,7 +28,7 @@ use anyhow::{Context, anyhow, bail};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use scantwin::output::Staged;
+use crate::output::Staged;
 use crate::sweep::grid::{Grid, Param, key};
 use crate::sweep::table::{Row, display_unit, metrics};
 

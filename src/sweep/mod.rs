@@ -5,6 +5,7 @@
 pub mod baseline;
 pub mod grid;
 pub mod merge;
+pub mod runner;
 pub mod shard;
 pub mod slurm;
 pub mod table;

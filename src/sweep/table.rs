@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
-use scantwin::output::write_file;
+use crate::output::write_file;
 use crate::pipeline::RunMetrics;
 use crate::sweep::grid::{Grid, GridPoint, Param};
 use crate::sweep::shard::{GridIdentity, IDENTITY_COLUMNS, Shard, duration_text};

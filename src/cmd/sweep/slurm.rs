@@ -1,0 +1,180 @@
+//! `sweep --emit slurm DIR --shards N`: the Slurm array job of a sweep's shards.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, anyhow, bail};
+use scantwin::output::Staged;
+use scantwin::pipeline;
+use scantwin::progress;
+use scantwin::sweep::grid::{Grid, key};
+use scantwin::sweep::runner::directory_of;
+use scantwin::sweep::shard::GridIdentity;
+use scantwin::sweep::slurm::{self, LOG_DIR, MERGE_SCRIPT, SWEEP_SCRIPT, SlurmJob};
+use scantwin_scenes::Scene;
+use scantwin_scenes::robot::RobotSpec;
+
+use crate::cli::SweepArgs;
+
+/// `--emit slurm DIR --shards N`: measures one run, then writes DIR/sweep.sbatch and
+/// DIR/merge.sbatch (and DIR/logs/).
+pub(super) fn emit_slurm(
+    args: &SweepArgs,
+    scene_arg: &str,
+    out_arg: &Path,
+    scene: &Scene,
+    robot: &RobotSpec,
+    grid: &Grid,
+    dir: &Path,
+    shards: usize,
+    cpus: usize,
+) -> anyhow::Result<()> {
+    let absolute = |path: &Path| -> anyhow::Result<PathBuf> {
+        let dir = directory_of(path)?
+            .canonicalize()
+            .with_context(|| format!("{}: cannot resolve its directory", path.display()))?;
+        let name = path
+            .file_name()
+            .ok_or_else(|| anyhow!("{}: not a file name", path.display()))?;
+        Ok(dir.join(name))
+    };
+    let out = absolute(out_arg)?;
+    let dir =
+        std::path::absolute(dir).with_context(|| format!("{}: cannot resolve", dir.display()))?;
+    let shown = dir.display().to_string();
+    if shown.contains(|c: char| c.is_whitespace() || "%'\"\\".contains(c)) {
+        bail!(
+            "{shown}: sbatch's #SBATCH lines cannot carry this path: use a directory without spaces, quotes or %"
+        );
+    }
+    if dir.is_dir() {
+        let stale: Vec<String> = std::fs::read_dir(&dir)
+            .with_context(|| format!("{shown}: cannot list"))?
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|name| name.starts_with("shard-") && name.ends_with(".csv"))
+            .collect();
+        if !stale.is_empty() {
+            bail!(
+                "{shown}: holds shard CSVs of an earlier sweep ({}): emit into another directory or remove them",
+                stale.join(", ")
+            );
+        }
+    }
+    let program = std::env::current_exe().context("cannot find this program's path")?;
+
+    // The sweep's own arguments, as every task runs them (paths made absolute).
+    let mut sweep_args = vec!["--scene".to_owned()];
+    let scene_path = Path::new(scene_arg);
+    if scantwin_scenes::builtin(scene_arg).is_none() && scene_path.exists() {
+        sweep_args.push(
+            scene_path
+                .canonicalize()
+                .with_context(|| format!("{scene_arg}: cannot resolve"))?
+                .display()
+                .to_string(),
+        );
+    } else {
+        sweep_args.push(scene_arg.to_owned());
+    }
+    for axis in &grid.axes {
+        let values: Vec<String> = axis.values.iter().map(|&v| axis.param.format(v)).collect();
+        sweep_args.extend([
+            "--param".to_owned(),
+            format!("{}={}", axis.param, values.join(",")),
+        ]);
+    }
+    if let Some(d) = args.duration {
+        sweep_args.extend(["--duration".to_owned(), format!("{d}")]);
+    }
+    if let Some(robot) = &args.robot.robot {
+        let path = robot
+            .canonicalize()
+            .with_context(|| format!("{}: cannot resolve", robot.display()))?;
+        sweep_args.extend(["--robot".to_owned(), path.display().to_string()]);
+    }
+    if let Some(link) = &args.robot.lidar_link {
+        sweep_args.extend(["--lidar-link".to_owned(), link.clone()]);
+    }
+    let mut merge_args = vec!["--out".to_owned(), out.display().to_string()];
+    if let Some(path) = &args.baseline.write_baseline {
+        merge_args.extend([
+            "--write-baseline".to_owned(),
+            absolute(path)?.display().to_string(),
+        ]);
+    }
+    if let Some(path) = &args.baseline.baseline {
+        merge_args.extend([
+            "--baseline".to_owned(),
+            absolute(path)?.display().to_string(),
+        ]);
+    }
+    for tolerance in &args.baseline.tolerance {
+        merge_args.extend(["--tolerance".to_owned(), tolerance.to_string()]);
+    }
+
+    // One run, timed, for the tasks' time limit.
+    let first = grid
+        .points
+        .first()
+        .ok_or_else(|| anyhow!("the grid has no runs"))?;
+    println!(
+        "timing run 0 ({}) for the time limit …",
+        key(&first.settings, &grid.varied())
+    );
+    let csv_dir = directory_of(&out)?;
+    let work = tempfile::Builder::new()
+        .prefix(".scantwin-sweep-")
+        .tempdir_in(&csv_dir)
+        .with_context(|| format!("{}: cannot create a directory", csv_dir.display()))?;
+    progress::hide_step_bars();
+    let metrics = pipeline::run(scene, &first.settings, robot, &work.path().join("run-0"))
+        .context("run 0, timed for the time limit")?;
+    drop(work);
+    std::fs::create_dir_all(dir.join(LOG_DIR))
+        .with_context(|| format!("{shown}: cannot create directory"))?;
+
+    let identity = GridIdentity::of(scene, grid)?;
+    let job = SlurmJob {
+        dir: dir.clone(),
+        program,
+        sweep_args,
+        merge_args,
+        fingerprint: identity.fingerprint.clone(),
+        scene: scene.name.clone(),
+        runs: grid.points.len(),
+        shards,
+        cpus,
+        run_s: metrics.wall_s,
+    };
+    for (name, text) in [
+        (MERGE_SCRIPT, job.merge_script()),
+        (SWEEP_SCRIPT, job.sweep_script()),
+    ] {
+        let path = dir.join(name);
+        let staged = Staged::new(path.clone());
+        std::fs::write(staged.staging(), text)
+            .with_context(|| format!("{}: cannot write", path.display()))?;
+        staged.commit()?;
+    }
+    let script = dir.join(SWEEP_SCRIPT);
+    println!(
+        "run 0 took {:.1} s; wrote {} ({} runs of grid {} in {} shards of up to {} on {cpus} CPU{} each, time limit {}) and {}",
+        metrics.wall_s,
+        script.display(),
+        job.runs,
+        identity.fingerprint,
+        shards,
+        job.runs_per_shard(),
+        if cpus == 1 { "" } else { "s" },
+        slurm::slurm_time(job.time_limit_s()),
+        MERGE_SCRIPT,
+    );
+    println!(
+        "submit: sbatch {}   (the merge writes {}; shards go to {}/shard-K.csv, logs to {}/{LOG_DIR}/)",
+        script.display(),
+        out.display(),
+        shown,
+        shown
+    );
+    Ok(())
+}
