@@ -13,4 +13,5 @@ pub mod output;
 pub mod progress;
 pub mod robot_file;
 pub mod truth_align;
+pub mod twin;
 pub mod viewer;

@@ -25,7 +25,7 @@ fn main() -> ExitCode {
         cli.command,
         cli::Command::Record(_) | cli::Command::Live(_) | cli::Command::Emulate(_)
     );
-    if !handles_signals && let Err(err) = output::remove_staged_on_signals() {
+    if !handles_signals && let Err(err) = scantwin::output::remove_staged_on_signals() {
         eprintln!("scantwin: error: {err:#}");
         return ExitCode::FAILURE;
     }

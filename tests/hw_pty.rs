@@ -468,7 +468,7 @@ fn partial_files(dir: &Path) -> Vec<PathBuf> {
 /// `live` through the emulated devices, the lab's plan driven, stopped by SIGINT:
 /// its PLY is complete, its recording readable and finished, and `map` of that
 /// recording gives the same points (the online collator releases the messages in the
-/// order the stamp-sorted reader yields them; see src/cmd/live.rs).
+/// order the stamp-sorted reader yields them; see `scantwin::twin::live`).
 #[test]
 fn live_maps_online_the_cloud_map_makes_from_its_recording_and_stops_cleanly_on_sigint() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -554,7 +554,7 @@ fn live_maps_online_the_cloud_map_makes_from_its_recording_and_stops_cleanly_on_
     assert_eq!(differing, 0, "{differing} points differ");
 
     // A scan's points appear about a reorder window after its last beam
-    // (src/cmd/live.rs).
+    // (`scantwin::twin::live`).
     let median_lag_s: f64 = text
         .split("points appeared ")
         .nth(1)

@@ -6,7 +6,6 @@ mod bench;
 pub(crate) mod calibrate;
 mod calibrate_odometry;
 mod demo;
-mod devices;
 mod emulate;
 mod live;
 pub(crate) mod map;

@@ -1,35 +1,74 @@
-//! `scantwin record`: the real (or emulated) devices into a recording.
-//!
-//! The devices run as [`super::devices`] sets them up (one driver thread each, stamps on
-//! one clock, reconnect after an unplug, `--drive`); this thread writes every message to
-//! the recording as it comes and closes a chunk at least every second of wall time, so a
-//! killed `record` leaves a file readable up to its last second. SIGINT or SIGTERM stops
-//! cleanly: the motors are stopped, the lidar is stopped, the recording is finished.
+//! `scantwin record`: the real (or emulated) devices into a recording
+//! ([`scantwin::twin::record`]). SIGINT or SIGTERM stops cleanly: the motors are stopped,
+//! the lidar is stopped, the recording is finished.
 
-use tracing::info;
+use scantwin::twin::{self, DeviceRequest, RecordOutcome, RecordRequest, StopFlag};
+use scantwin_core::sensor::Topic;
 
-use super::devices::{Devices, Poll, Recorder};
-use crate::cli::RecordArgs;
+use crate::cli::{DeviceArgs, RecordArgs};
 
 pub fn run(args: RecordArgs) -> anyhow::Result<()> {
-    let devices = Devices::check(&args.devices)?;
-    let mut recorder = Recorder::create(&args.out, devices.robot())?;
-    info!(
-        "recording to {} ({})",
-        args.out.display(),
-        devices.stop_hint()
-    );
-    let mut session = devices.start()?;
-    loop {
-        match session.poll() {
-            Poll::Message(message) => recorder.write(&message)?,
-            Poll::Idle => {}
-            Poll::End => break,
-        }
-        recorder.tick(session.now_ns())?;
-    }
-    let closing = session.stop(|message| recorder.write(&message))?;
-    let summary = recorder.finish()?;
-    closing.print(&summary, &args.out);
+    let request = RecordRequest {
+        devices: device_request(args.devices, StopFlag::on_signals()?),
+        out: args.out,
+    };
+    print_recorded(&twin::record(&request)?);
     Ok(())
+}
+
+/// The devices' flags, shared with `live`; `stop` ends the run.
+pub(super) fn device_request(args: DeviceArgs, stop: StopFlag) -> DeviceRequest {
+    DeviceRequest {
+        lidar: args.lidar,
+        imu: args.imu,
+        base: args.base,
+        duration_s: args.duration,
+        drive: args.drive,
+        robot: args.robot.robot,
+        lidar_link: args.robot.lidar_link,
+        stop,
+    }
+}
+
+/// Prints `recorded … s to PATH: counts; disconnects, warnings` and a line per device,
+/// lost port and dropped messages (`record`'s and `live`'s closing summary).
+pub(super) fn print_recorded(outcome: &RecordOutcome) {
+    let counts = [Topic::Scan, Topic::Imu, Topic::JointStates]
+        .map(|t| format!("{} {}", outcome.summary.count(t), t.name()))
+        .join(", ");
+    println!(
+        "recorded {:.1} s to {}: {counts}; {} disconnects, {} warnings",
+        outcome.span_s(),
+        outcome.path.display(),
+        outcome.tally.disconnects.len(),
+        outcome.tally.warnings
+    );
+    let devices = &outcome.devices;
+    if let Some(c) = devices.lidar {
+        println!(
+            "  lidar: {} revolutions ({} all-zero), {} decode errors, health reply missing {}×, {} connections",
+            c.revolutions, c.all_zero_revolutions, c.decode_errors, c.health_missing, c.connections
+        );
+    }
+    if let Some(c) = devices.base {
+        println!(
+            "  base: {} readings, {} unanswered, {} motor commands, {} connections",
+            c.readings, c.unanswered, c.motor_commands, c.connections
+        );
+    }
+    if let Some(c) = devices.imu {
+        println!(
+            "  imu: {} samples, {} decode errors, {} connections",
+            c.samples, c.decode_errors, c.connections
+        );
+    }
+    for lost in &outcome.tally.disconnects {
+        println!("  {} was lost: {}", lost.device, lost.reason);
+    }
+    if outcome.tally.negative_stamps > 0 {
+        println!(
+            "  {} messages stamped before the start were dropped",
+            outcome.tally.negative_stamps
+        );
+    }
 }

@@ -1,65 +1,102 @@
-//! The device side `record` and `live` share: the arguments checked before anything is
-//! opened or written, one driver thread per device (hw's serial drivers: stamping on one
-//! clock, health query, reconnect after an unplug), `--drive`'s plan follower, the stop
-//! conditions (SIGINT / SIGTERM, `--duration`, the plan done), the recording written as
-//! messages come, and the closing summary.
-//!
-//! `--drive` follows a scene's plan on the base board with the simulator's own plan
-//! follower, fed with the measured odometry and, with an IMU, its heading. Stopping
-//! stops the motors first, then the lidar, and hands on what the drivers still had.
+//! The device side [`record`](super::record) and [`live`](super::live) share: the request
+//! checked before anything is opened or written, one driver thread per device (hw's
+//! serial drivers: stamping on one clock, health query, reconnect after an unplug), the
+//! `drive` plan follower, the stop conditions, and the recording written as messages come.
 
-use std::path::Path;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::path::{Path, PathBuf};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
 use std::time::Duration;
 
 use anyhow::{Context, bail};
 use scantwin_core::recording::{RecordingSummary, RecordingWriter};
 use scantwin_core::robot::RobotDescription;
-use scantwin_core::sensor::{Message, Topic};
+use scantwin_core::sensor::Message;
 use scantwin_hw::port::{Clock, Driver, Event, Report};
 use scantwin_hw::{base, hipnuc, x4};
 use scantwin_scenes::Scene;
 use scantwin_sim::{ControllerConfig, PlanFollower};
 use tracing::{info, warn};
 
-use crate::cli::DeviceArgs;
-use scantwin::robot_file::resolve_robot;
+use super::StopFlag;
+use crate::robot_file::resolve_robot;
 
 /// Wall time between forced chunk flushes of the recording, ns.
 const FLUSH_EVERY_NS: i64 = 1_000_000_000;
-/// Time recorded after a `--drive` plan is done (without `--duration`), ns.
+/// Time recorded after a `drive` plan is done (without a duration), ns.
 const DRIVE_TAIL_NS: i64 = 1_000_000_000;
 /// Longest wait for a driver's report before the caller gets [`Poll::Idle`].
 const POLL_WAIT: Duration = Duration::from_millis(50);
 
-/// The devices' arguments, checked; nothing opened yet.
+/// The devices to run and how the run ends (`scantwin record`'s and `live`'s device
+/// flags).
+#[derive(Debug, Clone)]
+pub struct DeviceRequest {
+    /// Serial port of the X4 lidar (`--lidar`).
+    pub lidar: String,
+    /// Serial port of the HiPNUC IMU, if there is one (`--imu`).
+    pub imu: Option<String>,
+    /// Serial port of the base board, if there is one (`--base`): its encoders are
+    /// recorded, and with [`DeviceRequest::drive`] it drives the wheels.
+    pub base: Option<String>,
+    /// Stop after this many seconds of the devices' clock, a positive number
+    /// (`--duration`); `None`: until stopped.
+    pub duration_s: Option<f64>,
+    /// A built-in scene's name or a scene file whose plan the base board follows
+    /// (`--drive`); needs [`DeviceRequest::base`]. Without a duration the run ends a
+    /// second after the plan is done.
+    pub drive: Option<String>,
+    /// The robot the devices belong to: a robot.toml, or a URDF with a robot.toml of the
+    /// same name beside it (`--robot`); `None`: the driven scene's `[robot]
+    /// description`, else the reference robot.
+    pub robot: Option<PathBuf>,
+    /// The URDF link of the lidar (`--lidar-link`), with a URDF [`DeviceRequest::robot`].
+    pub lidar_link: Option<String>,
+    /// Ends the run when raised.
+    pub stop: StopFlag,
+}
+
+impl DeviceRequest {
+    /// The lidar alone on `lidar`, until `stop` is raised, for the reference robot.
+    pub fn new(lidar: impl Into<String>, stop: StopFlag) -> Self {
+        Self {
+            lidar: lidar.into(),
+            imu: None,
+            base: None,
+            duration_s: None,
+            drive: None,
+            robot: None,
+            lidar_link: None,
+            stop,
+        }
+    }
+}
+
+/// The devices' request, checked; nothing opened yet.
 #[derive(Debug)]
-pub struct Devices {
+pub(crate) struct Devices {
     lidar: String,
     imu: Option<String>,
     base: Option<String>,
     end_ns: Option<i64>,
     follower: Option<PlanFollower>,
     robot: RobotDescription,
-    stop: Arc<AtomicBool>,
+    stop: StopFlag,
 }
 
 impl Devices {
-    /// Checks `args` (every port exists, `--duration` is positive, `--drive` has a base
-    /// board and a scene) and catches SIGINT and SIGTERM from now on. Opens and writes
-    /// nothing: a bad argument is a one-line error with no file left behind.
-    pub fn check(args: &DeviceArgs) -> anyhow::Result<Self> {
-        if let Some(d) = args.duration
+    /// Checks `request` (every port exists, the duration is positive, a plan to drive
+    /// has a base board and a scene, the robot loads). Opens and writes nothing: a bad
+    /// request is a one-line error with no file left behind.
+    pub(crate) fn check(request: &DeviceRequest) -> anyhow::Result<Self> {
+        if let Some(d) = request.duration_s
             && !(d.is_finite() && d > 0.0)
         {
             bail!("--duration {d}: expected a positive number of seconds");
         }
         let ports = [
-            ("--lidar", Some(&args.lidar)),
-            ("--imu", args.imu.as_ref()),
-            ("--base", args.base.as_ref()),
+            ("--lidar", Some(&request.lidar)),
+            ("--imu", request.imu.as_ref()),
+            ("--base", request.base.as_ref()),
         ];
         for (flag, path) in ports {
             if let Some(path) = path
@@ -68,47 +105,42 @@ impl Devices {
                 bail!("{flag} {path}: no such device");
             }
         }
-        let scene = match &args.drive {
+        let scene = match &request.drive {
             Some(plan) => {
-                if args.base.is_none() {
+                if request.base.is_none() {
                     bail!("--drive {plan}: needs --base, the board that drives the wheels");
                 }
                 Some(Scene::resolve(plan)?)
             }
             None => None,
         };
-        // `--robot`, else the description the driven scene names, else the reference.
         let robot = resolve_robot(
-            args.robot.robot.as_deref(),
-            args.robot.lidar_link.as_deref(),
+            request.robot.as_deref(),
+            request.lidar_link.as_deref(),
             scene.as_ref(),
         )?
         .description();
         let follower = scene
             .as_ref()
             .map(|scene| PlanFollower::new(scene, &robot, ControllerConfig::default()));
-        let stop = Arc::new(AtomicBool::new(false));
-        for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-            signal_hook::flag::register(signal, Arc::clone(&stop))?;
-        }
         Ok(Self {
-            lidar: args.lidar.clone(),
-            imu: args.imu.clone(),
-            base: args.base.clone(),
-            end_ns: args.duration.map(|d| (d * 1e9).round() as i64),
+            lidar: request.lidar.clone(),
+            imu: request.imu.clone(),
+            base: request.base.clone(),
+            end_ns: request.duration_s.map(|d| (d * 1e9).round() as i64),
             follower,
             robot,
-            stop,
+            stop: request.stop.clone(),
         })
     }
 
     /// The robot the devices belong to (what the recording's metadata says).
-    pub fn robot(&self) -> &RobotDescription {
+    pub(crate) fn robot(&self) -> &RobotDescription {
         &self.robot
     }
 
     /// How the run ends, for the opening log line.
-    pub fn stop_hint(&self) -> String {
+    pub(crate) fn stop_hint(&self) -> String {
         format!(
             "stop with Ctrl-C{}",
             self.end_ns
@@ -118,7 +150,7 @@ impl Devices {
     }
 
     /// Starts the drivers; the clock starts now.
-    pub fn start(self) -> anyhow::Result<Session> {
+    pub(crate) fn start(self) -> anyhow::Result<Session> {
         let robot = &self.robot;
         let clock = Clock::start();
         let (reports, inbox) = mpsc::channel();
@@ -170,67 +202,79 @@ impl Devices {
     }
 }
 
-/// What the devices reported, for the closing summary.
-#[derive(Debug, Default)]
+/// A port lost while the devices ran (its driver reopens it).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Disconnect {
+    /// The device: `lidar`, `imu` or `base`.
+    pub device: &'static str,
+    /// Why the port was lost, as the operating system or the driver said.
+    pub reason: String,
+}
+
+/// What the drivers reported besides their messages.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct Tally {
-    /// Each lost port: the device and why.
-    pub disconnects: Vec<(&'static str, String)>,
-    /// Warnings the drivers raised.
+    /// Each lost port, in order.
+    pub disconnects: Vec<Disconnect>,
+    /// Warnings the drivers raised (logged as they came).
     pub warnings: u64,
     /// Messages stamped before the clock's start, dropped.
     pub negative_stamps: u64,
+}
+
+/// The drivers' counters when they stopped; `None` for a device not run, or whose
+/// driver ended without handing its counters back.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct DeviceCounters {
+    /// The lidar's host.
+    pub lidar: Option<x4::X4HostCounters>,
+    /// The base board's host.
+    pub base: Option<base::BaseHostCounters>,
+    /// The IMU's host.
+    pub imu: Option<hipnuc::ImuHostCounters>,
 }
 
 /// What [`Session::poll`] found.
 // Messages dominate and move by value, as core's `Message` does.
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug)]
-pub enum Poll {
+pub(crate) enum Poll {
     /// A sensor message, stamped on the session's clock.
     Message(Message),
     /// No message this time: nothing arrived within 50 ms, or an event that is not a
     /// message (logged). The caller's chance to do timed work.
     Idle,
-    /// Time to stop: interrupted, `--duration` reached, the plan done, or every driver
-    /// gone.
+    /// Time to stop: the stop flag raised, the duration reached, the plan done, or every
+    /// driver gone.
     End,
 }
 
 /// The running drivers.
 #[derive(Debug)]
-pub struct Session {
+pub(crate) struct Session {
     clock: Clock,
     inbox: Receiver<Report>,
     lidar: Driver<x4::X4Host>,
     imu: Option<Driver<hipnuc::ImuHost>>,
     board: Option<Driver<base::BaseHost>>,
     follower: Option<PlanFollower>,
-    stop: Arc<AtomicBool>,
+    stop: StopFlag,
     end_ns: Option<i64>,
     plan_done_ns: Option<i64>,
     tally: Tally,
 }
 
-/// How a session ended: a line per device and what the drivers reported.
-#[derive(Debug)]
-pub struct Closing {
-    /// One line of counters per device (lidar, base, imu).
-    pub devices: Vec<String>,
-    /// Lost ports, warnings, dropped messages.
-    pub tally: Tally,
-}
-
 impl Session {
     /// The session's clock (ns since the drivers started).
-    pub fn now_ns(&self) -> i64 {
+    pub(crate) fn now_ns(&self) -> i64 {
         self.clock.now_ns()
     }
 
     /// The next message (waiting at most 50 ms), after acting on the drivers' other
-    /// events (logged, counted) and feeding `--drive`'s follower.
-    pub fn poll(&mut self) -> Poll {
+    /// events (logged, counted) and feeding the plan follower.
+    pub(crate) fn poll(&mut self) -> Poll {
         let now = self.clock.now_ns();
-        if self.stop.load(Ordering::SeqCst) {
+        if self.stop.is_raised() {
             info!("interrupted: finishing");
             return Poll::End;
         }
@@ -260,10 +304,10 @@ impl Session {
 
     /// Stops the motors, then the lidar and the IMU, and hands every message the
     /// drivers still had to `sink`.
-    pub fn stop(
+    pub(crate) fn stop(
         self,
         mut sink: impl FnMut(Message) -> anyhow::Result<()>,
-    ) -> anyhow::Result<Closing> {
+    ) -> anyhow::Result<(DeviceCounters, Tally)> {
         let Self {
             inbox,
             lidar,
@@ -273,37 +317,18 @@ impl Session {
             ..
         } = self;
         // Motors first, then the lidar, then the IMU.
-        let base = board.and_then(Driver::stop).map(|h| {
-            let c = h.counters();
-            format!(
-                "base: {} readings, {} unanswered, {} motor commands, {} connections",
-                c.readings, c.unanswered, c.motor_commands, c.connections
-            )
-        });
-        let lidar = lidar.stop().map(|h| {
-            let c = h.counters();
-            format!(
-                "lidar: {} revolutions ({} all-zero), {} decode errors, health reply missing {}×, {} connections",
-                c.revolutions, c.all_zero_revolutions, c.decode_errors, c.health_missing, c.connections
-            )
-        });
-        let imu = imu.and_then(Driver::stop).map(|h| {
-            let c = h.counters();
-            format!(
-                "imu: {} samples, {} decode errors, {} connections",
-                c.samples, c.decode_errors, c.connections
-            )
-        });
-        let devices = [lidar, base, imu].into_iter().flatten().collect();
+        let base = board.and_then(Driver::stop).map(|h| h.counters());
+        let lidar = lidar.stop().map(|h| h.counters());
+        let imu = imu.and_then(Driver::stop).map(|h| h.counters());
         while let Ok(report) = inbox.try_recv() {
             if let Some(message) = handle_event(report, &mut tally) {
                 sink(message)?;
             }
         }
-        Ok(Closing { devices, tally })
+        Ok((DeviceCounters { lidar, base, imu }, tally))
     }
 
-    /// A report while running: its message also feeds `--drive`'s follower.
+    /// A report while running: its message also feeds the plan follower.
     fn handle(&mut self, report: Report) -> Option<Message> {
         let message = handle_event(report, &mut self.tally)?;
         match (&message, self.follower.as_mut(), self.board.as_ref()) {
@@ -333,7 +358,7 @@ fn handle_event(report: Report, tally: &mut Tally) -> Option<Message> {
         Event::Connected => info!("{device}: connected to {port}"),
         Event::Disconnected { reason } => {
             warn!("{device}: lost {port}: {reason}; reconnecting");
-            tally.disconnects.push((device, reason));
+            tally.disconnects.push(Disconnect { device, reason });
         }
         Event::ConnectFailed { reason } => {
             warn!("{device}: cannot open {port}: {reason}; retrying")
@@ -351,7 +376,7 @@ fn handle_event(report: Report, tally: &mut Tally) -> Option<Message> {
 /// every second of wall time, so a killed process leaves a file readable up to its last
 /// second.
 #[derive(Debug)]
-pub struct Recorder {
+pub(crate) struct Recorder {
     writer: RecordingWriter,
     last_flush_ns: i64,
     unflushed: bool,
@@ -359,7 +384,7 @@ pub struct Recorder {
 
 impl Recorder {
     /// Creates the recording at `path` for `robot`.
-    pub fn create(path: &Path, robot: &RobotDescription) -> anyhow::Result<Self> {
+    pub(crate) fn create(path: &Path, robot: &RobotDescription) -> anyhow::Result<Self> {
         Ok(Self {
             writer: RecordingWriter::create(path, robot, None)?,
             last_flush_ns: 0,
@@ -368,7 +393,7 @@ impl Recorder {
     }
 
     /// Writes one message.
-    pub fn write(&mut self, message: &Message) -> anyhow::Result<()> {
+    pub(crate) fn write(&mut self, message: &Message) -> anyhow::Result<()> {
         self.writer.write(message)?;
         self.unflushed = true;
         Ok(())
@@ -376,7 +401,7 @@ impl Recorder {
 
     /// Closes the chunk if a second has passed since the last one (`now_ns` on the
     /// session's clock).
-    pub fn tick(&mut self, now_ns: i64) -> anyhow::Result<()> {
+    pub(crate) fn tick(&mut self, now_ns: i64) -> anyhow::Result<()> {
         if self.unflushed && now_ns - self.last_flush_ns >= FLUSH_EVERY_NS {
             self.writer.flush()?;
             self.last_flush_ns = now_ns;
@@ -386,38 +411,7 @@ impl Recorder {
     }
 
     /// Finishes the file (summary and footer).
-    pub fn finish(self) -> anyhow::Result<RecordingSummary> {
+    pub(crate) fn finish(self) -> anyhow::Result<RecordingSummary> {
         Ok(self.writer.finish()?)
-    }
-}
-
-impl Closing {
-    /// Prints `recorded … s to PATH: counts; disconnects, warnings` and the device lines.
-    pub fn print(&self, summary: &RecordingSummary, path: &Path) {
-        let counts = [Topic::Scan, Topic::Imu, Topic::JointStates]
-            .map(|t| format!("{} {}", summary.count(t), t.name()))
-            .join(", ");
-        let span_s = match (summary.first_stamp_ns, summary.last_stamp_ns) {
-            (Some(a), Some(b)) => (b - a) as f64 * 1e-9,
-            _ => 0.0,
-        };
-        println!(
-            "recorded {span_s:.1} s to {}: {counts}; {} disconnects, {} warnings",
-            path.display(),
-            self.tally.disconnects.len(),
-            self.tally.warnings
-        );
-        for line in &self.devices {
-            println!("  {line}");
-        }
-        for (device, reason) in &self.tally.disconnects {
-            println!("  {device} was lost: {reason}");
-        }
-        if self.tally.negative_stamps > 0 {
-            println!(
-                "  {} messages stamped before the start were dropped",
-                self.tally.negative_stamps
-            );
-        }
     }
 }
