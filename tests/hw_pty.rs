@@ -3,7 +3,8 @@
 //! quantisation, the robot obeys the base board's commands, an unplugged lidar is
 //! reported and comes back, a killed `record` leaves a readable file, `live` maps the
 //! cloud `map` makes from its recording, and a recording made through the drivers maps
-//! within twice the cloud error of the simulation's own. Each test takes a few seconds of wall
+//! within twice the cloud error of the simulation's own; the library under the commands
+//! (`scantwin::twin`) does the same in one process. Each test takes a few seconds of wall
 //! time; they run one at a time (a lock here, the `serial` group in nextest) so that the
 //! real-time simulations do not starve each other.
 
@@ -17,8 +18,12 @@ use std::process::{Child, Command, Output, Stdio};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
+use scantwin::error::UsageError;
+use scantwin::twin::{
+    self, DeviceRequest, EmulateRequest, Emulation, LiveRequest, RecordRequest, StopFlag,
+};
 use scantwin_core::recording::RecordingReader;
-use scantwin_core::sensor::{ImuSample, LidarScan, Message};
+use scantwin_core::sensor::{ImuSample, LidarScan, Message, Topic};
 use scantwin_hw::x4::{AngleCorrection, EncodeConfig, ScanConfig, encode_scan};
 use scantwin_scenes::Scene;
 use scantwin_sim::{SimConfig, Simulation};
@@ -402,6 +407,71 @@ fn record_refuses_a_missing_port_in_one_line_and_writes_nothing() {
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     assert!(err.contains("--lidar /dev/no_such_lidar"), "{err}");
     assert!(!out.exists());
+}
+
+/// The library under `emulate` and `record`, in one process: the emulation served from
+/// a thread, recorded for 3 s through `scantwin::twin::record`, then ended by its stop
+/// flag. The outcomes agree with the recording and with each other, and the link is gone.
+#[test]
+fn the_twin_library_records_an_emulation_in_process_and_ends_it_by_its_stop_flag() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempdir();
+    let lidar = dir.path().join("lidar");
+    let out = dir.path().join("rec.mcap");
+    let stop = StopFlag::new();
+    let emulation = Emulation::open(&EmulateRequest::new("lab", &lidar, stop.clone())).unwrap();
+    let links = emulation.links();
+    assert_eq!(links.len(), 1, "{links:?}");
+    assert_eq!(
+        (links[0].device, links[0].link.as_path()),
+        ("lidar", lidar.as_path())
+    );
+    let served = std::thread::spawn(move || emulation.run());
+    let mut devices = DeviceRequest::new(lidar.to_str().unwrap(), StopFlag::new());
+    devices.duration_s = Some(3.0);
+    let recorded = twin::record(&RecordRequest {
+        devices,
+        out: out.clone(),
+    });
+    stop.raise();
+    let emulated = served.join().unwrap().unwrap();
+    let recorded = recorded.unwrap();
+
+    let (messages, truncated) = read(&out);
+    assert!(!truncated);
+    let n = scans(&messages).len() as u64;
+    // 3 s of a 7 Hz lidar, less the start-up (motor spin-up, health query, scan command).
+    assert!(n >= 12, "{n} scans");
+    assert_eq!(recorded.summary.count(Topic::Scan), n);
+    assert_eq!(recorded.path, out);
+    let host = recorded.devices.lidar.expect("the lidar driver's counters");
+    assert!(host.revolutions >= n, "{host:?}");
+    assert_eq!(host.connections, 1);
+    assert!(recorded.devices.imu.is_none() && recorded.devices.base.is_none());
+    assert!(recorded.tally.disconnects.is_empty());
+    // Ended by the flag, long before the lab's plan is over.
+    assert!(!emulated.simulation_over);
+    assert!(emulated.lidar.scans_sent >= n, "{emulated:?}");
+    assert_eq!((emulated.imu_frames, emulated.base_commands), (None, None));
+    assert!(!lidar.exists(), "the emulation removes its link");
+}
+
+/// `scantwin::twin::live` refuses a request whose recording is its cloud as a
+/// [`UsageError`], before it looks at the devices or writes anything.
+#[test]
+fn the_twin_library_refuses_a_live_request_that_writes_one_file_twice() {
+    let dir = tempdir();
+    let rec = dir.path().join("same.ply");
+    let request = LiveRequest {
+        devices: DeviceRequest::new("/dev/no_such_lidar", StopFlag::new()),
+        recording: rec.clone(),
+        out: Some(rec),
+        rrd: None,
+    };
+    let err = twin::live(&request).unwrap_err();
+    let usage = err.downcast_ref::<UsageError>().expect("a usage error");
+    assert!(usage.0.starts_with("--recording "), "{usage}");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
 }
 
 #[test]
