@@ -23,4 +23,5 @@ pub mod score;
 pub mod simulate;
 pub mod sweep;
 pub mod truth_align;
+pub mod twin;
 pub mod viewer;

@@ -6,7 +6,6 @@ mod bench;
 mod calibrate;
 mod calibrate_odometry;
 mod demo;
-mod devices;
 mod emulate;
 mod live;
 mod map;
