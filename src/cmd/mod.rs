@@ -16,7 +16,6 @@ mod scenes;
 mod simulate;
 mod sweep;
 
-pub use scantwin::error::UsageError;
 
 /// Runs one subcommand.
 pub fn run(command: Command) -> anyhow::Result<()> {
