@@ -3,7 +3,7 @@
 
 use scantwin::bench::{RaysRequest, mapping_bench, rays_bench, sim_bench};
 
-use crate::cli::{BenchArgs, BenchTarget};
+use crate::cmd::cli::{BenchArgs, BenchTarget};
 
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     match args.what {

@@ -3,7 +3,7 @@
 
 use scantwin::calibration::{CalibrateRequest, calibrate};
 
-use crate::cli::CalibrateArgs;
+use crate::cmd::cli::CalibrateArgs;
 
 pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
     let outcome = calibrate(&CalibrateRequest {

@@ -3,7 +3,7 @@
 
 use scantwin::calibration::calibrate_tuples;
 
-use crate::cli::CalibrateOdometryArgs;
+use crate::cmd::cli::CalibrateOdometryArgs;
 
 pub fn run(args: CalibrateOdometryArgs) -> anyhow::Result<()> {
     let outcome = calibrate_tuples(&args.tuples, &args.report)?;

@@ -11,7 +11,7 @@
 
 use scantwin::twin::{EmulateRequest, Emulation, StopFlag};
 
-use crate::cli::EmulateArgs;
+use crate::cmd::cli::EmulateArgs;
 
 pub fn run(args: EmulateArgs) -> anyhow::Result<()> {
     // Caught from before the ptys exist, so a signal at any point removes their links.

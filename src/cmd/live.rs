@@ -8,7 +8,7 @@ use scantwin::twin::{self, LiveRequest, StopFlag};
 use scantwin_core::sensor::Topic;
 
 use super::record::{device_request, print_recorded};
-use crate::cli::LiveArgs;
+use crate::cmd::cli::LiveArgs;
 
 pub fn run(args: LiveArgs) -> anyhow::Result<()> {
     let request = LiveRequest {

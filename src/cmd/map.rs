@@ -5,7 +5,7 @@ use scantwin::calibration::CalibrationFile;
 use scantwin::mapping::{MapRequest, map};
 use scantwin::output::write_file;
 
-use crate::cli::MapArgs;
+use crate::cmd::cli::MapArgs;
 
 pub fn run(args: MapArgs) -> anyhow::Result<()> {
     let calibration = args

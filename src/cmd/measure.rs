@@ -3,7 +3,7 @@
 
 use scantwin::measure::{MeasureRequest, measure};
 
-use crate::cli::MeasureArgs;
+use crate::cmd::cli::MeasureArgs;
 
 pub fn run(args: MeasureArgs) -> anyhow::Result<()> {
     let outcome = measure(&MeasureRequest {

@@ -5,7 +5,7 @@
 use scantwin::twin::{self, DeviceRequest, RecordOutcome, RecordRequest, StopFlag};
 use scantwin_core::sensor::Topic;
 
-use crate::cli::{DeviceArgs, RecordArgs};
+use crate::cmd::cli::{DeviceArgs, RecordArgs};
 
 pub fn run(args: RecordArgs) -> anyhow::Result<()> {
     let request = RecordRequest {

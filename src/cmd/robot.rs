@@ -4,7 +4,7 @@
 use scantwin_scenes::robot::{RobotSpec, Value};
 use serde_json::{Map, json};
 
-use crate::cli::{RobotCommand, RobotShowArgs};
+use crate::cmd::cli::{RobotCommand, RobotShowArgs};
 use scantwin::robot_file::load_robot;
 
 pub fn run(command: RobotCommand) -> anyhow::Result<()> {

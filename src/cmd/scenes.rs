@@ -7,7 +7,7 @@ use std::path::Path;
 use anyhow::Context;
 use scantwin_scenes::{GENERATED_PREFIX, Scene, builtin_names, generate_toml, generated};
 
-use crate::cli::{ScenesAction, ScenesArgs};
+use crate::cmd::cli::{ScenesAction, ScenesArgs};
 use scantwin::output::Staged;
 
 pub fn run(args: ScenesArgs) -> anyhow::Result<()> {

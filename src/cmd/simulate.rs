@@ -3,7 +3,7 @@
 
 use scantwin::simulate::{SimulateRequest, simulate};
 
-use crate::cli::SimulateArgs;
+use crate::cmd::cli::SimulateArgs;
 
 pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
     let summary = simulate(&SimulateRequest {

@@ -3,7 +3,12 @@
 //! cluster whose nodes share DIR, the program and the output's directory.
 
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, anyhow, bail};
+
+use crate::output::write_file;
+use crate::sweep::runner::directory_of;
 
 /// The array job's script in DIR.
 pub const SWEEP_SCRIPT: &str = "sweep.sbatch";
@@ -45,6 +50,12 @@ pub struct SlurmJob {
 }
 
 impl SlurmJob {
+    /// Writes `DIR/merge.sbatch` and `DIR/sweep.sbatch`, each staged.
+    pub fn write(&self) -> anyhow::Result<()> {
+        write_file(&self.dir.join(MERGE_SCRIPT), self.merge_script())?;
+        write_file(&self.dir.join(SWEEP_SCRIPT), self.sweep_script())
+    }
+
     /// Runs in the largest shard.
     pub fn runs_per_shard(&self) -> usize {
         self.runs.div_ceil(self.shards)
@@ -179,6 +190,45 @@ impl SlurmJob {
         let _ = writeln!(out, "exec {}", command.join(" "));
         out
     }
+}
+
+/// `path` with its directory made absolute (the directory must exist).
+pub fn absolute_file(path: &Path) -> anyhow::Result<PathBuf> {
+    let dir = directory_of(path)?
+        .canonicalize()
+        .with_context(|| format!("{}: cannot resolve its directory", path.display()))?;
+    let name = path
+        .file_name()
+        .ok_or_else(|| anyhow!("{}: not a file name", path.display()))?;
+    Ok(dir.join(name))
+}
+
+/// The job's directory, absolute, checked: a path `#SBATCH` lines can carry, without
+/// the shard CSVs of an earlier sweep.
+pub fn job_directory(dir: &Path) -> anyhow::Result<PathBuf> {
+    let dir =
+        std::path::absolute(dir).with_context(|| format!("{}: cannot resolve", dir.display()))?;
+    let shown = dir.display().to_string();
+    if shown.contains(|c: char| c.is_whitespace() || "%'\"\\".contains(c)) {
+        bail!(
+            "{shown}: sbatch's #SBATCH lines cannot carry this path: use a directory without spaces, quotes or %"
+        );
+    }
+    if dir.is_dir() {
+        let stale: Vec<String> = std::fs::read_dir(&dir)
+            .with_context(|| format!("{shown}: cannot list"))?
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|name| name.starts_with("shard-") && name.ends_with(".csv"))
+            .collect();
+        if !stale.is_empty() {
+            bail!(
+                "{shown}: holds shard CSVs of an earlier sweep ({}): emit into another directory or remove them",
+                stale.join(", ")
+            );
+        }
+    }
+    Ok(dir)
 }
 
 /// A time limit as sbatch takes it: `D-HH:MM:SS`, or `HH:MM:SS` under a day.

@@ -14,7 +14,7 @@ use scantwin_scenes::Scene;
 
 use super::report::{BaselinePlan, report};
 use super::usage;
-use crate::cli::SweepArgs;
+use crate::cmd::cli::SweepArgs;
 
 pub(super) fn sweep(args: &SweepArgs, scene_arg: &str, out: &Path) -> anyhow::Result<()> {
     // Every check on the arguments comes before any work or file.

@@ -10,7 +10,7 @@ mod slurm;
 
 use scantwin::error::UsageError;
 
-use crate::cli::{SweepCommand, SweepSubcommand};
+use crate::cmd::cli::{SweepCommand, SweepSubcommand};
 
 fn usage(message: String) -> anyhow::Error {
     anyhow::Error::from(UsageError(message))

@@ -12,7 +12,7 @@ use scantwin::sweep::table;
 use scantwin_scenes::Scene;
 
 use super::usage;
-use crate::cli::SweepArgs;
+use crate::cmd::cli::SweepArgs;
 
 /// `sweep --recordings`: every recording or bag is one run of `scene`'s room, scored by
 /// [`pipeline::score_recording`]; one CSV row each, and a line per run on the console.

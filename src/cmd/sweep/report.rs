@@ -10,7 +10,7 @@ use scantwin::sweep::runner::directory_of;
 use scantwin::sweep::table::{self, Row};
 
 use super::usage;
-use crate::cli::{BaselineArgs, MergeArgs};
+use crate::cmd::cli::{BaselineArgs, MergeArgs};
 
 /// What the baseline options ask for, checked before any work.
 pub(super) struct BaselinePlan {

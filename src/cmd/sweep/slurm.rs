@@ -1,19 +1,20 @@
 //! `sweep --emit slurm DIR --shards N`: the Slurm array job of a sweep's shards.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use anyhow::{Context, anyhow, bail};
-use scantwin::output::Staged;
+use anyhow::{Context, anyhow};
 use scantwin::pipeline;
 use scantwin::progress;
 use scantwin::sweep::grid::{Grid, key};
 use scantwin::sweep::runner::directory_of;
 use scantwin::sweep::shard::GridIdentity;
-use scantwin::sweep::slurm::{self, LOG_DIR, MERGE_SCRIPT, SWEEP_SCRIPT, SlurmJob};
+use scantwin::sweep::slurm::{
+    self, LOG_DIR, MERGE_SCRIPT, SWEEP_SCRIPT, SlurmJob, absolute_file, job_directory,
+};
 use scantwin_scenes::Scene;
 use scantwin_scenes::robot::RobotSpec;
 
-use crate::cli::SweepArgs;
+use crate::cmd::cli::SweepArgs;
 
 /// `--emit slurm DIR --shards N`: measures one run, then writes DIR/sweep.sbatch and
 /// DIR/merge.sbatch (and DIR/logs/).
@@ -28,38 +29,10 @@ pub(super) fn emit_slurm(
     shards: usize,
     cpus: usize,
 ) -> anyhow::Result<()> {
-    let absolute = |path: &Path| -> anyhow::Result<PathBuf> {
-        let dir = directory_of(path)?
-            .canonicalize()
-            .with_context(|| format!("{}: cannot resolve its directory", path.display()))?;
-        let name = path
-            .file_name()
-            .ok_or_else(|| anyhow!("{}: not a file name", path.display()))?;
-        Ok(dir.join(name))
-    };
+    let absolute = absolute_file;
     let out = absolute(out_arg)?;
-    let dir =
-        std::path::absolute(dir).with_context(|| format!("{}: cannot resolve", dir.display()))?;
+    let dir = job_directory(dir)?;
     let shown = dir.display().to_string();
-    if shown.contains(|c: char| c.is_whitespace() || "%'\"\\".contains(c)) {
-        bail!(
-            "{shown}: sbatch's #SBATCH lines cannot carry this path: use a directory without spaces, quotes or %"
-        );
-    }
-    if dir.is_dir() {
-        let stale: Vec<String> = std::fs::read_dir(&dir)
-            .with_context(|| format!("{shown}: cannot list"))?
-            .filter_map(|e| e.ok())
-            .map(|e| e.file_name().to_string_lossy().into_owned())
-            .filter(|name| name.starts_with("shard-") && name.ends_with(".csv"))
-            .collect();
-        if !stale.is_empty() {
-            bail!(
-                "{shown}: holds shard CSVs of an earlier sweep ({}): emit into another directory or remove them",
-                stale.join(", ")
-            );
-        }
-    }
     let program = std::env::current_exe().context("cannot find this program's path")?;
 
     // The sweep's own arguments, as every task runs them (paths made absolute).
@@ -146,16 +119,7 @@ pub(super) fn emit_slurm(
         cpus,
         run_s: metrics.wall_s,
     };
-    for (name, text) in [
-        (MERGE_SCRIPT, job.merge_script()),
-        (SWEEP_SCRIPT, job.sweep_script()),
-    ] {
-        let path = dir.join(name);
-        let staged = Staged::new(path.clone());
-        std::fs::write(staged.staging(), text)
-            .with_context(|| format!("{}: cannot write", path.display()))?;
-        staged.commit()?;
-    }
+    job.write()?;
     let script = dir.join(SWEEP_SCRIPT);
     println!(
         "run 0 took {:.1} s; wrote {} ({} runs of grid {} in {} shards of up to {} on {cpus} CPU{} each, time limit {}) and {}",
