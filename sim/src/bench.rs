@@ -112,13 +112,17 @@ impl RayBench {
     }
 
     /// Casts the given rays (origin xyz, unit direction xyz) up to 10 m, one after the
-    /// other on the calling thread; how many hit.
+    /// other on the calling thread, each with the part the previous one hit as its hint
+    /// (as the lidar casts its fans); how many hit.
     pub fn cast_rays(&self, rays: &[[f32; 6]]) -> usize {
+        let mut hint = None;
         rays.iter()
             .filter(|r| {
                 let o = Vector3::new(f64::from(r[0]), f64::from(r[1]), f64::from(r[2]));
                 let d = Vector3::new(f64::from(r[3]), f64::from(r[4]), f64::from(r[5]));
-                self.scene.cast(&o, &d, 10.0).is_some()
+                let hit = self.scene.cast(&o, &d, 10.0, hint);
+                hint = hit.map(|h| h.part).or(hint);
+                hit.is_some()
             })
             .count()
     }
@@ -151,9 +155,12 @@ impl RayBench {
     /// returns how many hit.
     pub fn cast_push_broom(&self, rays: usize) -> usize {
         let mut hits = 0;
+        let mut hint = None;
         for k in 0..rays {
             let (o, dir) = self.push_broom_ray(k);
-            hits += usize::from(self.scene.cast(&o, &dir, 10.0).is_some());
+            let hit = self.scene.cast(&o, &dir, 10.0, hint);
+            hint = hit.map(|h| h.part).or(hint);
+            hits += usize::from(hit.is_some());
         }
         hits
     }

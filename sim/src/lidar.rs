@@ -28,7 +28,7 @@ use scantwin_core::sensor::{LidarScan, Message};
 use scantwin_core::truth::{BeamHits, TruthPose};
 
 use crate::config::LidarNoise;
-use crate::raycast::LidarScene;
+use crate::raycast::{LidarScene, Part};
 
 /// The lidar and the scan it is building.
 #[derive(Debug)]
@@ -48,6 +48,8 @@ pub(crate) struct Lidar {
     range_rng: ChaCha8Rng,
     dropout_rng: ChaCha8Rng,
     beams_cast: u64,
+    /// The part the previous beam hit (the fan's next beam tries it first).
+    last_part: Option<Part>,
 }
 
 impl Lidar {
@@ -96,6 +98,7 @@ impl Lidar {
             range_rng,
             dropout_rng,
             beams_cast: 0,
+            last_part: None,
         }
     }
 
@@ -133,7 +136,11 @@ impl Lidar {
         let dir = world_from_lidar.rotation * Vector3::new(0.0, cos, sin);
         let n: f64 = self.range_rng.sample(StandardNormal);
         let u: f64 = self.dropout_rng.random();
-        let Some(hit) = self.scene.cast(&origin, &dir, self.spec.range_max_m) else {
+        let hit = self
+            .scene
+            .cast(&origin, &dir, self.spec.range_max_m, self.last_part);
+        self.last_part = hit.map(|h| h.part).or(self.last_part);
+        let Some(hit) = hit else {
             return (f32::NAN, [f64::NAN; 3]);
         };
         let distance = hit.distance_m;
