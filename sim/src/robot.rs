@@ -28,15 +28,14 @@
 //!
 //! Cost (lab, noise off, CPU time of the whole 125 s run on this machine, 0.38–0.42 s
 //! with these settings; the physics is about three quarters of it, the revolute joints'
-//! constraint solve alone a quarter): 3 PGS sweeps 0.95×, 2 sweeps 0.90× but the
-//! rolling radii 0.26 % apart left to right, 1 sweep 0.85× and 0.4 % apart; 2 or 1
-//! solver iterations 0.70× / 0.63× with the rolling radius 4.5 % above `r` (the wheels
-//! sink and hop); the wheels as multibody links 1.9× (the reduced-coordinate solve
-//! costs more than the two joints it removes; 0.9× at 1 iteration, the rolling radii
-//! then 0.034993 m on both sides, but the base's path 1.4 % longer from jitter); 120
-//! Hz steps of 8 iterations 0.84× with the rolling radii within 10⁻⁴ and the end pose
-//! within 0.4 mrad (the truth poses then come at 120 Hz). rapier's fixed cost per step
-//! (about 8 µs at 1 iteration) bounds what any of these settings can give.
+//! constraint solve alone a quarter): 3 PGS sweeps 0.95×; 2 sweeps 0.90× with the
+//! rolling radii 0.26 % apart left to right; 1 sweep 0.85× and 0.38 % apart; 2
+//! iterations of 2 sweeps 0.70× and 1 iteration of 4 sweeps 0.63×, both with rolling
+//! radii 4.5 % above `r`; the wheels as multibody links 1.9× (0.93× at 1 iteration:
+//! rolling radii 0.034993 m on both sides, but the base's path 1.5 % longer); 120 Hz
+//! steps of 8 iterations 0.84× with the rolling radii within 10⁻⁴ and the end yaw
+//! within 0.4 mrad (but truth poses at 120 Hz). rapier's fixed cost per step bounds
+//! all of these: 0.26 s for the run's 31 000 steps at 1 iteration, everything included.
 //!
 //! The chassis body's origin is the axle midpoint; the base frame B (centre of motion,
 //! on the floor) is `r` below it: `world_from_base = world_from_chassis · T(0, 0, −r)`.
