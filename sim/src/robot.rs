@@ -26,6 +26,17 @@
 //! 5 mm and 14 mrad from the plan. The motor gain matters: 10³ lags the command by
 //! ~60 ms (a turn overshoots 18 mrad), 10⁴ follows within a step.
 //!
+//! Cost (lab, noise off, CPU time of the whole 125 s run on this machine, 0.38–0.42 s
+//! with these settings; the physics is about three quarters of it, the revolute joints'
+//! constraint solve alone a quarter): 3 PGS sweeps 0.95×; 2 sweeps 0.90× with the
+//! rolling radii 0.26 % apart left to right; 1 sweep 0.85× and 0.38 % apart; 2
+//! iterations of 2 sweeps 0.70× and 1 iteration of 4 sweeps 0.63×, both with rolling
+//! radii 4.5 % above `r`; the wheels as multibody links 1.9× (0.93× at 1 iteration:
+//! rolling radii 0.034993 m on both sides, but the base's path 1.5 % longer); 120 Hz
+//! steps of 8 iterations 0.84× with the rolling radii within 10⁻⁴ and the end yaw
+//! within 0.4 mrad (but truth poses at 120 Hz). rapier's fixed cost per step bounds
+//! all of these: 0.26 s for the run's 31 000 steps at 1 iteration, everything included.
+//!
 //! The chassis body's origin is the axle midpoint; the base frame B (centre of motion,
 //! on the floor) is `r` below it: `world_from_base = world_from_chassis · T(0, 0, −r)`.
 
