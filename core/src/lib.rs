@@ -32,6 +32,7 @@ pub mod odometry;
 pub mod planes;
 pub mod recording;
 pub mod refine;
+mod rng;
 pub mod robot;
 pub mod sensor;
 pub mod trajectory;

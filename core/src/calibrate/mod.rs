@@ -43,7 +43,6 @@ mod posed_beam;
 mod problem;
 mod report;
 mod residual;
-pub(crate) mod rng;
 pub(crate) mod segment;
 mod solve;
 

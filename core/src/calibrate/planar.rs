@@ -8,7 +8,6 @@ use nalgebra::{Matrix3, Vector3};
 use super::drift::TrajectoryBasis;
 use super::drift_solve::{DriftPrior, DriftProblem};
 use super::joint::{CompressedProblem, Information, JointProblem, polish, reduce};
-use super::rng::SplitMix64;
 use super::segment::{
     AssignSettings, Assigned, RansacSettings, WorldPlane, assign, ransac, robust_range_weights,
 };
@@ -18,6 +17,7 @@ use super::{
     PosedBeam, TrajectoryCorrection,
 };
 use crate::frames::MountAngles;
+use crate::rng::SplitMix64;
 
 /// Planes with fewer residuals than this are left out of σ (their parameters would be
 /// poorly determined and only add noise to the elimination).

@@ -9,10 +9,14 @@
 //! measured range is kept when `|ρ − ρ̂| < gate · ρ̂`, a window symmetric about the model,
 //! so zero-mean range noise stays zero-mean after selection.
 
-use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use nalgebra::{Matrix3, Vector3};
 
 use super::PosedBeam;
-use super::rng::SplitMix64;
+use crate::planes::{
+    ExtractionConfig, Iterations, Plane, PointSet, RansacConfig, extract_planes_with,
+    fit_least_squares,
+};
+use crate::rng::SplitMix64;
 
 /// A plane of the scene, `n · p = d`, `n` unit.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -27,7 +31,7 @@ impl WorldPlane {
     }
 }
 
-/// Settings of the sequential RANSAC.
+/// Settings of the calibration's sequential RANSAC ([`ransac`]).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct RansacSettings {
     /// Inlier distance, m.
@@ -40,96 +44,50 @@ pub(crate) struct RansacSettings {
     pub(crate) max_planes: usize,
 }
 
-/// The least-squares plane of `points[indices]` (smallest scatter eigenvector).
-fn fit_plane(points: &[Vector3<f64>], indices: &[usize]) -> Option<WorldPlane> {
-    if indices.len() < 3 {
-        return None;
-    }
-    let n = indices.len() as f64;
-    let centroid = indices.iter().map(|&i| points[i]).sum::<Vector3<f64>>() / n;
-    let scatter = indices
-        .iter()
-        .map(|&i| {
-            let d = points[i] - centroid;
-            d * d.transpose()
-        })
-        .sum::<Matrix3<f64>>();
-    let eigen = SymmetricEigen::new(scatter);
-    let smallest = (0..3).min_by(|&i, &j| eigen.eigenvalues[i].total_cmp(&eigen.eigenvalues[j]))?;
-    let normal = eigen.eigenvectors.column(smallest).normalize();
-    normal.iter().all(|v| v.is_finite()).then(|| WorldPlane {
-        normal,
-        offset_m: normal.dot(&centroid),
-    })
-}
-
-fn inliers(
-    points: &[Vector3<f64>],
-    candidates: &[usize],
-    plane: &WorldPlane,
-    t: f64,
-) -> Vec<usize> {
-    candidates
-        .iter()
-        .copied()
-        .filter(|&i| plane.distance(&points[i]).abs() < t)
-        .collect()
-}
-
-/// Sequential RANSAC: the plane with most inliers among random 3-point hypotheses,
-/// refined by least squares on its inliers (twice), removed, repeated. Planes that
-/// come out twice (the two views of a surface before calibration) are merged.
+/// Large planes of `points` by the sequential RANSAC of [`crate::planes`]
+/// ([`crate::planes::extract_planes`], samples from `rng`): per plane `hypotheses`
+/// three-point hypotheses, the best refitted twice by least squares, its inliers removed,
+/// repeated. Planes that come out twice (the two views of a surface before calibration)
+/// are merged and refitted on the union of their inliers. Normals face the centroid of
+/// `points`; points with a non-finite coordinate are left out. Empty when no plane has
+/// `min_inliers`.
 pub(crate) fn ransac(
     points: &[Vector3<f64>],
     settings: &RansacSettings,
     rng: &mut SplitMix64,
 ) -> Vec<WorldPlane> {
+    // Rays that met nothing (an infinite range) place no point.
+    let world: Vec<[f64; 3]> = points
+        .iter()
+        .filter(|p| p.iter().all(|c| c.is_finite()))
+        .map(|p| (*p).into())
+        .collect();
+    let Ok(set) = PointSet::from_points(&world) else {
+        return Vec::new();
+    };
+    let config = ExtractionConfig {
+        ransac: RansacConfig {
+            threshold_m: settings.threshold_m,
+            iterations: Iterations::Fixed {
+                iterations: settings.hypotheses,
+            },
+            refits: 2,
+            seed: 0,
+        },
+        min_inliers: settings.min_inliers.max(3),
+        max_planes: settings.max_planes,
+    };
+    let Ok(fits) = extract_planes_with(&set, &config, rng) else {
+        return Vec::new();
+    };
+    let toward = set.centroid_m();
     let t = settings.threshold_m;
-    let mut remaining: Vec<usize> = (0..points.len()).collect();
-    let mut planes: Vec<(WorldPlane, Vec<usize>)> = Vec::new();
-    while planes.len() < settings.max_planes && remaining.len() >= settings.min_inliers.max(3) {
-        let mut best: Option<(usize, WorldPlane)> = None;
-        for _ in 0..settings.hypotheses {
-            let [a, b, c] = [0; 3].map(|_| points[remaining[rng.below(remaining.len())]]);
-            let cross = (b - a).cross(&(c - a));
-            let norm = cross.norm();
-            if norm < 1e-6 {
-                continue;
-            }
-            let normal = cross / norm;
-            let plane = WorldPlane {
-                normal,
-                offset_m: normal.dot(&a),
-            };
-            let count = remaining
-                .iter()
-                .filter(|&&i| plane.distance(&points[i]).abs() < t)
-                .count();
-            if best.is_none_or(|(c, _)| count > c) {
-                best = Some((count, plane));
-            }
-        }
-        let Some((count, mut plane)) = best else {
-            break;
-        };
-        if count < settings.min_inliers {
-            break;
-        }
-        let mut members = inliers(points, &remaining, &plane, t);
-        for _ in 0..2 {
-            let Some(refined) = fit_plane(points, &members) else {
-                break;
-            };
-            plane = refined;
-            members = inliers(points, &remaining, &plane, t);
-        }
-        if members.len() < settings.min_inliers {
-            break;
-        }
-        remaining.retain(|&i| plane.distance(&points[i]).abs() >= t);
-        // Merge with an earlier plane of (nearly) the same normal and offset.
+    let mut planes: Vec<(Plane, Vec<usize>)> = Vec::new();
+    for fit in fits {
+        let plane = fit.plane;
+        // An earlier plane of (nearly) the same normal and offset.
         let twin = planes.iter().position(|(p, _)| {
-            let cos = p.normal.dot(&plane.normal);
+            let cos = Vector3::from(p.normal).dot(&Vector3::from(plane.normal));
             let offset = if cos < 0.0 {
                 -plane.offset_m
             } else {
@@ -140,15 +98,23 @@ pub(crate) fn ransac(
         match twin {
             Some(k) => {
                 let mut union = std::mem::take(&mut planes[k].1);
-                union.extend(members);
-                if let Some(merged) = fit_plane(points, &union) {
-                    planes[k] = (merged, union);
+                union.extend(fit.inliers);
+                union.sort_unstable();
+                if let Some(merged) = fit_least_squares(&set, &union) {
+                    planes[k].0 = merged.plane.facing(toward);
                 }
+                planes[k].1 = union;
             }
-            None => planes.push((plane, members)),
+            None => planes.push((plane, fit.inliers)),
         }
     }
-    planes.into_iter().map(|(p, _)| p).collect()
+    planes
+        .into_iter()
+        .map(|(p, _)| WorldPlane {
+            normal: Vector3::from(p.normal),
+            offset_m: p.offset_m,
+        })
+        .collect()
 }
 
 /// A beam assigned to a plane, with its noise scale from the model.
@@ -279,12 +245,14 @@ mod tests {
         };
         let planes = ransac(&points, &settings, &mut rng);
         assert_eq!(planes.len(), 2, "{planes:?}");
+        // The RANSAC holds points as f32 relative to their mean: 0.1 µm at these
+        // distances, so the fitted planes are exact to well within 1 µm.
         let floor = planes
             .iter()
-            .any(|p| p.normal.z.abs() > 1.0 - 1e-9 && p.offset_m.abs() < 1e-9);
+            .any(|p| p.normal.z.abs() > 1.0 - 1e-9 && p.offset_m.abs() < 1e-6);
         let wall = planes
             .iter()
-            .any(|p| p.normal.x.abs() > 1.0 - 1e-9 && (p.offset_m.abs() - 3.0).abs() < 1e-9);
+            .any(|p| p.normal.x.abs() > 1.0 - 1e-9 && (p.offset_m.abs() - 3.0).abs() < 1e-6);
         assert!(floor && wall, "{planes:?}");
     }
 

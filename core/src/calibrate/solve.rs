@@ -316,7 +316,13 @@ pub(super) fn verdict(
         let v = eigen.eigenvectors.column(i);
         [v[0], v[1], v[2]]
     });
-    let condition = eigenvalues[2] / eigenvalues[0].max(f64::MIN_POSITIVE);
+    // No positive eigenvalue at all: the information is zero to rounding, nothing is
+    // determined (the ratio of two rounding errors could come out small or negative).
+    let condition = if eigenvalues[2] > 0.0 {
+        eigenvalues[2] / eigenvalues[0].max(f64::MIN_POSITIVE)
+    } else {
+        f64::INFINITY
+    };
     for (value, vector) in eigenvalues.iter().zip(&eigenvectors) {
         let sigma_rad = (s2 / value.max(f64::MIN_POSITIVE)).sqrt();
         if sigma_rad > limit_rad || !sigma_rad.is_finite() {

@@ -17,7 +17,7 @@
 //!
 //! Planes follow [`crate::truth::TruthPlane`]: `normal · p = offset_m`, unit normals;
 //! fitted normals face the centroid of the cloud (into the room). Everything is
-//! deterministic for a seed: samples come from a seeded SplitMix64 of this module.
+//! deterministic for a seed: samples come from core's seeded SplitMix64 (`crate::rng`).
 
 mod deviation;
 mod error;
@@ -31,14 +31,13 @@ mod point_set;
 mod ransac;
 mod room_measurement;
 mod sequential;
-mod split_mix;
 mod spread;
 mod truth_match;
 mod voxel_downsample;
 
 pub use deviation::inlier_deviations;
 pub use error::PlaneError;
-pub use least_squares::{LeastSquaresPlane, fit_least_squares};
+pub use least_squares::{LeastSquaresPlane, fit_least_squares, fit_plane};
 pub use outlier_removal::{OutlierConfig, OutlierRemoval, remove_statistical_outliers};
 pub use plane::Plane;
 pub use plane_class::PlaneClass;
@@ -51,6 +50,7 @@ pub use room_measurement::{
     FloorTilt, MeasureConfig, MeasuredDimension, MeasuredPlane, Measurement, PointCounts,
     RoomTruth, measure_room,
 };
+pub(crate) use sequential::extract_planes_with;
 pub use sequential::{ExtractionConfig, extract_planes};
 pub use spread::Spread;
 pub use truth_match::match_truth_planes;

@@ -5,8 +5,8 @@ use serde::{Deserialize, Serialize};
 use super::error::require_positive;
 use super::inlier_count::{LocalPlane, NO_PLANE, count_inliers, inlier_indices, local_plane};
 use super::least_squares::fit_least_squares;
-use super::split_mix::SplitMix64;
 use super::{Plane, PlaneError, PointSet};
+use crate::rng::SplitMix64;
 
 /// Hypotheses counted per pass over the points (and the granularity of the adaptive
 /// stop: a run ends at a multiple of this or at the cap).

@@ -3,8 +3,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::ransac::{best_hypothesis, refine};
-use super::split_mix::SplitMix64;
 use super::{PlaneError, PlaneFit, PointSet, RansacConfig};
+use crate::rng::SplitMix64;
 
 /// Settings of [`extract_planes`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -64,6 +64,16 @@ pub fn extract_planes(
     set: &PointSet,
     config: &ExtractionConfig,
 ) -> Result<Vec<PlaneFit>, PlaneError> {
+    extract_planes_with(set, config, &mut SplitMix64::new(config.ransac.seed))
+}
+
+/// [`extract_planes`] drawing its samples from `rng` (`config.ransac.seed` unused): a
+/// caller that segments several clouds in turn continues one stream through them.
+pub(crate) fn extract_planes_with(
+    set: &PointSet,
+    config: &ExtractionConfig,
+    rng: &mut SplitMix64,
+) -> Result<Vec<PlaneFit>, PlaneError> {
     config.validate()?;
     let needed = config.min_inliers;
     if set.len() < needed {
@@ -74,13 +84,12 @@ pub fn extract_planes(
         });
     }
     let toward = set.centroid_m();
-    let mut rng = SplitMix64::new(config.ransac.seed);
     let mut remaining = set.clone();
     let mut ids: Vec<usize> = (0..set.len()).collect();
     let mut planes: Vec<PlaneFit> = Vec::new();
     let mut last_failure = None;
     while planes.len() < config.max_planes && remaining.len() >= needed {
-        let hypothesis = best_hypothesis(&remaining, &config.ransac, &mut rng);
+        let hypothesis = best_hypothesis(&remaining, &config.ransac, rng);
         let fit = hypothesis
             .plane
             .map(|plane| refine(&remaining, &plane, hypothesis, &config.ransac, toward));

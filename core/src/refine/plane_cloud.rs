@@ -4,7 +4,9 @@ use std::num::NonZero;
 
 use kiddo::SquaredEuclidean;
 use kiddo::immutable::float::kdtree::ImmutableKdTree;
-use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use nalgebra::Vector3;
+
+use crate::planes::fit_plane;
 
 type Tree = ImmutableKdTree<f64, u32, 3, 32>;
 
@@ -81,30 +83,9 @@ fn fit_normal<'a>(
     points: impl Iterator<Item = &'a [f64; 3]> + Clone,
     planarity: f64,
 ) -> Option<Vector3<f64>> {
-    let n = points.clone().count();
-    if n < 3 {
-        return None;
-    }
-    let centroid = points
-        .clone()
-        .map(|p| Vector3::from(*p))
-        .sum::<Vector3<f64>>()
-        / n as f64;
-    let scatter = points
-        .map(|p| {
-            let d = Vector3::from(*p) - centroid;
-            d * d.transpose()
-        })
-        .sum::<Matrix3<f64>>()
-        / n as f64;
-    let eigen = SymmetricEigen::new(scatter);
-    let mut order = [0_usize, 1, 2];
-    order.sort_by(|&i, &j| eigen.eigenvalues[i].total_cmp(&eigen.eigenvalues[j]));
-    let (smallest, middle) = (eigen.eigenvalues[order[0]], eigen.eigenvalues[order[1]]);
-    if !smallest.is_finite() || middle <= 0.0 || smallest > planarity * middle {
-        return None;
-    }
-    Some(eigen.eigenvectors.column(order[0]).normalize())
+    let fit = fit_plane(points.copied())?;
+    let [smallest, middle, _] = fit.eigenvalues_m2;
+    (smallest <= planarity * middle).then(|| Vector3::from(fit.plane.normal))
 }
 
 #[cfg(test)]

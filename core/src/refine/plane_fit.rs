@@ -21,11 +21,11 @@ use serde::Serialize;
 use crate::calibrate::PosedBeam;
 use crate::calibrate::drift::TrajectoryBasis;
 use crate::calibrate::drift_solve::{DriftPrior, DriftProblem};
-use crate::calibrate::rng::SplitMix64;
 use crate::calibrate::segment::{
     AssignSettings, RansacSettings, WorldPlane, assign, ransac, robust_range_weights,
 };
 use crate::frames::{LidarMount, wrap_angle};
+use crate::rng::SplitMix64;
 use crate::trajectory::{StampedPose, Trajectory};
 
 /// Settings of [`fit_to_planes`].

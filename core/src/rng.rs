@@ -1,10 +1,12 @@
-//! [`SplitMix64`]: the seeded generator behind RANSAC's samples.
+//! [`SplitMix64`]: the one seeded generator of core, behind every randomised algorithm
+//! (RANSAC's samples in [`crate::planes`], the calibration's and the refinement's plane
+//! segmentation).
 //!
 //! A tiny generator of our own (Steele, Lea, Flood 2014; the seeding generator of
 //! xoshiro) instead of a dependency: core keeps its dependency list short, and the
 //! stream of samples for a seed can never change with a crate upgrade.
 
-/// SplitMix64: 64-bit state, one multiply-xorshift finaliser per draw.
+/// SplitMix64: 64-bit state, full period, one multiply-xorshift finaliser per draw.
 #[derive(Debug, Clone)]
 pub(crate) struct SplitMix64 {
     state: u64,
@@ -47,14 +49,19 @@ mod tests {
     }
 
     #[test]
-    fn below_stays_in_range_and_covers_it() {
-        let mut rng = SplitMix64::new(7);
-        let mut seen = [false; 5];
-        for _ in 0..1000 {
-            let k = rng.below(5);
-            assert!(k < 5);
-            seen[k] = true;
+    fn same_seed_same_stream_and_below_is_uniform_over_its_range() {
+        let (mut a, mut b) = (SplitMix64::new(7), SplitMix64::new(7));
+        let mut counts = [0_usize; 5];
+        for _ in 0..10_000 {
+            assert_eq!(a.next_u64(), b.next_u64());
+            let k = a.below(5);
+            assert_eq!(k, b.below(5));
+            counts[k] += 1;
         }
-        assert!(seen.iter().all(|s| *s));
+        // Each of 5 cells expects 2000 draws, σ = √(10⁴ · 0.2 · 0.8) = 40: allow 5σ.
+        assert!(
+            counts.iter().all(|&c| (c as i64 - 2000).abs() < 200),
+            "{counts:?}"
+        );
     }
 }
