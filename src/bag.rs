@@ -16,7 +16,6 @@ use anyhow::{Context, anyhow, bail};
 use scantwin_core::frames::LidarMount;
 use scantwin_core::recording::ros::{
     BagConverter, BagCounts, BagTopics, RosType, StaticTransforms, header_frame,
-    mount_from_transform,
 };
 use scantwin_core::recording::{RecordingReader, RecordingWriter};
 use scantwin_core::robot::RobotDescription;
@@ -486,7 +485,10 @@ fn convert(
         let base_from_laser = transforms
             .lookup(&topics.base_frame, &lidar_frame)
             .ok_or_else(|| no_transform(&lidar_frame))?;
-        (mount_from_transform(&base_from_laser), "tf_static")
+        (
+            LidarMount::from_laser_scan_pose(&base_from_laser),
+            "tf_static",
+        )
     } else {
         (robot.lidar_mount, "robot description")
     };

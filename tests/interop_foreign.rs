@@ -14,7 +14,6 @@ use std::process::Command;
 
 use common::{json, listing, python, repo_root, run_err, run_ok, s, write_room};
 use scantwin_core::cloud_io::{PlyWriter, read_ply};
-use scantwin_core::recording::ros::transform_from_mount;
 use scantwin_core::recording::{RecordingReader, RecordingWriter};
 use scantwin_core::sensor::Message;
 
@@ -211,7 +210,7 @@ fn laser_transform(recording: &Path) -> Vec<String> {
         .unwrap()
         .robot_description()
         .unwrap();
-    let t = transform_from_mount(&robot.lidar_mount);
+    let t = robot.lidar_mount.base_from_laser_scan();
     let (v, q) = (t.translation.vector, t.rotation);
     [v.x, v.y, v.z, q.i, q.j, q.k, q.w]
         .iter()

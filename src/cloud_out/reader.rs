@@ -5,7 +5,7 @@ use std::io::Read;
 use std::path::Path;
 
 use anyhow::{Context, anyhow, bail};
-use scantwin_core::cloud_io::{CloudPoint, is_pcd, read_pcd, read_ply};
+use scantwin_core::cloud_io::{StoredPoint, is_pcd, read_pcd, read_ply};
 
 /// A cloud file's format, as its first bytes tell it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -47,7 +47,7 @@ impl CloudContent {
 /// Reads a whole cloud: PLY (ASCII or binary, float or double, any property order),
 /// LAS / LAZ (any point format; `time` from GPS time where the format has it, `scan` =
 /// the point source id) or PCD, whichever the content is, whatever the extension.
-pub fn read_cloud(path: &Path) -> anyhow::Result<Vec<CloudPoint>> {
+pub fn read_cloud(path: &Path) -> anyhow::Result<Vec<StoredPoint>> {
     Ok(match CloudContent::detect(path)? {
         CloudContent::Ply => read_ply(path)?.points,
         CloudContent::Pcd => read_pcd(path)?.points,
@@ -55,7 +55,7 @@ pub fn read_cloud(path: &Path) -> anyhow::Result<Vec<CloudPoint>> {
     })
 }
 
-fn read_las(path: &Path) -> anyhow::Result<Vec<CloudPoint>> {
+fn read_las(path: &Path) -> anyhow::Result<Vec<StoredPoint>> {
     let bad = |e: las::Error| anyhow!("{}: cannot read as LAS: {e}", path.display());
     let mut reader = las::Reader::from_path(path).map_err(bad)?;
     let declared = reader.header().number_of_points();
@@ -68,7 +68,7 @@ fn read_las(path: &Path) -> anyhow::Result<Vec<CloudPoint>> {
         }
         for point in batch.points() {
             let point = point.map_err(bad)?;
-            points.push(CloudPoint {
+            points.push(StoredPoint {
                 position_m: [point.x as f32, point.y as f32, point.z as f32],
                 time_s: point.gps_time.unwrap_or(0.0),
                 scan: u32::from(point.point_source_id),

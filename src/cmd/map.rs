@@ -18,7 +18,7 @@ use scantwin_core::refine::{
     RefineReport, fit_to_planes, move_points, refine_trajectory,
 };
 use scantwin_core::sensor::{Message, Topic};
-use scantwin_core::trajectory::{StampedPose, TrajectoryError, trajectory_error};
+use scantwin_core::trajectory::{StampedPoint, StampedPose, TrajectoryError, trajectory_error};
 use scantwin_core::truth::{TruthPose, mount_relative_to_base};
 use serde::{Deserialize, Serialize};
 
@@ -564,8 +564,8 @@ pub fn map_recording_with(
         let started = std::time::Instant::now();
         let mut first = Mapper::new(&robot, config);
         first.record_for_smoothing();
-        let mut points: Vec<([f64; 3], i64)> = Vec::new();
-        let mut collect = |point: CloudPoint| points.push((point.position_m, point.stamp_ns));
+        let mut points: Vec<StampedPoint> = Vec::new();
+        let mut collect = |point: CloudPoint| points.push(point.stamped());
         stream(recording, &mut first, &mut collect, "mapping (1/2)")?;
         let before = first.finish(&mut collect);
         let filtered = first.estimated_poses();

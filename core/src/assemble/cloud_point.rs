@@ -1,5 +1,7 @@
 //! One point of the assembled cloud.
 
+use crate::trajectory::StampedPoint;
+
 /// A beam's point in the world, with where it came from.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CloudPoint {
@@ -11,4 +13,14 @@ pub struct CloudPoint {
     pub scan_index: u64,
     /// Index of the beam in its scan.
     pub beam_index: u32,
+}
+
+impl CloudPoint {
+    /// The point's position and stamp, without where it came from.
+    pub fn stamped(&self) -> StampedPoint {
+        StampedPoint {
+            position_m: self.position_m,
+            stamp_ns: self.stamp_ns,
+        }
+    }
 }

@@ -49,6 +49,6 @@ mod solve;
 pub use error::CalibrationError;
 pub use gyro_odometry::{GyroOdometryInfo, GyroRate, gyro_odometry};
 pub use posed_beam::{PosedBeam, View};
-pub use report::{CalibrationReport, IterationRecord, Observability, TrajectoryCorrection};
+pub use report::{CalibrationReport, HeadingScaleCorrection, IterationRecord, Observability};
 pub use residual::{LocalPlane, PointOnPlane, PointPair, PointToPlane};
 pub use solve::{CalibrationConfig, CostKind, calibrate_mount};

@@ -13,8 +13,8 @@ use super::segment::{
 };
 use super::solve::{ANGLE_NAMES, jackknife_sigma, median, subsample, time_blocks, verdict};
 use super::{
-    CalibrationConfig, CalibrationError, CalibrationReport, IterationRecord, Observability,
-    PosedBeam, TrajectoryCorrection,
+    CalibrationConfig, CalibrationError, CalibrationReport, HeadingScaleCorrection,
+    IterationRecord, Observability, PosedBeam,
 };
 use crate::frames::MountAngles;
 use crate::rng::SplitMix64;
@@ -398,7 +398,7 @@ fn refine_with_trajectory(
         converged,
         config.cost,
         observability,
-        Some(TrajectoryCorrection {
+        Some(HeadingScaleCorrection {
             knot_spacing_s: basis.spacing_s,
             scale: basis.knot_scales(&q),
             heading_rad: basis.knot_headings(&q),

@@ -77,13 +77,15 @@ pub struct CalibrationReport {
     pub observability: Observability,
     /// The trajectory correction solved with the angles (planar cost), if any.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub trajectory: Option<TrajectoryCorrection>,
+    pub trajectory: Option<HeadingScaleCorrection>,
 }
 
-/// The correction of the estimated trajectory solved with the mount: a heading
-/// correction piecewise linear in time and a distance scale (see `calibrate` docs).
+/// The low-order correction of the estimated trajectory solved with the mount: a
+/// heading correction piecewise linear in time and a distance scale (see `calibrate`
+/// docs). Not the refinement's [`crate::refine::AnchorCorrection`], which carries poses
+/// by the corrected submap anchors around them.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct TrajectoryCorrection {
+pub struct HeadingScaleCorrection {
     /// Time between the heading knots, s.
     pub knot_spacing_s: f64,
     /// Distance scale correction at each knot: corrected distances are `(1 + s)` times
@@ -97,7 +99,7 @@ pub struct TrajectoryCorrection {
     pub heading_rate_rad_per_s: Option<f64>,
 }
 
-impl TrajectoryCorrection {
+impl HeadingScaleCorrection {
     /// `beams` under the correction: the poses the angles were solved with. `beams` are
     /// those calibrated, in the same order; `None` if they do not span the correction's
     /// knots.
@@ -125,7 +127,7 @@ impl CalibrationReport {
         converged: bool,
         cost: CostKind,
         observability: Observability,
-        trajectory: Option<TrajectoryCorrection>,
+        trajectory: Option<HeadingScaleCorrection>,
     ) -> Self {
         Self {
             alpha_rad: angles.alpha_rad,

@@ -16,7 +16,7 @@ mod ply_writer;
 pub use error::CloudIoError;
 pub use layout::{MAX_POINTS, POINT_SIZE};
 pub use pcd::{is_pcd, read_pcd};
-pub use ply_reader::{Cloud, CloudPoint, PlyReader, read_ply};
+pub use ply_reader::{Cloud, PlyReader, StoredPoint, read_ply};
 pub use ply_writer::PlyWriter;
 
 #[cfg(test)]

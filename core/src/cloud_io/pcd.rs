@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use super::error::CloudIoError;
-use super::ply_reader::{Cloud, CloudPoint};
+use super::ply_reader::{Cloud, StoredPoint};
 
 /// Whether `head` (the first bytes of a file) looks like a PCD header.
 pub fn is_pcd(head: &[u8]) -> bool {
@@ -176,7 +176,7 @@ fn parse_pcd(bytes: &[u8], path: &Path) -> Result<Cloud, CloudIoError> {
         })?;
     }
     let (time, scan) = (find("time"), find("scan"));
-    let point_from = |value: &dyn Fn(usize) -> f64| CloudPoint {
+    let point_from = |value: &dyn Fn(usize) -> f64| StoredPoint {
         position_m: xyz.map(|i| value(i) as f32),
         time_s: time.map_or(0.0, value),
         scan: scan.map_or(0, |i| value(i) as u32),

@@ -10,9 +10,12 @@ use super::error::CloudIoError;
 /// Longest header read before giving up (a binary file without newlines stops here).
 const MAX_HEADER_BYTES: usize = 64 * 1024;
 
-/// One point of a cloud.
+/// One point of a stored cloud, as a file holds it (scantwin's PLY, or another tool's
+/// PLY, PCD or LAS): `f32` positions (half the memory of a [`crate::assemble::CloudPoint`]
+/// for the large clouds that are read back to be measured) and the beam time in seconds
+/// as foreign files give it, without the assembled point's beam index.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct CloudPoint {
+pub struct StoredPoint {
     /// Position in the world frame, m.
     pub position_m: [f32; 3],
     /// Beam time, s on the recording's clock (`stamp_ns × 1e-9`); 0 for clouds without.
@@ -25,7 +28,7 @@ pub struct CloudPoint {
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Cloud {
     /// The points, in file order.
-    pub points: Vec<CloudPoint>,
+    pub points: Vec<StoredPoint>,
 }
 
 /// Reads a whole PLY file (see [`PlyReader`] for what it accepts).
@@ -134,7 +137,7 @@ enum Encoding {
     BinaryBigEndian,
 }
 
-/// Which vertex properties become a [`CloudPoint`]'s fields: their indices.
+/// Which vertex properties become a [`StoredPoint`]'s fields: their indices.
 #[derive(Debug, Clone, Copy)]
 struct Fields {
     xyz: [usize; 3],
@@ -142,7 +145,7 @@ struct Fields {
     scan: Option<usize>,
 }
 
-/// Streams the vertices of a PLY file as [`CloudPoint`]s.
+/// Streams the vertices of a PLY file as [`StoredPoint`]s.
 ///
 /// - **Encodings**: `ascii`, `binary_little_endian` and `binary_big_endian` (version 1.0).
 /// - **Properties**: `x`, `y`, `z` of the element `vertex`, of any scalar type (`float`,
@@ -367,9 +370,9 @@ impl<R: BufRead> PlyReader<R> {
         Ok(true)
     }
 
-    fn point_from(&self, value: impl Fn(usize) -> f64) -> CloudPoint {
+    fn point_from(&self, value: impl Fn(usize) -> f64) -> StoredPoint {
         let [x, y, z] = self.fields.xyz.map(&value);
-        CloudPoint {
+        StoredPoint {
             position_m: [x as f32, y as f32, z as f32],
             time_s: self.fields.time.map_or(0.0, &value),
             // `as` saturates: a negative or huge index cannot wrap.
@@ -377,7 +380,7 @@ impl<R: BufRead> PlyReader<R> {
         }
     }
 
-    fn next_point(&mut self) -> Result<Option<CloudPoint>, CloudIoError> {
+    fn next_point(&mut self) -> Result<Option<StoredPoint>, CloudIoError> {
         if !self.before.is_empty() {
             self.skip_before()?;
         }
@@ -421,7 +424,7 @@ impl<R: BufRead> PlyReader<R> {
 }
 
 impl<R: BufRead> Iterator for PlyReader<R> {
-    type Item = Result<CloudPoint, CloudIoError>;
+    type Item = Result<StoredPoint, CloudIoError>;
 
     fn next(&mut self) -> Option<Self::Item> {
         if self.done {

@@ -4,9 +4,9 @@ use std::path::{Path, PathBuf};
 
 use super::*;
 
-fn points(n: u32) -> Vec<CloudPoint> {
+fn points(n: u32) -> Vec<StoredPoint> {
     (0..n)
-        .map(|i| CloudPoint {
+        .map(|i| StoredPoint {
             position_m: [i as f32 * 0.25, -(i as f32) / 3.0, 2.35 + i as f32 * 1e-3],
             time_s: 1_700_000_000.0 + f64::from(i) * 2e-4,
             scan: i / 7,
@@ -14,7 +14,7 @@ fn points(n: u32) -> Vec<CloudPoint> {
         .collect()
 }
 
-fn write(path: &Path, points: &[CloudPoint]) -> u64 {
+fn write(path: &Path, points: &[StoredPoint]) -> u64 {
     let mut writer = PlyWriter::create(path).unwrap();
     for p in points {
         let [x, y, z] = p.position_m;
@@ -75,7 +75,7 @@ fn points_round_trip_exactly_and_the_header_is_standard() {
     let cloud = read_ply(&path).unwrap();
     assert_eq!(cloud.points.len(), 1000);
     for (got, want) in cloud.points.iter().zip(&original) {
-        let bits = |p: &CloudPoint| p.position_m.map(f32::to_bits);
+        let bits = |p: &StoredPoint| p.position_m.map(f32::to_bits);
         assert_eq!(bits(got), bits(want));
         assert_eq!(got.time_s.to_bits(), want.time_s.to_bits());
         assert_eq!(got.scan, want.scan);
@@ -350,7 +350,7 @@ fn numpy_type_names_are_the_same_types() {
     let cloud = read_ply(file_with(dir.path(), &header, &record)).unwrap();
     assert_eq!(
         cloud.points,
-        vec![CloudPoint {
+        vec![StoredPoint {
             position_m: [1.0, 2.0, 3.0],
             time_s: 0.5,
             scan: 9

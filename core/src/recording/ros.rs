@@ -20,12 +20,11 @@
 
 use std::collections::BTreeMap;
 
-use nalgebra::{Isometry3, Quaternion, Rotation3, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use thiserror::Error;
 
 use super::cdr::{CdrError, CdrReader};
 use super::messages::{decode_joint_state, decode_message, ros_time_to_stamp};
-use crate::frames::{LidarMount, MountAngles};
 use crate::robot::RobotDescription;
 use crate::sensor::{Message, Topic, WheelState};
 
@@ -212,44 +211,6 @@ impl StaticTransforms {
             .collect::<Vec<_>>()
             .join(", ")
     }
-}
-
-/// `lidar_from_laser`: a ROS laser frame (beams in its x–y plane, angles about z from +x)
-/// in scantwin's lidar frame (beams in the y–z plane, angles about x from +y; `docs/model.md`).
-/// The same angle numbers describe the same beams in both.
-pub fn lidar_from_laser() -> Rotation3<f64> {
-    // Columns: laser x → lidar y, laser y → lidar z, laser z → lidar x.
-    Rotation3::from_matrix_unchecked(nalgebra::Matrix3::new(
-        0.0, 0.0, 1.0, //
-        1.0, 0.0, 0.0, //
-        0.0, 1.0, 0.0,
-    ))
-}
-
-/// The lidar mount of a `base_from_laser` transform (ROS laser frame): the lever arm and
-/// the mount angles of scantwin's lidar frame.
-pub fn mount_from_transform(base_from_laser: &Isometry3<f64>) -> LidarMount {
-    let rotation = base_from_laser.rotation.to_rotation_matrix() * lidar_from_laser().inverse();
-    let (roll, pitch, yaw) = rotation.euler_angles();
-    let t = base_from_laser.translation.vector;
-    LidarMount::new(
-        MountAngles {
-            alpha_rad: yaw,
-            beta_rad: pitch,
-            gamma_rad: roll,
-        },
-        [t.x, t.y, t.z],
-    )
-}
-
-/// The `base_from_laser` transform (ROS laser frame) of a scantwin lidar mount: what a
-/// robot's `/tf_static` holds for it. The inverse of [`mount_from_transform`].
-pub fn transform_from_mount(mount: &LidarMount) -> Isometry3<f64> {
-    let rotation = mount.angles.rotation() * lidar_from_laser();
-    Isometry3::from_parts(
-        Translation3::from(mount.lever_arm()),
-        UnitQuaternion::from_rotation_matrix(&rotation),
-    )
 }
 
 /// What a conversion saw.
@@ -501,30 +462,6 @@ mod tests {
             intensities: vec![],
         }))
         .unwrap()
-    }
-
-    #[test]
-    fn a_mount_survives_the_transform_round_trip() {
-        let mount = LidarMount::new(
-            MountAngles {
-                alpha_rad: -0.0058,
-                beta_rad: 0.0126,
-                gamma_rad: 0.0355,
-            },
-            [0.15, 0.01, 0.30],
-        );
-        let back = mount_from_transform(&transform_from_mount(&mount));
-        for (a, b) in back.angles.to_array().iter().zip(mount.angles.to_array()) {
-            assert!((a - b).abs() < 1e-15, "{a} {b}");
-        }
-        assert_eq!(back.lever_arm_m, mount.lever_arm_m);
-        // A beam lands at the same base-frame point through either frame.
-        let (range, angle) = (2.0_f64, 0.7_f64);
-        let laser = nalgebra::Point3::new(range * angle.cos(), range * angle.sin(), 0.0);
-        let lidar = crate::frames::beam_point_in_lidar(range, angle);
-        let via_laser = transform_from_mount(&mount) * laser;
-        let via_lidar = mount.base_from_lidar() * lidar;
-        assert!((via_laser - via_lidar).norm() < 1e-12);
     }
 
     #[test]

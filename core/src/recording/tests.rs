@@ -561,4 +561,5 @@ fn unknown_topics_are_skipped_and_counted_and_bad_channels_reported() {
     );
     assert_eq!(reader.stats().skipped.get("/camera"), Some(&3));
     assert_eq!(reader.stats().skipped.get("/scan"), Some(&1));
+    assert_eq!(reader.stats().total_skipped(), 4);
 }

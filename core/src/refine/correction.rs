@@ -14,7 +14,9 @@ pub struct CorrectedAnchor {
     pub corrected: Pose2,
 }
 
-/// Corrects any estimated pose from the anchors around it.
+/// Corrects any estimated pose from the corrected submap anchors around it (the pose
+/// graph's result; not the calibration's [`crate::calibrate::HeadingScaleCorrection`],
+/// a heading and scale smooth in time).
 ///
 /// Between anchors a and b, a pose `T(t)` is carried rigidly by each:
 /// `P_a = C_a ∘ E_a⁻¹ ∘ T(t)` and `P_b = C_b ∘ E_b⁻¹ ∘ T(t)` (E estimated, C
@@ -22,11 +24,11 @@ pub struct CorrectedAnchor {
 /// result is exactly its corrected pose; before the first anchor and after the last,
 /// the nearest one carries the pose. Roll and pitch pass through.
 #[derive(Debug, Clone, Default, PartialEq)]
-pub struct TrajectoryCorrection {
+pub struct AnchorCorrection {
     anchors: Vec<CorrectedAnchor>,
 }
 
-impl TrajectoryCorrection {
+impl AnchorCorrection {
     /// From anchors in stamp order (unsorted input is sorted).
     pub fn new(mut anchors: Vec<CorrectedAnchor>) -> Self {
         anchors.sort_by_key(|a| a.stamp_ns);
@@ -74,7 +76,7 @@ mod tests {
 
     #[test]
     fn anchors_map_exactly_and_between_blends() {
-        let correction = TrajectoryCorrection::new(vec![
+        let correction = AnchorCorrection::new(vec![
             CorrectedAnchor {
                 stamp_ns: 0,
                 estimated: Pose2::new(0.0, 0.0, 0.0),
@@ -98,7 +100,7 @@ mod tests {
         let late = correction.apply(200, &PlanarPose::new(3.0, 0.0, 0.0));
         assert!((late.x_m - (1.8 + c)).abs() < 1e-12);
         assert_eq!(
-            TrajectoryCorrection::identity().apply(5, &PlanarPose::new(1.0, 2.0, 0.3)),
+            AnchorCorrection::identity().apply(5, &PlanarPose::new(1.0, 2.0, 0.3)),
             PlanarPose::new(1.0, 2.0, 0.3)
         );
     }

@@ -7,7 +7,7 @@
 //!  poses + points ─► build_submaps ─► overlap candidates ─► register_planar (ICP)
 //!                                                              │ checks: inliers, RMS,
 //!                                                              │ degeneracy, χ² vs EKF
-//!  TrajectoryCorrection ◄── PoseGraph::optimize ◄── odometry + registration edges
+//!  AnchorCorrection ◄── PoseGraph::optimize ◄── odometry + registration edges
 //!          │
 //!          ▼
 //!  fit_to_planes: RANSAC planes ─► assign beams ─► planes + heading correction (LM)
@@ -26,7 +26,7 @@ mod submap;
 #[cfg(test)]
 pub(crate) mod tests;
 
-pub use correction::{CorrectedAnchor, TrajectoryCorrection};
+pub use correction::{AnchorCorrection, CorrectedAnchor};
 pub use icp::{IcpConfig, IcpFailure, Registration, register_planar};
 pub use plane_cloud::PlaneCloud;
 pub use plane_fit::{PlaneFitConfig, PlaneFitReport, PlaneFitSkipped, fit_to_planes};

@@ -26,7 +26,7 @@ use crate::calibrate::segment::{
 };
 use crate::frames::{LidarMount, wrap_angle};
 use crate::rng::SplitMix64;
-use crate::trajectory::{StampedPose, Trajectory};
+use crate::trajectory::{StampedPoint, StampedPose, Trajectory};
 
 /// Settings of [`fit_to_planes`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -146,7 +146,7 @@ pub enum PlaneFitSkipped {
 /// (same stamps, roll and pitch kept) and the report.
 pub fn fit_to_planes(
     poses: &[StampedPose],
-    points: &[([f64; 3], i64)],
+    points: &[StampedPoint],
     mount: &LidarMount,
     config: &PlaneFitConfig,
 ) -> Result<(Vec<StampedPose>, PlaneFitReport), PlaneFitSkipped> {
@@ -163,13 +163,13 @@ pub fn fit_to_planes(
     let mut beams: Vec<PosedBeam> = points
         .iter()
         .step_by(step)
-        .filter_map(|(p, stamp_ns)| {
-            let world_from_base = cursor.pose_at(*stamp_ns)?.world_from_base();
-            let in_base = world_from_base.inverse_transform_point(&Point3::from(*p));
+        .filter_map(|p| {
+            let world_from_base = cursor.pose_at(p.stamp_ns)?.world_from_base();
+            let in_base = world_from_base.inverse_transform_point(&Point3::from(p.position_m));
             Some(PosedBeam {
                 world_from_base,
                 point_in_lidar: Point3::from(rotation.transpose() * (in_base.coords - lever)),
-                stamp_ns: *stamp_ns,
+                stamp_ns: p.stamp_ns,
             })
         })
         .collect();
@@ -445,7 +445,10 @@ mod tests {
                     .unwrap()
                     .world_from_base()
                     * in_base;
-                points.push(([p.x, p.y, p.z], stamp_ns));
+                points.push(StampedPoint {
+                    position_m: [p.x, p.y, p.z],
+                    stamp_ns,
+                });
             }
         }
         let (fitted, report) =

@@ -5,12 +5,12 @@ use std::collections::HashSet;
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
 use super::{
-    ConstraintRecord, CorrectedAnchor, Edge, EdgeKind, IcpConfig, PlaneCloud, Pose2, PoseGraph,
-    RefineReport, Rejections, SolverConfig, SolverReport, StopReason, Submap, SubmapConfig,
-    TrajectoryCorrection, Verdict, build_submaps, register_planar,
+    AnchorCorrection, ConstraintRecord, CorrectedAnchor, Edge, EdgeKind, IcpConfig, PlaneCloud,
+    Pose2, PoseGraph, RefineReport, Rejections, SolverConfig, SolverReport, StopReason, Submap,
+    SubmapConfig, Verdict, build_submaps, register_planar,
 };
 use crate::frames::wrap_angle;
-use crate::trajectory::StampedPose;
+use crate::trajectory::{StampedPoint, StampedPose};
 
 /// Settings of [`refine_trajectory`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -67,7 +67,7 @@ impl Default for RefineConfig {
 #[derive(Debug, Clone)]
 pub struct RefineOutcome {
     /// Applies to every estimated pose.
-    pub correction: TrajectoryCorrection,
+    pub correction: AnchorCorrection,
     /// What was done.
     pub report: RefineReport,
     /// The submaps (anchors as estimated).
@@ -75,13 +75,13 @@ pub struct RefineOutcome {
 }
 
 /// Refines `poses` (the estimator's trajectory, time order) with `points`
-/// (`(position_in_world, stamp_ns)`, placed with `poses`, stamp order): cuts submaps,
+/// (world positions with their stamps, placed with `poses`, stamp order): cuts submaps,
 /// registers every pair whose clouds overlap (and only those: the estimator proposes
 /// them), keeps the matches that pass ICP's checks and agree with the estimator within
 /// its uncertainty, optimises the pose graph and returns the correction.
 pub fn refine_trajectory(
     poses: &[StampedPose],
-    points: &[([f64; 3], i64)],
+    points: &[StampedPoint],
     config: &RefineConfig,
 ) -> RefineOutcome {
     let submaps = build_submaps(poses, points, &config.submap);
@@ -180,7 +180,7 @@ pub fn refine_trajectory(
         .collect();
     let report = summarise(&submaps, &anchors, odometry_edges, records, solver);
     RefineOutcome {
-        correction: TrajectoryCorrection::new(anchors),
+        correction: AnchorCorrection::new(anchors),
         report,
         submaps,
     }

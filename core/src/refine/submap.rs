@@ -7,7 +7,7 @@ use nalgebra::{Matrix3, Point3};
 
 use super::Pose2;
 use crate::frames::wrap_angle;
-use crate::trajectory::{StampedPose, Trajectory};
+use crate::trajectory::{StampedPoint, StampedPose, Trajectory};
 
 /// How the trajectory is cut into submaps.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -91,12 +91,11 @@ pub fn cut_stretches(poses: &[StampedPose], config: &SubmapConfig) -> Vec<(usize
     stretches
 }
 
-/// The submaps of `poses` with the points `(position_in_world, stamp_ns)` (in stamp
-/// order, placed with the same `poses`) moved into their anchor's frame and voxel
+/// The submaps of `poses` with the world `points` (in stamp order, placed with the same `poses`) moved into their anchor's frame and voxel
 /// downsampled.
 pub fn build_submaps(
     poses: &[StampedPose],
-    points: &[([f64; 3], i64)],
+    points: &[StampedPoint],
     config: &SubmapConfig,
 ) -> Vec<Submap> {
     let stretches = cut_stretches(poses, config);
@@ -141,16 +140,23 @@ pub fn build_submaps(
     let mut k = 0;
     let mut voxels: BTreeMap<(i64, i64, i64), ([f64; 3], u32)> = BTreeMap::new();
     let inv = 1.0 / config.voxel_m;
-    for (position, stamp_ns) in points {
-        while k < submaps.len() && *stamp_ns >= submaps[k].end_ns {
+    for &StampedPoint {
+        position_m,
+        stamp_ns,
+    } in points
+    {
+        while k < submaps.len() && stamp_ns >= submaps[k].end_ns {
             submaps[k].points_in_anchor = drain(&mut voxels);
             k += 1;
         }
         let Some(submap) = submaps.get(k) else { break };
-        if *stamp_ns < submap.start_ns {
+        if stamp_ns < submap.start_ns {
             continue;
         }
-        let p = submap.world_from_anchor.inverse().transform_point(position);
+        let p = submap
+            .world_from_anchor
+            .inverse()
+            .transform_point(&position_m);
         let key = (
             (p[0] * inv).floor() as i64,
             (p[1] * inv).floor() as i64,
@@ -173,10 +179,10 @@ pub fn build_submaps(
 /// poses interpolated at the point's stamp. Points outside either trajectory are
 /// dropped. `points` must be in stamp order.
 pub fn move_points(
-    points: Vec<([f64; 3], i64)>,
+    points: Vec<StampedPoint>,
     from: &[StampedPose],
     to: &[StampedPose],
-) -> Vec<([f64; 3], i64)> {
+) -> Vec<StampedPoint> {
     let (mut a, mut b) = (Trajectory::new(), Trajectory::new());
     for pose in from {
         a.push(*pose);
@@ -187,12 +193,21 @@ pub fn move_points(
     let (mut from_cursor, mut to_cursor) = (a.cursor(), b.cursor());
     points
         .into_iter()
-        .filter_map(|(p, stamp_ns)| {
-            let world_from_old = from_cursor.pose_at(stamp_ns)?.world_from_base();
-            let world_from_new = to_cursor.pose_at(stamp_ns)?.world_from_base();
-            let moved = world_from_new * world_from_old.inverse_transform_point(&Point3::from(p));
-            Some(([moved.x, moved.y, moved.z], stamp_ns))
-        })
+        .filter_map(
+            |StampedPoint {
+                 position_m,
+                 stamp_ns,
+             }| {
+                let world_from_old = from_cursor.pose_at(stamp_ns)?.world_from_base();
+                let world_from_new = to_cursor.pose_at(stamp_ns)?.world_from_base();
+                let moved = world_from_new
+                    * world_from_old.inverse_transform_point(&Point3::from(position_m));
+                Some(StampedPoint {
+                    position_m: [moved.x, moved.y, moved.z],
+                    stamp_ns,
+                })
+            },
+        )
         .collect()
 }
 

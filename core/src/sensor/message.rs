@@ -50,11 +50,6 @@ impl Topic {
         }
     }
 
-    /// Whether the topic is ground truth (never read by an estimator).
-    pub fn is_truth(self) -> bool {
-        matches!(self, Topic::TruthPose | Topic::TruthHits)
-    }
-
     /// The topic with this name.
     pub fn from_name(name: &str) -> Option<Topic> {
         Topic::ALL.into_iter().find(|t| t.name() == name)
