@@ -211,11 +211,11 @@ impl KdTree {
     ///
     /// A dual-tree traversal: pairs of nodes (query, reference), from (root, root). A
     /// pair is skipped when the reference's box is no nearer to the query's box
-    /// ([`box_box_bound`]) than `bound`, the largest best distance so far among the
+    /// (`box_box_bound`) than `bound`, the largest best distance so far among the
     /// query's points; the larger node of a pair is split, the reference's nearer child
     /// first, so the bounds tighten before the far pairs are reached. At a pair of
     /// leaves each query point scans the reference (within one leaf, each pair once)
-    /// unless its own bound ([`point_box_bound`]) rules it out.
+    /// unless its own bound (`point_box_bound`) rules it out.
     pub fn nearest_other_squared_distances(&self) -> Vec<f64> {
         let mut out = vec![f64::INFINITY; self.len()];
         if self.len() < 2 {
