@@ -257,6 +257,50 @@ mod tests {
     }
 
     #[test]
+    fn two_views_of_one_surface_are_merged_into_one_plane() {
+        // The floor as two views reconstructed under a wrong mount: level, and tilted
+        // by 2.9° (rising 0.1 m over 2 m). RANSAC finds them as two planes (no plane
+        // within 2 cm holds both); they share normal and offset within the twin
+        // criterion, so they come back as one, fitted to both.
+        let mut rng = SplitMix64::new(5);
+        let mut points = Vec::new();
+        for i in 0..400 {
+            let (x, y) = ((i % 20) as f64 * 0.1, (i / 20) as f64 * 0.1);
+            points.push(Vector3::new(x, y, 0.0));
+            points.push(Vector3::new(x + 0.05, y + 0.05, 0.05 * (x + 0.05)));
+        }
+        let settings = RansacSettings {
+            threshold_m: 0.02,
+            hypotheses: 200,
+            min_inliers: 50,
+            max_planes: 5,
+        };
+        let world: Vec<[f64; 3]> = points.iter().map(|p| (*p).into()).collect();
+        let config = ExtractionConfig {
+            ransac: RansacConfig {
+                threshold_m: 0.02,
+                iterations: Iterations::Fixed { iterations: 200 },
+                refits: 2,
+                seed: 0,
+            },
+            min_inliers: 50,
+            max_planes: 5,
+        };
+        let before_merge = extract_planes_with(
+            &PointSet::from_points(&world).unwrap(),
+            &config,
+            &mut rng.clone(),
+        )
+        .unwrap();
+        assert_eq!(before_merge.len(), 2, "{before_merge:?}");
+        let planes = ransac(&points, &settings, &mut rng);
+        assert_eq!(planes.len(), 1, "{planes:?}");
+        // The union's least-squares plane lies between the two views.
+        let tilt = planes[0].normal.z.abs().acos();
+        assert!(tilt > 0.0 && tilt < 0.05, "{planes:?}");
+    }
+
+    #[test]
     fn assignment_keeps_a_symmetric_window_and_drops_corner_rays() {
         let floor = WorldPlane {
             normal: Vector3::z(),
