@@ -43,13 +43,12 @@ mod posed_beam;
 mod problem;
 mod report;
 mod residual;
-pub(crate) mod rng;
 pub(crate) mod segment;
 mod solve;
 
 pub use error::CalibrationError;
 pub use gyro_odometry::{GyroOdometryInfo, GyroRate, gyro_odometry};
 pub use posed_beam::{PosedBeam, View};
-pub use report::{CalibrationReport, IterationRecord, Observability, TrajectoryCorrection};
+pub use report::{CalibrationReport, HeadingScaleCorrection, IterationRecord, Observability};
 pub use residual::{LocalPlane, PointOnPlane, PointPair, PointToPlane};
 pub use solve::{CalibrationConfig, CostKind, calibrate_mount};

@@ -8,16 +8,16 @@ use nalgebra::{Matrix3, Vector3};
 use super::drift::TrajectoryBasis;
 use super::drift_solve::{DriftPrior, DriftProblem};
 use super::joint::{CompressedProblem, Information, JointProblem, polish, reduce};
-use super::rng::SplitMix64;
 use super::segment::{
     AssignSettings, Assigned, RansacSettings, WorldPlane, assign, ransac, robust_range_weights,
 };
 use super::solve::{ANGLE_NAMES, jackknife_sigma, median, subsample, time_blocks, verdict};
 use super::{
-    CalibrationConfig, CalibrationError, CalibrationReport, IterationRecord, Observability,
-    PosedBeam, TrajectoryCorrection,
+    CalibrationConfig, CalibrationError, CalibrationReport, HeadingScaleCorrection,
+    IterationRecord, Observability, PosedBeam,
 };
 use crate::frames::MountAngles;
+use crate::rng::SplitMix64;
 
 /// Planes with fewer residuals than this are left out of σ (their parameters would be
 /// poorly determined and only add noise to the elimination).
@@ -398,7 +398,7 @@ fn refine_with_trajectory(
         converged,
         config.cost,
         observability,
-        Some(TrajectoryCorrection {
+        Some(HeadingScaleCorrection {
             knot_spacing_s: basis.spacing_s,
             scale: basis.knot_scales(&q),
             heading_rad: basis.knot_headings(&q),
