@@ -16,7 +16,7 @@ use scantwin_scenes::{Scene, Shape, Solid};
 use crate::raycast::LidarScene;
 use crate::{SimConfig, SimError, Simulation};
 
-/// What [`bench`] measured.
+/// What [`bench()`] measured.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BenchReport {
     /// The scene measured.

@@ -19,7 +19,7 @@ pub const LAS_SCALE_M: f64 = 1e-4;
 /// Streams points to an ASPRS LAS 1.2 file (point format 1), LASzip-compressed for
 /// `.laz`, for survey tools (PDAL, CloudCompare, LAStools, laspy).
 ///
-/// - **Coordinates**: scale [`LAS_SCALE_M`] (0.1 mm) on every axis; the offset is the
+/// - **Coordinates**: scale `LAS_SCALE_M` (0.1 mm) on every axis; the offset is the
 ///   first point rounded to whole metres, so the points may lie up to ±214 km
 ///   (`i32::MAX × 0.1 mm`) from the first one; one farther away is an error naming the
 ///   file. Non-finite coordinates (which LAS cannot hold) are errors too.

@@ -290,7 +290,7 @@ pub fn map(request: &MapRequest) -> anyhow::Result<MapOutcome> {
 
 /// Maps the scantwin recording `recording` into the cloud at `out`, in the format its
 /// extension names (`.ply`, `.las`, `.laz`; written under a temporary name, renamed when
-/// complete). With `settings.refine`, the refinement stage ([`refine`]) corrects the
+/// complete). With `settings.refine`, the refinement stage (`refine.rs`) corrects the
 /// estimator's trajectory first and the cloud is assembled (and scored) with the
 /// corrected one.
 pub fn map_recording(

@@ -45,7 +45,7 @@ pub const DEFAULT_ABSOLUTE_M: f64 = 1e-3;
 /// BASE.json.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Baseline {
-    /// [`FORMAT`].
+    /// The file format's name and version (`FORMAT`).
     pub format: String,
     /// The scene swept.
     pub scene: String,

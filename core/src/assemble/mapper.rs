@@ -1,17 +1,16 @@
 //! The streaming pipeline of `scantwin map`: messages in, world points out.
 
-use std::collections::VecDeque;
-
 use serde::Serialize;
 
-use super::{Assembler, AssemblerStats, CloudError, CloudErrorAccumulator, CloudPoint, PoseMode};
+use super::truth_score::TruthScore;
+use super::{Assembler, AssemblerStats, CloudError, CloudPoint, PoseMode};
 use crate::collate::{Collator, CollatorStats};
 use crate::ekf::{Ekf, EkfConfig, EkfStats};
 use crate::frames::LidarMount;
 use crate::robot::RobotDescription;
 use crate::sensor::Message;
-use crate::trajectory::{StampedPose, Trajectory, TrajectoryError, trajectory_error};
-use crate::truth::{BeamHits, TruthPose};
+use crate::trajectory::{StampedPose, Trajectory, TrajectoryError};
+use crate::truth::TruthPose;
 
 /// Settings of [`Mapper`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -79,12 +78,9 @@ pub struct Mapper {
     ekf: Ekf,
     trajectory: Trajectory,
     assembler: Assembler,
-    scan_stamps: VecDeque<(u64, i64)>,
-    hits: VecDeque<BeamHits>,
-    current_hits: Option<(u64, Option<BeamHits>)>,
-    cloud_error: CloudErrorAccumulator,
+    /// The scoring against truth, apart from the estimate (which never sees it).
+    score: TruthScore,
     estimated: Vec<StampedPose>,
-    truth: Vec<TruthPose>,
     replacement: Option<(Vec<StampedPose>, usize)>,
 }
 
@@ -98,12 +94,8 @@ impl Mapper {
             ekf: Ekf::new(robot, config.ekf),
             trajectory: Trajectory::new(),
             assembler: Assembler::new(config.mount, config.pose_mode),
-            scan_stamps: VecDeque::new(),
-            hits: VecDeque::new(),
-            current_hits: None,
-            cloud_error: CloudErrorAccumulator::new(),
+            score: TruthScore::new(config.keep_trajectory, config.score_cloud),
             estimated: Vec::new(),
-            truth: Vec::new(),
             replacement: None,
         }
     }
@@ -153,7 +145,7 @@ impl Mapper {
 
     /// Every true pose so far (empty unless [`MapperConfig::keep_trajectory`]).
     pub fn truth_poses(&self) -> &[TruthPose] {
-        &self.truth
+        self.score.truth_poses()
     }
 
     /// Takes one message of the recording; points it completes go to `sink`.
@@ -179,18 +171,14 @@ impl Mapper {
         self.ekf.finish();
         self.take_poses();
         self.assemble(sink, true);
-        let trajectory_error = if self.config.keep_trajectory {
-            trajectory_error(&self.estimated, &self.truth)
-        } else {
-            None
-        };
+        let trajectory_error = self.score.trajectory_error(&self.estimated);
         MapReport {
             collator: *self.collator.stats(),
             ekf: *self.ekf.stats(),
             assembler: *self.assembler.stats(),
             trajectory_rejected: self.trajectory.rejected(),
             trajectory_error,
-            cloud_error: self.cloud_error.summary(),
+            cloud_error: self.score.cloud_error(),
         }
     }
 
@@ -199,24 +187,14 @@ impl Mapper {
             Message::Scan(scan) => {
                 let stamp_ns = scan.stamp_ns;
                 let index = self.assembler.push_scan(scan);
-                if self.config.score_cloud {
-                    self.scan_stamps.push_back((index, stamp_ns));
-                }
+                self.score.push_scan(index, stamp_ns);
             }
             Message::Wheels(_) | Message::Imu(_) => {
                 self.ekf.push(&message);
                 self.take_poses();
             }
-            Message::TruthPose(truth) => {
-                if self.config.keep_trajectory {
-                    self.truth.push(truth);
-                }
-            }
-            Message::TruthHits(hits) => {
-                if self.config.score_cloud {
-                    self.hits.push_back(hits);
-                }
-            }
+            Message::TruthPose(truth) => self.score.push_truth_pose(truth),
+            Message::TruthHits(hits) => self.score.push_truth_hits(hits),
         }
     }
 
@@ -242,23 +220,13 @@ impl Mapper {
 
     fn assemble(&mut self, sink: &mut impl FnMut(CloudPoint), at_end: bool) {
         let Self {
-            config,
             trajectory,
             assembler,
-            scan_stamps,
-            hits,
-            current_hits,
-            cloud_error,
+            score,
             ..
         } = self;
         let mut scored_sink = |point: CloudPoint| {
-            if config.score_cloud {
-                let hits_of_scan = scan_hits(point.scan_index, scan_stamps, hits, current_hits);
-                match hits_of_scan {
-                    Some(h) => cloud_error.add_with_hits(&point, h),
-                    None => cloud_error.add_without_truth(),
-                }
-            }
+            score.score_point(&point);
             sink(point);
         };
         if at_end {
@@ -270,40 +238,4 @@ impl Mapper {
             trajectory.forget_before(keep_from_ns);
         }
     }
-}
-
-/// The truth hits of scan `scan_index`: scans are assembled in order, so the queues
-/// advance monotonically.
-fn scan_hits<'a>(
-    scan_index: u64,
-    scan_stamps: &mut VecDeque<(u64, i64)>,
-    hits: &mut VecDeque<BeamHits>,
-    current: &'a mut Option<(u64, Option<BeamHits>)>,
-) -> Option<&'a BeamHits> {
-    if current
-        .as_ref()
-        .is_none_or(|(index, _)| *index != scan_index)
-    {
-        while scan_stamps
-            .front()
-            .is_some_and(|(index, _)| *index < scan_index)
-        {
-            scan_stamps.pop_front();
-        }
-        let stamp_ns = scan_stamps
-            .front()
-            .filter(|(index, _)| *index == scan_index)
-            .map(|(_, stamp)| *stamp);
-        let found = stamp_ns.and_then(|stamp_ns| {
-            while hits.front().is_some_and(|h| h.stamp_ns < stamp_ns) {
-                hits.pop_front();
-            }
-            hits.front()
-                .is_some_and(|h| h.stamp_ns == stamp_ns)
-                .then(|| hits.pop_front())
-                .flatten()
-        });
-        *current = Some((scan_index, found));
-    }
-    current.as_ref().and_then(|(_, h)| h.as_ref())
 }
