@@ -28,6 +28,7 @@ pub mod collate;
 pub mod density;
 pub mod ekf;
 pub mod frames;
+pub mod lsq;
 pub mod odometry;
 pub mod planes;
 pub mod recording;

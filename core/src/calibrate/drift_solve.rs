@@ -1,8 +1,9 @@
 //! The planar-constraint problem with the trajectory correction of [`super::drift`]:
 //! the mount angles, the correction `q = (s, δ₁ … δ_{K−1})` and the planes, solved
-//! jointly by Levenberg–Marquardt on the normal equations reduced to the globals
-//! (angles and `q`) by eliminating each plane (its block is 3×3: every residual sees
-//! one plane), with weak priors on the correction that only keep it regular.
+//! jointly by Levenberg–Marquardt ([`crate::lsq`]) on the normal equations reduced to
+//! the globals (angles and `q`) by eliminating each plane as a landmark (its block is
+//! 3×3: every residual sees one plane), with weak priors on the correction that only
+//! keep it regular.
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
@@ -11,6 +12,7 @@ use super::drift::{Step, TrajectoryBasis};
 use super::residual::{LocalPlane, MountFrame, PointOnPlane};
 use super::segment::{Assigned, WorldPlane};
 use crate::frames::MountAngles;
+use crate::lsq::{self, BlockedNormal, Damping, Problem, SchurNormal, SchurSystem};
 
 /// Fewest residuals per thread worth a second thread for the normal equations.
 const MIN_SPLIT_RESIDUALS: usize = 20_000;
@@ -30,74 +32,6 @@ pub(crate) struct DriftPrior {
     /// Hold the mount angles where they start (mapping with a known mount: only the
     /// trajectory and the planes are solved).
     pub(crate) fix_angles: bool,
-}
-
-/// One plane's share of the normal equations over `(globals, plane)`.
-#[derive(Debug, Clone)]
-pub(crate) struct PlaneNormal {
-    gg: DMatrix<f64>,
-    gp: DMatrix<f64>,
-    pp: Matrix3<f64>,
-    grad_g: DVector<f64>,
-    grad_p: Vector3<f64>,
-    pub(crate) count: usize,
-}
-
-impl PlaneNormal {
-    fn zeros(globals: usize) -> Self {
-        Self {
-            gg: DMatrix::zeros(globals, globals),
-            gp: DMatrix::zeros(globals, 3),
-            pp: Matrix3::zeros(),
-            grad_g: DVector::zeros(globals),
-            grad_p: Vector3::zeros(),
-            count: 0,
-        }
-    }
-
-    fn add(&mut self, other: &Self, sign: f64) {
-        self.gg += sign * &other.gg;
-        self.gp += sign * &other.gp;
-        self.pp += sign * other.pp;
-        self.grad_g += sign * &other.grad_g;
-        self.grad_p += sign * other.grad_p;
-        self.count = if sign > 0.0 {
-            self.count + other.count
-        } else {
-            self.count.saturating_sub(other.count)
-        };
-    }
-}
-
-/// The normal equations per time block and plane.
-#[derive(Debug, Clone)]
-pub(crate) struct DriftNormal {
-    /// `[time block][plane]`.
-    blocks: Vec<Vec<PlaneNormal>>,
-}
-
-impl DriftNormal {
-    pub(crate) fn totals(&self) -> Vec<PlaneNormal> {
-        let mut totals = self.blocks[0].clone();
-        for block in &self.blocks[1..] {
-            for (t, b) in totals.iter_mut().zip(block) {
-                t.add(b, 1.0);
-            }
-        }
-        totals
-    }
-
-    pub(crate) fn without(&self, b: usize) -> Vec<PlaneNormal> {
-        let mut totals = self.totals();
-        for (t, x) in totals.iter_mut().zip(&self.blocks[b]) {
-            t.add(x, -1.0);
-        }
-        totals
-    }
-
-    pub(crate) fn blocks(&self) -> usize {
-        self.blocks.len()
-    }
 }
 
 /// The joint problem with the trajectory correction.
@@ -300,7 +234,7 @@ impl<'a> DriftProblem<'a> {
         &self,
         time_blocks: usize,
         block_of: impl Fn(usize) -> usize + Sync,
-    ) -> DriftNormal {
+    ) -> BlockedNormal {
         let time_blocks = time_blocks.max(1);
         // The residuals in two halves, summed in the same order whether the second
         // half runs on its own thread or not, so the result does not depend on the
@@ -325,20 +259,15 @@ impl<'a> DriftProblem<'a> {
                 } else {
                     (self.accumulate(0..m / 2, time_blocks, &block_of), second())
                 };
-            for (f, l) in first.iter_mut().flatten().zip(second.iter().flatten()) {
+            for (f, l) in first.iter_mut().zip(&second) {
                 f.add(l, 1.0);
             }
             first
         };
-        let g = self.globals();
-        for block in blocks.iter_mut().flatten() {
-            for r in 0..g {
-                for c in 0..r {
-                    block.gg[(r, c)] = block.gg[(c, r)];
-                }
-            }
+        for block in &mut blocks {
+            block.mirror();
         }
-        DriftNormal { blocks }
+        BlockedNormal { blocks }
     }
 
     /// The normal equations' upper triangles over the residuals `range`, per time
@@ -348,10 +277,10 @@ impl<'a> DriftProblem<'a> {
         range: std::ops::Range<usize>,
         time_blocks: usize,
         block_of: &(impl Fn(usize) -> usize + Sync),
-    ) -> Vec<Vec<PlaneNormal>> {
+    ) -> Vec<SchurNormal> {
         let g = self.globals();
         let planes = self.local.len();
-        let mut blocks = vec![vec![PlaneNormal::zeros(g); planes]; time_blocks];
+        let mut blocks = vec![SchurNormal::new(g, planes); time_blocks];
         let angles = self.angles();
         let frame = MountFrame::new(&angles);
         let rotation = frame.rotation;
@@ -369,25 +298,7 @@ impl<'a> DriftProblem<'a> {
             row[..3].copy_from_slice(&six[..3]);
             let active = 3 + self.basis.row(a.beam, pose, &mut row[3..]);
             let p = Vector3::new(six[3], six[4], six[5]);
-            let block = &mut blocks[block_of(i).min(time_blocks - 1)][s];
-            // Column by column (the matrices are column-major): the upper triangle.
-            let gg = block.gg.as_mut_slice();
-            for c in 0..active {
-                let wc = w * row[c];
-                if wc == 0.0 {
-                    continue;
-                }
-                for (x, r) in gg[c * g..=c * g + c].iter_mut().zip(&row[..=c]) {
-                    *x += wc * r;
-                }
-                block.grad_g[c] += wc * e;
-                for k in 0..3 {
-                    block.gp[(c, k)] += wc * p[k];
-                }
-            }
-            block.pp += w * p * p.transpose();
-            block.grad_p += w * e * p;
-            block.count += 1;
+            blocks[block_of(i).min(time_blocks - 1)].add_residual(s, w, e, &row[..active], &p);
         }
         blocks
     }
@@ -397,93 +308,64 @@ impl<'a> DriftProblem<'a> {
     /// `min_count` residuals, or a singular block, are left out.
     pub(crate) fn reduce(
         &self,
-        planes: &[PlaneNormal],
+        planes: &SchurNormal,
         min_count: usize,
     ) -> (DMatrix<f64>, DVector<f64>) {
-        let (mut s, mut grad) = self.prior_normal();
-        for block in planes.iter().filter(|b| b.count >= min_count) {
-            let Some(c_inv) = block.pp.try_inverse() else {
-                continue;
-            };
-            s += &block.gg - &block.gp * c_inv * block.gp.transpose();
-            grad += &block.grad_g - &block.gp * (c_inv * block.grad_p);
-        }
+        let mut reduced = planes.reduce_onto(self.prior_normal(), min_count);
         if self.prior.fix_angles {
-            // The angles' rows become `1 · Δ = 0`: they do not move and nothing
-            // couples to them.
-            for k in 0..3 {
-                s.row_mut(k).fill(0.0);
-                s.column_mut(k).fill(0.0);
-                s[(k, k)] = 1.0;
-                grad[k] = 0.0;
-            }
+            lsq::hold(&mut reduced, 0..3);
         }
-        (s, grad)
+        reduced
     }
 
-    /// Levenberg–Marquardt on the reduced system, at most `steps` accepted steps.
-    /// Returns whether it converged.
+    /// Levenberg–Marquardt on the reduced system, at most `steps` accepted steps,
+    /// converged once the angles (with the angles held: the correction) move less than
+    /// `tolerance_rad` in a step or the cost falls by less than a part in 10⁶ (a step
+    /// then moves the angles by far less than their σ). Returns whether it converged.
     pub(crate) fn solve(&mut self, steps: usize, tolerance_rad: f64) -> bool {
-        let g = self.globals();
-        let mut cost = self.cost();
-        let mut lambda = 1e-4;
-        for _ in 0..steps {
-            let totals = self.normal(1, |_| 0).totals();
-            let (s, grad) = self.reduce(&totals, 1);
-            let x0 = self.x.clone();
-            let mut accepted = None;
-            while lambda < 1e8 {
-                let mut damped = s.clone();
-                for k in 0..g {
-                    damped[(k, k)] += lambda * s[(k, k)].max(f64::MIN_POSITIVE);
-                }
-                let Some(cholesky) = damped.cholesky() else {
-                    lambda *= 4.0;
-                    continue;
-                };
-                let dg = -cholesky.solve(&grad);
-                let mut dx = DVector::zeros(self.x.len());
-                dx.rows_mut(0, g).copy_from(&dg);
-                for (k, block) in totals.iter().enumerate() {
-                    if let Some(c_inv) = block.pp.try_inverse() {
-                        let dp = -c_inv * (block.grad_p + block.gp.transpose() * &dg);
-                        dx.fixed_rows_mut::<3>(g + 3 * k).copy_from(&dp);
-                    }
-                }
-                self.x = &x0 + &dx;
-                let trial = self.cost();
-                if trial <= cost {
-                    // With the angles held, the step of the correction itself.
-                    let moved = if self.prior.fix_angles {
-                        dg.amax()
-                    } else {
-                        dg.rows(0, 3).amax()
-                    };
-                    accepted = Some((trial, moved));
-                    lambda = (lambda / 3.0).max(1e-9);
-                    break;
-                }
-                lambda *= 4.0;
-            }
-            let Some((trial, angle_step)) = accepted else {
-                self.x = x0;
-                return false;
-            };
-            let relative = (cost - trial) / cost.max(f64::MIN_POSITIVE);
-            cost = trial;
-            // Converged when the angles stop moving or the cost no longer falls by more
-            // than a part in 10⁶ (at that point a step moves the angles by far less
-            // than their σ).
-            if angle_step < tolerance_rad || relative < 1e-6 {
-                return true;
-            }
-        }
-        false
+        let config = lsq::Config {
+            max_iterations: steps,
+            damping: Damping::MARQUARDT,
+            relative_tolerance: Some(1e-6),
+            step_tolerance: tolerance_rad,
+        };
+        lsq::minimize(self, &config).converged()
     }
 
     /// `s²` at the current parameters: `Σ w e² / (m − n)`.
     pub(crate) fn variance(&self) -> f64 {
         let n = self.x.len() as f64;
         self.data_cost() / (self.assigned.len() as f64 - n).max(1.0)
+    }
+}
+
+impl Problem for DriftProblem<'_> {
+    type System = SchurSystem;
+
+    fn parameters(&self) -> DVector<f64> {
+        self.x.clone()
+    }
+
+    fn set_parameters(&mut self, x: &DVector<f64>) {
+        self.x.copy_from(x);
+    }
+
+    fn cost(&self) -> f64 {
+        DriftProblem::cost(self)
+    }
+
+    fn linearize(&self) -> SchurSystem {
+        let totals = self.normal(1, |_| 0).totals();
+        let reduced = self.reduce(&totals, 1);
+        totals.system_from(reduced, 1)
+    }
+
+    /// The angles' step; with the angles held, the correction's.
+    fn step_size(&self, step: &DVector<f64>) -> f64 {
+        if self.prior.fix_angles {
+            step.rows(0, self.globals()).amax()
+        } else {
+            step.rows(0, 3).amax()
+        }
     }
 }

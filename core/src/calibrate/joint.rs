@@ -1,13 +1,13 @@
 //! The joint least-squares problem of the planar-constraint cost: the three mount angles
 //! and, per plane, a local normal update `(a, b)` and the offset `d`.
 
-use levenberg_marquardt::LeastSquaresProblem;
-use nalgebra::{DMatrix, DVector, Dyn, Matrix3, Matrix6, Owned, Vector3, Vector6};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use super::PosedBeam;
 use super::residual::{LocalPlane, MountFrame, PointOnPlane};
 use super::segment::{Assigned, WorldPlane};
 use crate::frames::MountAngles;
+use crate::lsq::{self, BlockedNormal, Damping, Problem, SchurNormal, SchurSystem};
 
 /// Weighted least squares over `x = (α, β, γ, a₀, b₀, d₀, a₁, …)`; residual `i` is
 /// `√w_i · e_i`, with `e_i` the range-space form (`range_space`, the unbiased one) or the
@@ -118,28 +118,29 @@ impl<'a> JointProblem<'a> {
     }
 }
 
-impl LeastSquaresProblem<f64, Dyn, Dyn> for JointProblem<'_> {
-    type ResidualStorage = Owned<f64, Dyn>;
-    type JacobianStorage = Owned<f64, Dyn, Dyn>;
-    type ParameterStorage = Owned<f64, Dyn>;
-
-    fn set_params(&mut self, x: &DVector<f64>) {
-        self.x.copy_from(x);
+impl JointProblem<'_> {
+    /// `Σ wᵢ eᵢ²` at the current parameters.
+    fn weighted_cost(&self) -> f64 {
+        self.raw_residuals()
+            .iter()
+            .zip(self.weights)
+            .map(|(e, w)| w * e * e)
+            .sum()
     }
 
-    fn params(&self) -> DVector<f64> {
-        self.x.clone()
-    }
-
-    fn residuals(&self) -> Option<DVector<f64>> {
+    /// The weighted residuals `√wᵢ eᵢ`.
+    #[cfg(test)]
+    fn residual_vector(&self) -> DVector<f64> {
         let r = self.raw_residuals();
-        Some(DVector::from_iterator(
+        DVector::from_iterator(
             r.len(),
             r.iter().zip(self.weights).map(|(r, w)| r * w.sqrt()),
-        ))
+        )
     }
 
-    fn jacobian(&self) -> Option<DMatrix<f64>> {
+    /// The weighted Jacobian of [`Self::residual_vector`] over all the parameters.
+    #[cfg(test)]
+    fn jacobian_matrix(&self) -> DMatrix<f64> {
         let rows = self.raw_rows();
         let mut j = DMatrix::<f64>::zeros(rows.len(), self.x.len());
         for (i, ((row, w), a)) in rows.iter().zip(self.weights).zip(self.assigned).enumerate() {
@@ -149,65 +150,52 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for JointProblem<'_> {
                 j[(i, 3 + 3 * a.plane + k)] = row[3 + k] * s;
             }
         }
-        Some(j)
+        j
     }
 }
 
-/// The normal equations of one group of residuals restricted to one plane: the 6×6
-/// `JᵀWJ` and `JᵀWr` over `(α, β, γ, a, b, d)`.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct PlaneBlock {
-    pub(crate) normal: Matrix6<f64>,
-    pub(crate) gradient: Vector6<f64>,
-    pub(crate) count: usize,
-}
+/// Gauss–Newton on the problem's own cost (the range form, the planes eliminated).
+impl Problem for JointProblem<'_> {
+    type System = SchurSystem;
 
-impl Default for PlaneBlock {
-    fn default() -> Self {
-        Self {
-            normal: Matrix6::zeros(),
-            gradient: Vector6::zeros(),
-            count: 0,
-        }
+    fn parameters(&self) -> DVector<f64> {
+        self.x.clone()
     }
-}
 
-impl PlaneBlock {
-    fn minus(&self, other: &Self) -> Self {
-        Self {
-            normal: self.normal - other.normal,
-            gradient: self.gradient - other.gradient,
-            count: self.count.saturating_sub(other.count),
-        }
+    fn set_parameters(&mut self, x: &DVector<f64>) {
+        self.x.copy_from(x);
+    }
+
+    fn cost(&self) -> f64 {
+        self.weighted_cost()
+    }
+
+    fn linearize(&self) -> SchurSystem {
+        Information::new(self, 1, |_| 0).normal.totals().system(1)
+    }
+
+    /// The angles' step only: the planes follow them.
+    fn step_size(&self, step: &DVector<f64>) -> f64 {
+        step.rows(0, 3).amax()
     }
 }
 
 /// The angles' information after eliminating the planes (the Schur complement; its
-/// inverse is the angle block of the joint inverse) and the reduced gradient.
-///
-/// Each residual involves one plane only, so the planes' block is block diagonal and
-/// the elimination is a sum over planes: `S = Σ_s A_s − B_s C_s⁻¹ B_sᵀ`. A plane with
-/// fewer than `min_count` residuals or a singular `C_s` is left out.
-pub(crate) fn reduce(blocks: &[PlaneBlock], min_count: usize) -> (Matrix3<f64>, Vector3<f64>) {
-    let mut s = Matrix3::zeros();
-    let mut g = Vector3::zeros();
-    for block in blocks.iter().filter(|b| b.count >= min_count) {
-        let a = block.normal.fixed_view::<3, 3>(0, 0).into_owned();
-        let b = block.normal.fixed_view::<3, 3>(0, 3).into_owned();
-        let c = block.normal.fixed_view::<3, 3>(3, 3).into_owned();
-        let Some(c_inv) = c.try_inverse() else {
-            continue;
-        };
-        s += a - b * c_inv * b.transpose();
-        g += block.gradient.fixed_rows::<3>(0) - b * c_inv * block.gradient.fixed_rows::<3>(3);
-    }
-    (s, g)
+/// inverse is the angle block of the joint inverse) and the reduced gradient. A plane
+/// with fewer than `min_count` residuals or a singular block is left out.
+pub(crate) fn reduce(normal: &SchurNormal, min_count: usize) -> (Matrix3<f64>, Vector3<f64>) {
+    let (s, g) = normal.reduce(min_count);
+    (
+        Matrix3::from_iterator(s.iter().copied()),
+        Vector3::from_iterator(g.iter().copied()),
+    )
 }
 
-/// Normal-equation blocks per (time block, plane) and the weighted squared residual sum.
+/// Normal equations per time block (planes as landmarks) and the weighted squared
+/// residual sum.
 pub(crate) struct Information {
-    /// `[time block][plane]`.
-    pub(crate) blocks: Vec<Vec<PlaneBlock>>,
+    /// One [`SchurNormal`] per time block.
+    pub(crate) normal: BlockedNormal,
     pub(crate) weighted_sq: f64,
     pub(crate) residuals: usize,
     pub(crate) parameters: usize,
@@ -221,7 +209,8 @@ impl Information {
         block_of: impl Fn(usize) -> usize,
     ) -> Self {
         let planes = problem.local.len();
-        let mut blocks = vec![vec![PlaneBlock::default(); planes]; time_blocks.max(1)];
+        let time_blocks = time_blocks.max(1);
+        let mut blocks = vec![SchurNormal::new(3, planes); time_blocks];
         let residuals = problem.raw_residuals();
         let rows = problem.raw_rows();
         let mut weighted_sq = 0.0;
@@ -231,15 +220,21 @@ impl Information {
             .zip(problem.weights.iter().zip(problem.assigned))
             .enumerate()
         {
-            let j = Vector6::from(*row);
-            let block = &mut blocks[block_of(i).min(time_blocks.max(1) - 1)][a.plane];
-            block.normal += *w * j * j.transpose();
-            block.gradient += *w * *r * j;
-            block.count += 1;
+            let landmark = Vector3::new(row[3], row[4], row[5]);
+            blocks[block_of(i).min(time_blocks - 1)].add_residual(
+                a.plane,
+                *w,
+                *r,
+                &row[..3],
+                &landmark,
+            );
             weighted_sq += w * r * r;
         }
+        for block in &mut blocks {
+            block.mirror();
+        }
         Self {
-            blocks,
+            normal: BlockedNormal { blocks },
             weighted_sq,
             residuals: residuals.len(),
             parameters: 3 + 3 * planes,
@@ -247,28 +242,13 @@ impl Information {
     }
 
     /// Per-plane totals over all time blocks.
-    pub(crate) fn totals(&self) -> Vec<PlaneBlock> {
-        let planes = self.blocks.first().map_or(0, Vec::len);
-        (0..planes)
-            .map(|s| {
-                self.blocks
-                    .iter()
-                    .fold(PlaneBlock::default(), |acc, b| PlaneBlock {
-                        normal: acc.normal + b[s].normal,
-                        gradient: acc.gradient + b[s].gradient,
-                        count: acc.count + b[s].count,
-                    })
-            })
-            .collect()
+    pub(crate) fn totals(&self) -> SchurNormal {
+        self.normal.totals()
     }
 
     /// Per-plane totals without time block `b`.
-    pub(crate) fn without(&self, b: usize) -> Vec<PlaneBlock> {
-        self.totals()
-            .iter()
-            .zip(&self.blocks[b])
-            .map(|(t, x)| t.minus(x))
-            .collect()
+    pub(crate) fn without(&self, b: usize) -> SchurNormal {
+        self.normal.without(b)
     }
 
     /// `s² = Σ w r² / (m − n)`.
@@ -281,54 +261,13 @@ impl Information {
 /// planes' block structure (the angles by the Schur complement, then each plane), a step
 /// halved until the cost does not grow. Returns whether the last step was accepted.
 pub(crate) fn polish(problem: &mut JointProblem<'_>, steps: usize) -> bool {
-    let cost = |p: &JointProblem<'_>| {
-        p.raw_residuals()
-            .iter()
-            .zip(p.weights)
-            .map(|(e, w)| w * e * e)
-            .sum::<f64>()
+    let config = lsq::Config {
+        max_iterations: steps,
+        damping: Damping::LineSearch { halvings: 6 },
+        relative_tolerance: None,
+        step_tolerance: 1e-10,
     };
-    let mut current = cost(problem);
-    for _ in 0..steps {
-        let totals = Information::new(problem, 1, |_| 0).totals();
-        let (s, g) = reduce(&totals, 1);
-        let Some(cholesky) = s.cholesky() else {
-            return false;
-        };
-        let d_angles = -cholesky.solve(&g);
-        let mut dx = DVector::zeros(problem.x.len());
-        dx.fixed_rows_mut::<3>(0).copy_from(&d_angles);
-        for (k, block) in totals.iter().enumerate() {
-            let b = block.normal.fixed_view::<3, 3>(0, 3).into_owned();
-            let c = block.normal.fixed_view::<3, 3>(3, 3).into_owned();
-            if let Some(c_inv) = c.try_inverse() {
-                let gs = block.gradient.fixed_rows::<3>(3).into_owned();
-                dx.fixed_rows_mut::<3>(3 + 3 * k)
-                    .copy_from(&(-c_inv * (gs + b.transpose() * d_angles)));
-            }
-        }
-        let x0 = problem.x.clone();
-        let mut step = 1.0;
-        let mut accepted = false;
-        for _ in 0..6 {
-            problem.x = &x0 + step * &dx;
-            let c = cost(problem);
-            if c <= current {
-                current = c;
-                accepted = true;
-                break;
-            }
-            step *= 0.5;
-        }
-        if !accepted {
-            problem.x = x0;
-            return false;
-        }
-        if d_angles.amax() < 1e-10 {
-            break;
-        }
-    }
-    true
+    lsq::minimize(problem, &config).stop != lsq::Stop::NoProgress
 }
 
 /// Entries of `z = (R e_y, R e_z, 1)`: a beam's point `p_L = (0, p_y, p_z)` only sees the
@@ -470,6 +409,7 @@ impl CompressedProblem {
         MountAngles::from_array([self.x[0], self.x[1], self.x[2]])
     }
 
+    #[cfg(test)]
     fn rows(&self) -> usize {
         self.factors.iter().map(|f| f.nrows()).sum()
     }
@@ -480,47 +420,110 @@ fn outer(n: &[f64; 4], z: &[f64; Z]) -> DVector<f64> {
     DVector::from_fn(XI, |k, _| n[k / Z] * z[k % Z])
 }
 
-impl LeastSquaresProblem<f64, Dyn, Dyn> for CompressedProblem {
-    type ResidualStorage = Owned<f64, Dyn>;
-    type JacobianStorage = Owned<f64, Dyn, Dyn>;
-    type ParameterStorage = Owned<f64, Dyn>;
-
-    fn set_params(&mut self, x: &DVector<f64>) {
-        self.x.copy_from(x);
+impl CompressedProblem {
+    /// Plane `s`'s residuals `F_s ξ` and their Jacobians over the angles and over the
+    /// plane's `(a, b, d)`.
+    fn plane_rows(
+        &self,
+        s: usize,
+        z: &[f64; Z],
+        dz: &[[f64; Z]; 3],
+    ) -> (DVector<f64>, DMatrix<f64>, DMatrix<f64>) {
+        let f = &self.factors[s];
+        let (n, dn) = self.plane_vector(s);
+        let rows = f.nrows();
+        let mut angles = DMatrix::zeros(rows, 3);
+        let mut plane = DMatrix::zeros(rows, 3);
+        for k in 0..3 {
+            angles.column_mut(k).copy_from(&(f * outer(&n, &dz[k])));
+            plane.column_mut(k).copy_from(&(f * outer(&dn[k], z)));
+        }
+        (f * outer(&n, z), angles, plane)
     }
 
-    fn params(&self) -> DVector<f64> {
-        self.x.clone()
-    }
-
-    fn residuals(&self) -> Option<DVector<f64>> {
-        let (z, _) = z_and_derivatives(&self.angles());
+    /// All residuals, plane by plane.
+    #[cfg(test)]
+    fn residual_vector(&self) -> DVector<f64> {
+        let (z, dz) = z_and_derivatives(&self.angles());
         let mut out = DVector::zeros(self.rows());
         let mut row = 0;
-        for (s, f) in self.factors.iter().enumerate() {
-            let (n, _) = self.plane_vector(s);
-            out.rows_mut(row, f.nrows()).copy_from(&(f * outer(&n, &z)));
-            row += f.nrows();
+        for s in 0..self.factors.len() {
+            let (r, _, _) = self.plane_rows(s, &z, &dz);
+            out.rows_mut(row, r.len()).copy_from(&r);
+            row += r.len();
         }
-        Some(out)
+        out
     }
 
-    fn jacobian(&self) -> Option<DMatrix<f64>> {
+    /// The Jacobian of [`Self::residual_vector`].
+    #[cfg(test)]
+    fn jacobian_matrix(&self) -> DMatrix<f64> {
         let (z, dz) = z_and_derivatives(&self.angles());
         let mut j = DMatrix::zeros(self.rows(), self.x.len());
         let mut row = 0;
-        for (s, f) in self.factors.iter().enumerate() {
-            let (n, dn) = self.plane_vector(s);
-            let rows = f.nrows();
-            for k in 0..3 {
-                j.view_mut((row, k), (rows, 1))
-                    .copy_from(&(f * outer(&n, &dz[k])));
-                j.view_mut((row, 3 + 3 * s + k), (rows, 1))
-                    .copy_from(&(f * outer(&dn[k], &z)));
-            }
+        for s in 0..self.factors.len() {
+            let (r, angles, plane) = self.plane_rows(s, &z, &dz);
+            let rows = r.len();
+            j.view_mut((row, 0), (rows, 3)).copy_from(&angles);
+            j.view_mut((row, 3 + 3 * s), (rows, 3)).copy_from(&plane);
             row += rows;
         }
-        Some(j)
+        j
+    }
+
+    /// Levenberg–Marquardt from the current parameters until the cost stops falling
+    /// (a part in 10¹⁰) or the angles stop moving (10⁻¹² rad); whether it converged.
+    pub(crate) fn solve(&mut self) -> bool {
+        let config = lsq::Config {
+            max_iterations: 100,
+            damping: Damping::MARQUARDT,
+            relative_tolerance: Some(1e-10),
+            step_tolerance: 1e-12,
+        };
+        lsq::minimize(self, &config).converged()
+    }
+}
+
+/// Levenberg–Marquardt on the compressed statistics, the planes eliminated.
+impl Problem for CompressedProblem {
+    type System = SchurSystem;
+
+    fn parameters(&self) -> DVector<f64> {
+        self.x.clone()
+    }
+
+    fn set_parameters(&mut self, x: &DVector<f64>) {
+        self.x.copy_from(x);
+    }
+
+    fn cost(&self) -> f64 {
+        let (z, _) = z_and_derivatives(&self.angles());
+        (0..self.factors.len())
+            .map(|s| {
+                let (n, _) = self.plane_vector(s);
+                (&self.factors[s] * outer(&n, &z)).norm_squared()
+            })
+            .sum()
+    }
+
+    fn linearize(&self) -> SchurSystem {
+        let (z, dz) = z_and_derivatives(&self.angles());
+        let mut normal = SchurNormal::new(3, self.factors.len());
+        for s in 0..self.factors.len() {
+            let (r, angles, plane) = self.plane_rows(s, &z, &dz);
+            for i in 0..r.len() {
+                let row = [angles[(i, 0)], angles[(i, 1)], angles[(i, 2)]];
+                let landmark = Vector3::new(plane[(i, 0)], plane[(i, 1)], plane[(i, 2)]);
+                normal.add_residual(s, 1.0, r[i], &row, &landmark);
+            }
+        }
+        normal.mirror();
+        normal.system(1)
+    }
+
+    /// The angles' step only.
+    fn step_size(&self, step: &DVector<f64>) -> f64 {
+        step.rows(0, 3).amax()
     }
 }
 
@@ -575,20 +578,18 @@ mod tests {
         joint.range_space = false;
         let mut compressed = CompressedProblem::new(&joint, &weights);
         let x = DVector::from_vec(vec![0.02, -0.01, 0.05, 0.01, -0.02, 0.4, -0.03, 0.01, -1.9]);
-        joint.set_params(&x);
-        compressed.set_params(&x);
-        let direct = joint.residuals().map(|r| r.norm_squared());
-        let packed = compressed.residuals().map(|r| r.norm_squared());
-        let (Some(direct), Some(packed)) = (direct, packed) else {
-            panic!("no residuals");
-        };
+        joint.set_parameters(&x);
+        compressed.set_parameters(&x);
+        let direct = joint.residual_vector().norm_squared();
+        let packed = compressed.residual_vector().norm_squared();
+        assert!((packed - compressed.cost()).abs() < 1e-12 * packed);
         assert!(
             (direct - packed).abs() < 1e-9 * direct,
             "{direct} vs {packed}"
         );
         // The gradients agree too: Jᵀr of both.
-        let gd = joint.jacobian().unwrap().transpose() * joint.residuals().unwrap();
-        let gp = compressed.jacobian().unwrap().transpose() * compressed.residuals().unwrap();
+        let gd = joint.jacobian_matrix().transpose() * joint.residual_vector();
+        let gp = compressed.jacobian_matrix().transpose() * compressed.residual_vector();
         assert!(
             (&gd - &gp).norm() < 1e-8 * gp.norm().max(1.0),
             "{gd} vs {gp}"
@@ -603,17 +604,17 @@ mod tests {
         let joint = JointProblem::new(&beams, &assigned, &weights, lever, angles, &planes);
         let mut problem = CompressedProblem::new(&joint, &weights);
         let x0 = DVector::from_vec(vec![0.02, -0.01, 0.05, 0.01, -0.02, 0.4, -0.03, 0.01, -1.9]);
-        problem.set_params(&x0);
-        let j = problem.jacobian().unwrap();
+        problem.set_parameters(&x0);
+        let j = problem.jacobian_matrix();
         let h = 1e-6;
         for k in 0..x0.len() {
             let (mut plus, mut minus) = (x0.clone(), x0.clone());
             plus[k] += h;
             minus[k] -= h;
-            problem.set_params(&plus);
-            let rp = problem.residuals().unwrap();
-            problem.set_params(&minus);
-            let rm = problem.residuals().unwrap();
+            problem.set_parameters(&plus);
+            let rp = problem.residual_vector();
+            problem.set_parameters(&minus);
+            let rm = problem.residual_vector();
             let numeric = (rp - rm) / (2.0 * h);
             let err = (j.column(k) - &numeric).norm();
             assert!(err < 1e-6 * numeric.norm().max(1.0), "{k}: {err}");
@@ -632,17 +633,17 @@ mod tests {
         // defeats finite differences).
         problem.range_space = false;
         let x0 = DVector::from_vec(vec![0.02, -0.01, 0.05, 0.01, -0.02, 0.4, -0.03, 0.01, -1.9]);
-        problem.set_params(&x0);
-        let j = problem.jacobian().unwrap();
+        problem.set_parameters(&x0);
+        let j = problem.jacobian_matrix();
         let h = 1e-6;
         for k in 0..x0.len() {
             let (mut plus, mut minus) = (x0.clone(), x0.clone());
             plus[k] += h;
             minus[k] -= h;
-            problem.set_params(&plus);
-            let rp = problem.residuals().unwrap();
-            problem.set_params(&minus);
-            let rm = problem.residuals().unwrap();
+            problem.set_parameters(&plus);
+            let rp = problem.residual_vector();
+            problem.set_parameters(&minus);
+            let rm = problem.residual_vector();
             let numeric = (rp - rm) / (2.0 * h);
             let err = (j.column(k) - &numeric).norm();
             assert!(err < 1e-6 * numeric.norm().max(1.0), "{k}: {err}");

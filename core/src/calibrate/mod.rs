@@ -4,13 +4,13 @@
 //! On a circle every surface is seen twice, once by each half of the vertical scan (the
 //! beams pointing into the circle and those pointing out). A wrong mount makes the two
 //! reconstructions disagree; the mount angles that make them agree are the estimate.
-//! The default cost ([`CostKind::Planes`], the planar constraints of So et al. 2013) segments
-//! both views together into large planes by RANSAC, assigns each beam to the plane its
-//! ray hits, and solves the angles and the planes jointly by Levenberg–Marquardt under a
-//! robust loss, re-segmenting in an outer loop with a shrinking gate; each residual then
-//! carries one beam's range noise, zero-mean. The costs between the two views
-//! (patch-to-plane, and the paper's point pairs) remain for comparison. Every fit
-//! reports σ of each angle and whether the drive determines it.
+//! The cost ([`CostKind::Planes`], the planar constraints of So et al. 2013) segments both
+//! views together into large planes by RANSAC, assigns each beam to the plane its ray
+//! hits, and solves the angles and the planes jointly by Levenberg–Marquardt under a
+//! robust loss (the toolkit of [`crate::lsq`], the planes eliminated as landmark blocks),
+//! re-segmenting in an outer loop with a shrinking gate; each residual then carries one
+//! beam's range noise, zero-mean. Every fit reports σ of each angle and whether the
+//! drive determines it.
 //!
 //! The estimated trajectory is not exact: its heading drifts by mrad and its distances
 //! carry the odometry's scale error, which on a circle bias the angles by as much as the
@@ -31,7 +31,7 @@
 //! 0.7 mrad even with the true trajectory, a r = 1.8 m circle in the same room
 //! ≈ 0.25 mrad (the `calibration-wide` scene).
 
-mod correspond;
+mod config;
 pub(crate) mod drift;
 pub(crate) mod drift_solve;
 mod error;
@@ -40,16 +40,17 @@ mod joint;
 pub mod odometry;
 mod planar;
 mod posed_beam;
-mod problem;
 mod report;
 mod residual;
 pub(crate) mod rng;
 pub(crate) mod segment;
 mod solve;
+mod uncertainty;
 
+pub use config::{CalibrationConfig, CostKind};
 pub use error::CalibrationError;
 pub use gyro_odometry::{GyroOdometryInfo, GyroRate, gyro_odometry};
 pub use posed_beam::{PosedBeam, View};
 pub use report::{CalibrationReport, IterationRecord, Observability, TrajectoryCorrection};
-pub use residual::{LocalPlane, PointOnPlane, PointPair, PointToPlane};
-pub use solve::{CalibrationConfig, CostKind, calibrate_mount};
+pub use residual::{LocalPlane, PointOnPlane};
+pub use solve::calibrate_mount;

@@ -2,8 +2,7 @@
 //! cloud of both views into large planes, assign beams to them, and solve jointly for the
 //! mount angles and the planes; re-segment with a shrinking gate until the angles settle.
 
-use levenberg_marquardt::LevenbergMarquardt;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{DMatrix, Matrix3, Vector3};
 
 use super::drift::TrajectoryBasis;
 use super::drift_solve::{DriftPrior, DriftProblem};
@@ -12,12 +11,13 @@ use super::rng::SplitMix64;
 use super::segment::{
     AssignSettings, Assigned, RansacSettings, WorldPlane, assign, ransac, robust_range_weights,
 };
-use super::solve::{ANGLE_NAMES, jackknife_sigma, median, subsample, time_blocks, verdict};
+use super::uncertainty::{ANGLE_NAMES, jackknife_sigma, time_blocks, verdict};
 use super::{
-    CalibrationConfig, CalibrationError, CalibrationReport, IterationRecord, Observability,
-    PosedBeam, TrajectoryCorrection,
+    CalibrationConfig, CalibrationError, CalibrationReport, CostKind, IterationRecord,
+    Observability, PosedBeam, TrajectoryCorrection,
 };
 use crate::frames::MountAngles;
+use crate::lsq::{self, median};
 
 /// Planes with fewer residuals than this are left out of σ (their parameters would be
 /// poorly determined and only add noise to the elimination).
@@ -181,8 +181,8 @@ pub(super) fn calibrate_planes(
             .zip(&association.assigned)
             .map(|(w, a)| w / (a.cos * a.cos))
             .collect();
-        let (compressed, report) =
-            LevenbergMarquardt::new().minimize(CompressedProblem::new(&problem, &distance_weights));
+        let mut compressed = CompressedProblem::new(&problem, &distance_weights);
+        let solved_compressed = compressed.solve();
         compressed.write_into(&mut problem);
         let polished = polish(&mut problem, config.polish_steps);
         let solved = problem.angles();
@@ -207,7 +207,7 @@ pub(super) fn calibrate_planes(
         } else {
             config.angle_tolerance_rad
         };
-        converged = (report.termination.was_successful() || polished) && change < tolerance;
+        converged = (solved_compressed || polished) && change < tolerance;
         iteration += 1;
     };
 
@@ -253,11 +253,14 @@ pub(super) fn calibrate_planes(
     let s2 = information.variance();
     let (marginal, _) = reduce(&information.totals(), MIN_PLANE_RESIDUALS);
     let observability = verdict(&marginal, s2, config.sigma_limit_rad)?;
-    let covariance = marginal
-        .try_inverse()
-        .map(|inv| inv * s2)
-        .unwrap_or_else(Matrix3::zeros);
-    let formal_sigma_rad = [0, 1, 2].map(|k| covariance[(k, k)].max(0.0).sqrt());
+    let formal_sigma_rad = lsq::covariance(
+        &DMatrix::from_iterator(3, 3, marginal.iter().copied()),
+        s2,
+    )
+    .map_or([0.0; 3], |covariance| {
+        let sigma = lsq::sigmas(&covariance);
+        [sigma[0], sigma[1], sigma[2]]
+    });
     let jackknife_sigma_rad = jackknife(&information, blocks);
     Ok(CalibrationReport::assemble(
         angles,
@@ -266,7 +269,7 @@ pub(super) fn calibrate_planes(
         association.assigned.len(),
         history,
         converged,
-        config.cost,
+        CostKind::Planes,
         observability,
         None,
     ))
@@ -378,16 +381,16 @@ fn refine_with_trajectory(
         limit_rad: config.sigma_limit_rad,
         condition: f64::INFINITY,
     };
-    let inverse = information
-        .clone()
-        .try_inverse()
-        .ok_or_else(|| unobservable(f64::INFINITY))?;
+    // The angles' block of the inverse of the globals' information: their covariance
+    // with the correction's freedom folded in.
+    let inverse = lsq::covariance(&information, 1.0).ok_or_else(|| unobservable(f64::INFINITY))?;
     let angle_block: Matrix3<f64> = inverse.fixed_view::<3, 3>(0, 0).into_owned();
     let marginal = angle_block
         .try_inverse()
         .ok_or_else(|| unobservable(f64::INFINITY))?;
     let observability: Observability = verdict(&marginal, s2, config.sigma_limit_rad)?;
-    let formal_sigma_rad = [0, 1, 2].map(|k| (s2 * angle_block[(k, k)]).max(0.0).sqrt());
+    let sigma = lsq::sigmas(&(inverse.view((0, 0), (3, 3)) * s2));
+    let formal_sigma_rad = [sigma[0], sigma[1], sigma[2]];
     let jackknife_sigma_rad = drift_jackknife(&problem, &normal);
     Ok(CalibrationReport::assemble(
         angles,
@@ -396,7 +399,7 @@ fn refine_with_trajectory(
         association.assigned.len(),
         history,
         converged,
-        config.cost,
+        CostKind::Planes,
         observability,
         Some(TrajectoryCorrection {
             knot_spacing_s: basis.spacing_s,
@@ -409,11 +412,8 @@ fn refine_with_trajectory(
 
 /// The delete-one-time-block jackknife of [`jackknife`] on the system with the
 /// trajectory correction: each block's re-fit is one Gauss–Newton step of the globals.
-fn drift_jackknife(
-    problem: &DriftProblem<'_>,
-    normal: &super::drift_solve::DriftNormal,
-) -> [f64; 3] {
-    let blocks = normal.blocks();
+fn drift_jackknife(problem: &DriftProblem<'_>, normal: &crate::lsq::BlockedNormal) -> [f64; 3] {
+    let blocks = normal.len();
     if blocks < 2 {
         return [f64::NAN; 3];
     }
@@ -447,4 +447,10 @@ fn jackknife(information: &Information, blocks: usize) -> [f64; 3] {
         })
         .collect();
     jackknife_sigma(&estimates)
+}
+
+/// Every `n`-th beam so that at most `count` remain, spread evenly over the drive.
+fn subsample(beams: &[PosedBeam], count: usize) -> Vec<PosedBeam> {
+    let stride = beams.len().div_ceil(count.max(1)).max(1);
+    beams.iter().step_by(stride).copied().collect()
 }

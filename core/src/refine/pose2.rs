@@ -1,4 +1,11 @@
 //! A rigid motion of the plane (x, y, θ), acting on 3D points about z.
+//!
+//! Not [`PlanarPose`]: that is the base's pose in the world as the estimator reports it,
+//! with its height, roll and pitch, its heading as integrated (not wrapped), and no
+//! composition. `Pose2` is an element of SE(2): `a_from_b` between any two frames
+//! (submap anchors, a registration's relative motion), composed, inverted and
+//! interpolated with its angle kept in (−π, π]; the refinement moves and corrects
+//! planar poses by it ([`Pose2::from_planar`], [`Pose2::to_planar`]).
 
 use serde::Serialize;
 

@@ -1,11 +1,24 @@
-//! A pose graph over submap anchors, solved by Levenberg–Marquardt on its dense normal
-//! equations with a robust (Cauchy) kernel on the registration edges.
+//! A pose graph over submap anchors, solved by Levenberg–Marquardt ([`crate::lsq`]) on
+//! its block-sparse normal equations with a robust (Cauchy) kernel on the registration
+//! edges.
+//!
+//! The anchors are numbered in time, so odometry and sequential edges make the normal
+//! matrix block-banded and each loop closure widens one block row: the envelope
+//! Cholesky of [`crate::lsq::SparseNormal`] stores and factors exactly that, in time
+//! linear in the anchors for a drive's graph (see there), so a long recording's graph
+//! costs what its edges cost, not the cube of its anchors.
 
-use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use nalgebra::{DVector, Matrix3, Vector3};
 use serde::Serialize;
 
 use super::Pose2;
 use crate::frames::wrap_angle;
+use crate::lsq::{self, Damping, Loss, Problem, SparseNormal};
+
+/// The report of [`PoseGraph::optimize`]: the toolkit's.
+pub use crate::lsq::Report as SolverReport;
+/// Why [`PoseGraph::optimize`] stopped: the toolkit's.
+pub use crate::lsq::Stop as StopReason;
 
 /// Where a constraint comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -102,33 +115,6 @@ impl Default for SolverConfig {
     }
 }
 
-/// Why the solver stopped.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum StopReason {
-    /// The cost stopped decreasing (relative tolerance).
-    Converged,
-    /// The iteration limit was reached.
-    MaxIterations,
-    /// No step could decrease the cost (the damping grew past its limit).
-    NoProgress,
-    /// Nothing to optimise (no free anchor or no edge).
-    Trivial,
-}
-
-/// What [`PoseGraph::optimize`] did.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct SolverReport {
-    /// Iterations taken (accepted or not).
-    pub iterations: usize,
-    /// Robust cost before.
-    pub initial_cost: f64,
-    /// Robust cost after.
-    pub final_cost: f64,
-    /// Why it stopped.
-    pub stop: StopReason,
-}
-
 /// Anchors (the first fixed: it carries the map frame) and relative constraints.
 #[derive(Debug, Clone, Default)]
 pub struct PoseGraph {
@@ -138,6 +124,14 @@ pub struct PoseGraph {
     pub edges: Vec<Edge>,
 }
 
+impl SolverConfig {
+    fn loss(&self) -> Loss {
+        Loss::Cauchy {
+            scale: self.cauchy_scale,
+        }
+    }
+}
+
 impl PoseGraph {
     /// The robust total cost `Σ ½ ρ(eᵀΩe)`.
     pub fn cost(&self, config: &SolverConfig) -> f64 {
@@ -145,12 +139,13 @@ impl PoseGraph {
     }
 
     fn cost_of(&self, nodes: &[Pose2], config: &SolverConfig) -> f64 {
+        let loss = config.loss();
         self.edges
             .iter()
             .map(|edge| {
                 let s = edge.chi2(nodes);
                 0.5 * if edge.is_robust() {
-                    cauchy(s, config.cauchy_scale)
+                    loss.cost_of_squared(s)
                 } else {
                     s
                 }
@@ -161,128 +156,98 @@ impl PoseGraph {
     /// Levenberg–Marquardt with the first node held fixed; the robust kernel enters as
     /// iteratively reweighted least squares (weight `ρ'(s) = 1 / (1 + s/c²)`).
     pub fn optimize(&mut self, config: &SolverConfig) -> SolverReport {
-        let initial_cost = self.cost(config);
-        let free = self.nodes.len().saturating_sub(1);
-        if free == 0 || self.edges.is_empty() {
-            return SolverReport {
-                iterations: 0,
-                initial_cost,
-                final_cost: initial_cost,
-                stop: StopReason::Trivial,
-            };
+        if self.nodes.len() < 2 || self.edges.is_empty() {
+            return SolverReport::trivial(self.cost(config));
         }
-        let dim = 3 * free;
-        let mut lambda = 1e-4;
-        let mut cost = initial_cost;
-        let mut stop = StopReason::MaxIterations;
-        let mut iterations = 0;
-        while iterations < config.max_iterations {
-            iterations += 1;
-            let (h, g) = self.normal_equations(config, dim);
-            let mut accepted = false;
-            while lambda < 1e12 {
-                let mut damped = h.clone();
-                for k in 0..dim {
-                    damped[(k, k)] += lambda * (h[(k, k)].max(1e-9));
-                }
-                let Some(cholesky) = damped.cholesky() else {
-                    lambda *= 10.0;
-                    continue;
-                };
-                let step = cholesky.solve(&(-&g));
-                let candidate = self.stepped(&step);
-                let new_cost = self.cost_of(&candidate, config);
-                if new_cost <= cost {
-                    let decrease = cost - new_cost;
-                    self.nodes = candidate;
-                    let previous = cost;
-                    cost = new_cost;
-                    lambda = (lambda * 0.3).max(1e-12);
-                    accepted = true;
-                    if decrease <= config.relative_tolerance * previous.max(1e-300) {
-                        stop = StopReason::Converged;
-                    }
-                    break;
-                }
-                lambda *= 10.0;
-            }
-            if !accepted {
-                stop = if cost == 0.0 {
-                    StopReason::Converged
-                } else {
-                    StopReason::NoProgress
-                };
-                break;
-            }
-            if stop == StopReason::Converged {
-                break;
-            }
-        }
-        SolverReport {
-            iterations,
-            initial_cost,
-            final_cost: cost,
-            stop,
+        let settings = lsq::Config {
+            max_iterations: config.max_iterations,
+            damping: Damping::Marquardt {
+                initial: 1e-4,
+                shrink: 1.0 / 0.3,
+                grow: 10.0,
+                min: 1e-12,
+                max: 1e12,
+                diagonal_floor: 1e-9,
+            },
+            relative_tolerance: Some(config.relative_tolerance),
+            step_tolerance: 0.0,
+        };
+        lsq::minimize(
+            &mut GraphProblem {
+                graph: self,
+                config,
+            },
+            &settings,
+        )
+    }
+}
+
+/// The graph's free anchors `(x, y, θ)` after the first, as a least-squares problem.
+struct GraphProblem<'a> {
+    graph: &'a mut PoseGraph,
+    config: &'a SolverConfig,
+}
+
+impl Problem for GraphProblem<'_> {
+    type System = SparseNormal;
+
+    fn parameters(&self) -> DVector<f64> {
+        DVector::from_iterator(
+            3 * (self.graph.nodes.len() - 1),
+            self.graph.nodes[1..]
+                .iter()
+                .flat_map(|n| [n.x_m, n.y_m, n.yaw_rad]),
+        )
+    }
+
+    fn set_parameters(&mut self, x: &DVector<f64>) {
+        for (k, node) in self.graph.nodes.iter_mut().enumerate().skip(1) {
+            let o = 3 * (k - 1);
+            *node = Pose2::new(x[o], x[o + 1], x[o + 2]);
         }
     }
 
-    fn normal_equations(&self, config: &SolverConfig, dim: usize) -> (DMatrix<f64>, DVector<f64>) {
-        let mut h = DMatrix::<f64>::zeros(dim, dim);
-        let mut g = DVector::<f64>::zeros(dim);
-        for edge in &self.edges {
-            let (xi, xj) = (&self.nodes[edge.from], &self.nodes[edge.to]);
+    fn cost(&self) -> f64 {
+        self.graph.cost(self.config)
+    }
+
+    /// `JᵀWJ` and `JᵀWe` over the free anchors (the first anchor's rows dropped), with
+    /// the Cauchy weight of each registration edge at its residual.
+    fn linearize(&self) -> SparseNormal {
+        let graph = &*self.graph;
+        let free = graph.nodes.len() - 1;
+        let pairs = graph
+            .edges
+            .iter()
+            .filter_map(|e| Some((e.from.checked_sub(1)?, e.to.checked_sub(1)?)));
+        let mut normal = SparseNormal::with_blocks(free, pairs);
+        let loss = self.config.loss();
+        for edge in &graph.edges {
+            let (xi, xj) = (&graph.nodes[edge.from], &graph.nodes[edge.to]);
             let e = edge.residual(xi, xj);
             let (a, b) = edge.jacobians(xi, xj);
             let weight = if edge.is_robust() {
-                let s = (e.transpose() * edge.information * e)[(0, 0)];
-                1.0 / (1.0 + s / (config.cauchy_scale * config.cauchy_scale))
+                loss.weight_of_squared((e.transpose() * edge.information * e)[(0, 0)])
             } else {
                 1.0
             };
             let omega = edge.information * weight;
-            let blocks = [(edge.from, a), (edge.to, b)];
-            for (node_r, jr) in &blocks {
-                let Some(r) = node_r.checked_sub(1) else {
-                    continue;
-                };
-                let gr = jr.transpose() * omega * e;
-                for k in 0..3 {
-                    g[3 * r + k] += gr[k];
-                }
-                for (node_c, jc) in &blocks {
-                    let Some(c) = node_c.checked_sub(1) else {
-                        continue;
-                    };
-                    let block = jr.transpose() * omega * jc;
-                    for u in 0..3 {
-                        for v in 0..3 {
-                            h[(3 * r + u, 3 * c + v)] += block[(u, v)];
-                        }
-                    }
+            let blocks = [(edge.from.checked_sub(1), a), (edge.to.checked_sub(1), b)];
+            for (r, jr) in blocks.iter().filter_map(|(r, j)| Some(((*r)?, j))) {
+                normal.add_gradient(r, &(jr.transpose() * omega * e));
+                normal.add_block(r, r, &(jr.transpose() * omega * jr));
+            }
+            if let (Some(r), Some(c)) = (blocks[0].0, blocks[1].0) {
+                let m = a.transpose() * omega * b;
+                if r == c {
+                    normal.add_block(r, r, &(m + m.transpose()));
+                } else {
+                    normal.add_block(r, c, &m);
                 }
             }
         }
-        (h, g)
+        normal
     }
-
-    fn stepped(&self, step: &DVector<f64>) -> Vec<Pose2> {
-        let mut nodes = self.nodes.clone();
-        for (k, node) in nodes.iter_mut().enumerate().skip(1) {
-            let o = 3 * (k - 1);
-            *node = Pose2::new(
-                node.x_m + step[o],
-                node.y_m + step[o + 1],
-                node.yaw_rad + step[o + 2],
-            );
-        }
-        nodes
-    }
-}
-
-/// Cauchy `ρ(s) = c² ln(1 + s/c²)`.
-fn cauchy(s: f64, c: f64) -> f64 {
-    let c2 = c * c;
-    c2 * (s / c2).ln_1p()
 }
 
 #[cfg(test)]
@@ -430,5 +395,56 @@ mod tests {
             "{:?}",
             graph.nodes[1]
         );
+    }
+
+    /// A long recording's graph: ten laps of a 200-anchor circle (2 000 anchors), every
+    /// anchor closed to the one a lap earlier every 10 anchors, exact measurements, and
+    /// the anchors started from a biased dead reckoning (2 % long, 0.5 mrad a step to the
+    /// left: metres off by the end). The truth costs nothing, so the solver must land on
+    /// it.
+    #[test]
+    fn a_long_graph_with_many_closures_is_solved_to_the_truth() {
+        let per_lap = 200;
+        let laps = 10;
+        let n = per_lap * laps;
+        let step = Pose2::new(0.1, 0.0, std::f64::consts::TAU / per_lap as f64);
+        let biased = Pose2::new(0.102, 0.0, step.yaw_rad + 5e-4);
+        let mut truth = vec![Pose2::default()];
+        let mut start = vec![Pose2::default()];
+        let mut graph = PoseGraph::default();
+        for k in 1..n {
+            truth.push(truth[k - 1].compose(&step));
+            start.push(start[k - 1].compose(&biased));
+            graph.edges.push(Edge {
+                from: k - 1,
+                to: k,
+                measurement: step,
+                information: Matrix3::from_diagonal(&Vector3::new(1e4, 1e4, 1e5)),
+                kind: EdgeKind::Odometry,
+            });
+        }
+        for k in (per_lap..n).step_by(10) {
+            graph.edges.push(Edge {
+                from: k - per_lap,
+                to: k,
+                measurement: truth[k - per_lap].between(&truth[k]),
+                information: Matrix3::from_diagonal(&Vector3::new(1e4, 1e4, 1e5)),
+                kind: EdgeKind::Loop,
+            });
+        }
+        graph.nodes = start;
+        let worst = |nodes: &[Pose2]| {
+            nodes
+                .iter()
+                .zip(&truth)
+                .map(|(a, b)| (a.x_m - b.x_m).hypot(a.y_m - b.y_m))
+                .fold(0.0, f64::max)
+        };
+        let before = worst(&graph.nodes);
+        let report = graph.optimize(&SolverConfig::default());
+        let after = worst(&graph.nodes);
+        assert_eq!(report.stop, StopReason::Converged, "{report:?}");
+        assert!(before > 1.0, "before {before}");
+        assert!(after < 1e-6, "before {before}, after {after}, {report:?}");
     }
 }

@@ -1,13 +1,12 @@
 //! The closed-form solve (the rotation step, then the constrained step), the rounds of
 //! outlier rejection and the covariance.
 
-use nalgebra::{
-    DMatrix, Matrix2, Matrix3, Matrix5, Matrix6, SMatrix, SymmetricEigen, Vector2, Vector3,
-};
+use nalgebra::{DMatrix, Matrix2, Matrix3, Matrix5, SMatrix, SymmetricEigen, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::model::{ArcFactors, disagreement, predict};
 use super::{Degeneracy, OdometryError, OdometryParameters, OdometryTuple, Parameter, Verdict};
+use crate::lsq::{self, LinearSystem, SchurNormal};
 
 /// Settings of [`calibrate_odometry`]; the defaults are the reference implementation's.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -131,15 +130,22 @@ pub fn calibrate_odometry(
     let parameters = solution.parameters;
     let sensor_noise = noise(after_first.iter().map(|&i| &tuples[i]), &parameters);
     let weights = Vector3::from_fn(|k, _| 1.0 / sensor_noise[k].max(NOISE_FLOOR).powi(2));
-    let mut information = Matrix6::zeros();
+    // The information of the predicted sensor motions: each tuple's three rows,
+    // weighted by their component's noise.
+    let mut normal = SchurNormal::new(6, 0);
     for &i in &marked {
         let (_, jacobian) = predict(&parameters, &tuples[i]);
-        information += jacobian.transpose() * Matrix3::from_diagonal(&weights) * jacobian;
+        for k in 0..3 {
+            let row: [f64; 6] = std::array::from_fn(|c| jacobian[(k, c)]);
+            normal.add_global_residual(weights[k], 0.0, &row);
+        }
     }
+    normal.mirror();
+    let (information, _) = normal.reduce(0);
     if let Some(verdict) = information_verdict(&information, Some(solution.rotation_condition)) {
         return Err(OdometryError::Unobservable(verdict));
     }
-    let covariance = information.cholesky().map(|c| c.inverse()).ok_or_else(|| {
+    let covariance = lsq::covariance(&information, 1.0).ok_or_else(|| {
         OdometryError::Unobservable(Verdict {
             unobservable: Parameter::ALL.to_vec(),
             degeneracy: Degeneracy::Weak {
@@ -177,18 +183,17 @@ pub(super) struct Solution {
     pub(super) rotation_condition: f64,
 }
 
-/// The rotation step's normal matrix `Σ aᵢ aᵢᵀ` (`aᵢ` the wheel rotations) and right
-/// side `Σ aᵢ θᵢ`.
-fn rotation_normal(tuples: &[OdometryTuple]) -> (Matrix2<f64>, Vector2<f64>) {
-    let mut normal = Matrix2::zeros();
-    let mut rhs = Vector2::zeros();
+/// The rotation step's normal equations over `(J21, J22)`: each tuple's residual
+/// `J21 a_L + J22 a_R − θᵢ` at zero, its row the wheel rotations `aᵢ`, so the normal
+/// matrix is `Σ aᵢ aᵢᵀ` and the gradient `−Σ aᵢ θᵢ`.
+fn rotation_normal(tuples: &[OdometryTuple]) -> SchurNormal {
+    let mut normal = SchurNormal::new(2, 0);
     for t in tuples {
         let (a_l, a_r) = t.wheel_angles_rad();
-        let a = Vector2::new(a_l, a_r);
-        normal += a * a.transpose();
-        rhs += a * t.sensor_motion[2];
+        normal.add_global_residual(1.0, -t.sensor_motion[2], &[a_l, a_r]);
     }
-    (normal, rhs)
+    normal.mirror();
+    normal
 }
 
 /// Whether `tuples` can determine every parameter as far as the rotation step tells:
@@ -209,8 +214,8 @@ pub fn check_observability(
             rotation_condition: None,
         });
     }
-    let (normal, _) = rotation_normal(tuples);
-    let eigen = SymmetricEigen::new(normal);
+    let (normal, _) = rotation_normal(tuples).reduce(0);
+    let eigen = SymmetricEigen::new(Matrix2::from_iterator(normal.iter().copied()));
     let (small, large) = if eigen.eigenvalues[0] <= eigen.eigenvalues[1] {
         (0, 1)
     } else {
@@ -291,10 +296,10 @@ pub(super) fn solve(
     };
     let rotation_condition =
         check_observability(tuples, &config).map_err(OdometryError::Unobservable)?;
-    let (normal, rhs) = rotation_normal(tuples);
-    let j = normal
-        .cholesky()
-        .map(|c| c.solve(&rhs))
+    // Linear: one Gauss–Newton step from zero is the least-squares solution.
+    let j = rotation_normal(tuples)
+        .system(0)
+        .solve_damped(0.0, 0.0)
         .ok_or_else(|| unobservable_rotation(rotation_condition))?;
     let (j21, j22) = (j[0], j[1]);
 
@@ -434,14 +439,10 @@ fn normalised_verdict(matrix: DMatrix<f64>, names: &[Parameter]) -> Option<Verdi
 }
 
 fn information_verdict(
-    information: &Matrix6<f64>,
+    information: &DMatrix<f64>,
     rotation_condition: Option<f64>,
 ) -> Option<Verdict> {
-    normalised_verdict(
-        DMatrix::from_iterator(6, 6, information.iter().copied()),
-        &Parameter::ALL,
-    )
-    .map(|mut v| {
+    normalised_verdict(information.clone(), &Parameter::ALL).map(|mut v| {
         v.rotation_condition = rotation_condition;
         v
     })
