@@ -279,9 +279,13 @@ pub struct SchurSystem {
     pub gradient: DVector<f64>,
     /// Landmarks in the layout.
     landmarks: usize,
-    /// `(landmark, B_s, C_s⁻¹, g_l,s)` of the eliminated ones.
-    back: Vec<(usize, DMatrix<f64>, Matrix3<f64>, Vector3<f64>)>,
+    /// What each eliminated landmark needs to follow the globals.
+    back: Vec<BackSubstitution>,
 }
+
+/// `(landmark, B_s, C_s⁻¹, g_l,s)` of an eliminated landmark: its step is
+/// `−C_s⁻¹ (g_l,s + B_sᵀ Δg)`.
+type BackSubstitution = (usize, DMatrix<f64>, Matrix3<f64>, Vector3<f64>);
 
 impl SchurSystem {
     /// The globals' step of the damped reduced system.
