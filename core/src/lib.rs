@@ -30,6 +30,7 @@ pub mod ekf;
 pub mod frames;
 pub mod lsq;
 pub mod odometry;
+pub mod planar_constraint;
 pub mod planes;
 pub mod recording;
 pub mod refine;

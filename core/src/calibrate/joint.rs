@@ -4,10 +4,10 @@
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use super::PosedBeam;
-use super::residual::{LocalPlane, MountFrame, PointOnPlane};
 use super::segment::{Assigned, WorldPlane};
 use crate::frames::MountAngles;
 use crate::lsq::{self, BlockedNormal, Damping, Problem, SchurNormal, SchurSystem};
+use crate::planar_constraint::{LocalPlane, MountFrame, PointOnPlane};
 
 /// Weighted least squares over `x = (α, β, γ, a₀, b₀, d₀, a₁, …)`; residual `i` is
 /// `√w_i · e_i`, with `e_i` the range-space form (`range_space`, the unbiased one) or the

@@ -32,8 +32,6 @@
 //! ≈ 0.25 mrad (the `calibration-wide` scene).
 
 mod config;
-pub(crate) mod drift;
-pub(crate) mod drift_solve;
 mod error;
 mod gyro_odometry;
 mod joint;
@@ -41,16 +39,15 @@ pub mod odometry;
 mod planar;
 mod posed_beam;
 mod report;
-mod residual;
 pub(crate) mod rng;
 pub(crate) mod segment;
 mod solve;
 mod uncertainty;
 
+pub use crate::planar_constraint::{LocalPlane, PointOnPlane};
 pub use config::{CalibrationConfig, CostKind};
 pub use error::CalibrationError;
 pub use gyro_odometry::{GyroOdometryInfo, GyroRate, gyro_odometry};
 pub use posed_beam::{PosedBeam, View};
 pub use report::{CalibrationReport, IterationRecord, Observability, TrajectoryCorrection};
-pub use residual::{LocalPlane, PointOnPlane};
 pub use solve::calibrate_mount;

@@ -4,8 +4,6 @@
 
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
-use super::drift::TrajectoryBasis;
-use super::drift_solve::{DriftPrior, DriftProblem};
 use super::joint::{CompressedProblem, Information, JointProblem, polish, reduce};
 use super::rng::SplitMix64;
 use super::segment::{
@@ -18,6 +16,7 @@ use super::{
 };
 use crate::frames::MountAngles;
 use crate::lsq::{self, median};
+use crate::planar_constraint::{DriftPrior, DriftProblem, TrajectoryBasis};
 
 /// Planes with fewer residuals than this are left out of σ (their parameters would be
 /// poorly determined and only add noise to the elimination).

@@ -2,10 +2,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::drift::TrajectoryBasis;
-use super::drift_solve::DriftProblem;
 use super::{CostKind, PosedBeam};
 use crate::frames::MountAngles;
+use crate::planar_constraint::{DriftProblem, TrajectoryBasis};
 
 /// One outer iteration (association + LM solve): the paper's Fig. 8.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -19,13 +19,12 @@ use nalgebra::{Matrix3, Point3, Vector2, Vector3};
 use serde::Serialize;
 
 use crate::calibrate::PosedBeam;
-use crate::calibrate::drift::TrajectoryBasis;
-use crate::calibrate::drift_solve::{DriftPrior, DriftProblem};
 use crate::calibrate::rng::SplitMix64;
 use crate::calibrate::segment::{
     AssignSettings, RansacSettings, WorldPlane, assign, ransac, robust_range_weights,
 };
 use crate::frames::{LidarMount, wrap_angle};
+use crate::planar_constraint::{DriftPrior, DriftProblem, TrajectoryBasis};
 use crate::trajectory::{StampedPose, Trajectory};
 
 /// Settings of [`fit_to_planes`].

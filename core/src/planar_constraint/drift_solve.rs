@@ -7,10 +7,10 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
-use super::PosedBeam;
 use super::drift::{Step, TrajectoryBasis};
 use super::residual::{LocalPlane, MountFrame, PointOnPlane};
-use super::segment::{Assigned, WorldPlane};
+use crate::calibrate::PosedBeam;
+use crate::calibrate::segment::{Assigned, WorldPlane};
 use crate::frames::MountAngles;
 use crate::lsq::{self, BlockedNormal, Damping, Problem, SchurNormal, SchurSystem};
 

@@ -25,7 +25,7 @@
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector2, Vector3};
 
-use super::PosedBeam;
+use crate::calibrate::PosedBeam;
 
 /// `Gⱼ`, `P` and the knot interval of one beam.
 #[derive(Debug, Clone, Copy)]

@@ -3,7 +3,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::PosedBeam;
+use crate::calibrate::PosedBeam;
 use crate::frames::MountAngles;
 
 /// The mount rotation and its derivatives at given angles, computed once for many beams.
