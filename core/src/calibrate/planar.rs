@@ -15,7 +15,7 @@ use super::{
     Observability, PosedBeam, TrajectoryCorrection,
 };
 use crate::frames::MountAngles;
-use crate::lsq::{self, median};
+use crate::lsq::{self, mad_sigma, median};
 use crate::planar_constraint::{DriftPrior, DriftProblem, TrajectoryBasis};
 
 /// Planes with fewer residuals than this are left out of σ (their parameters would be
@@ -91,7 +91,7 @@ fn associate(
             .sum::<f64>()
             / n,
         rmse_m: (residuals.iter().map(|r| r * r).sum::<f64>() / n).sqrt(),
-        robust_sigma_m: 1.4826 * median(residuals.iter().map(|r| r.abs()).collect()),
+        robust_sigma_m: mad_sigma(&residuals),
         correspondences: assigned.len(),
         max_distance_m: gate * median(assigned.iter().map(|a| a.range_m).collect()),
         planes: planes.len(),
