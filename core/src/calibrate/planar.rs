@@ -322,7 +322,13 @@ fn refine_with_trajectory(
     };
     let mut q = vec![0.0; basis.parameters()];
     let mut converged = false;
+    // The angles a round started from two rounds back: a round that returns there has
+    // met a cycle of the association (one beam in and out of a plane's gate), whose two
+    // states differ by less than the tolerance; it has converged as far as the
+    // association lets it.
+    let mut two_rounds_back: Option<MountAngles> = None;
     for _ in 0..config.trajectory_rounds.max(1) {
+        let started_from = angles;
         let mut problem = DriftProblem::new(
             fit,
             basis,
@@ -352,7 +358,10 @@ fn refine_with_trajectory(
             iteration,
             ..association.record.clone()
         });
-        converged = solved && change < config.angle_tolerance_rad;
+        let cycled = two_rounds_back
+            .is_some_and(|back| largest_difference(back, angles) < config.angle_tolerance_rad);
+        two_rounds_back = Some(started_from);
+        converged = solved && (change < config.angle_tolerance_rad || cycled);
         if converged {
             break;
         }
@@ -452,4 +461,13 @@ fn jackknife(information: &Information, blocks: usize) -> [f64; 3] {
 fn subsample(beams: &[PosedBeam], count: usize) -> Vec<PosedBeam> {
     let stride = beams.len().div_ceil(count.max(1)).max(1);
     beams.iter().step_by(stride).copied().collect()
+}
+
+/// The largest difference between two mounts' angles, rad.
+fn largest_difference(a: MountAngles, b: MountAngles) -> f64 {
+    a.to_array()
+        .iter()
+        .zip(b.to_array())
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
 }
