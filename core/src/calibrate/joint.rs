@@ -4,10 +4,11 @@
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use super::PosedBeam;
-use super::segment::{Assigned, WorldPlane};
+use super::segment::Assigned;
 use crate::frames::MountAngles;
 use crate::lsq::{self, BlockedNormal, Damping, Problem, SchurNormal, SchurSystem};
 use crate::planar_constraint::{LocalPlane, MountFrame, PointOnPlane};
+use crate::planes::Plane;
 
 /// Weighted least squares over `x = (α, β, γ, a₀, b₀, d₀, a₁, …)`; residual `i` is
 /// `√w_i · e_i`, with `e_i` the range-space form (`range_space`, the unbiased one) or the
@@ -32,9 +33,12 @@ impl<'a> JointProblem<'a> {
         weights: &'a [f64],
         lever: Vector3<f64>,
         angles: MountAngles,
-        planes: &[WorldPlane],
+        planes: &[Plane],
     ) -> Self {
-        let local = planes.iter().map(|p| LocalPlane::new(&p.normal)).collect();
+        let local = planes
+            .iter()
+            .map(|p| LocalPlane::new(&p.normal_vector()))
+            .collect();
         let mut x = DVector::zeros(3 + 3 * planes.len());
         x.fixed_rows_mut::<3>(0)
             .copy_from(&Vector3::from(angles.to_array()));
@@ -57,12 +61,12 @@ impl<'a> JointProblem<'a> {
     }
 
     /// The planes at the current parameters.
-    pub(crate) fn planes(&self) -> Vec<WorldPlane> {
+    pub(crate) fn planes(&self) -> Vec<Plane> {
         self.local
             .iter()
             .enumerate()
-            .map(|(s, l)| WorldPlane {
-                normal: l.normal(self.x[3 + 3 * s], self.x[3 + 3 * s + 1]),
+            .map(|(s, l)| Plane {
+                normal: l.normal(self.x[3 + 3 * s], self.x[3 + 3 * s + 1]).into(),
                 offset_m: self.x[3 + 3 * s + 2],
             })
             .collect()
@@ -85,9 +89,9 @@ impl<'a> JointProblem<'a> {
                 let p = &planes[a.plane];
                 let term = self.term(a);
                 if self.range_space {
-                    term.range_residual(&rotation, &self.lever, &p.normal, p.offset_m)
+                    term.range_residual(&rotation, &self.lever, &p.normal_vector(), p.offset_m)
                 } else {
-                    term.residual(&rotation, &self.lever, &p.normal, p.offset_m)
+                    term.residual(&rotation, &self.lever, &p.normal_vector(), p.offset_m)
                 }
             })
             .collect()
@@ -534,7 +538,7 @@ mod tests {
     use nalgebra::Isometry3;
 
     /// Beams on two planes with small residuals, assigned, with uneven weights.
-    fn setup() -> (Vec<PosedBeam>, Vec<Assigned>, Vec<f64>, Vec<WorldPlane>) {
+    fn setup() -> (Vec<PosedBeam>, Vec<Assigned>, Vec<f64>, Vec<Plane>) {
         let mut beams = Vec::new();
         let mut assigned = Vec::new();
         let mut weights = Vec::new();
@@ -557,12 +561,12 @@ mod tests {
             weights.push(0.5 + 0.01 * i as f64);
         }
         let planes = vec![
-            WorldPlane {
-                normal: Vector3::new(0.1, 0.2, 1.0).normalize(),
+            Plane {
+                normal: Vector3::new(0.1, 0.2, 1.0).normalize().into(),
                 offset_m: 0.3,
             },
-            WorldPlane {
-                normal: Vector3::new(1.0, -0.3, 0.05).normalize(),
+            Plane {
+                normal: Vector3::new(1.0, -0.3, 0.05).normalize().into(),
                 offset_m: -2.0,
             },
         ];

@@ -6,7 +6,7 @@ use nalgebra::{DMatrix, Matrix3, Vector3};
 
 use super::joint::{CompressedProblem, Information, JointProblem, polish, reduce};
 use super::segment::{
-    AssignSettings, Assigned, RansacSettings, WorldPlane, assign, ransac, robust_range_weights,
+    AssignSettings, Assigned, RansacSettings, assign, ransac, robust_range_weights,
 };
 use super::uncertainty::{ANGLE_NAMES, jackknife_sigma, time_blocks, verdict};
 use super::{
@@ -16,6 +16,7 @@ use super::{
 use crate::frames::MountAngles;
 use crate::lsq::{self, mad_sigma, median};
 use crate::planar_constraint::{DriftPrior, DriftProblem, TrajectoryBasis};
+use crate::planes::Plane;
 use crate::rng::SplitMix64;
 
 /// Planes with fewer residuals than this are left out of σ (their parameters would be
@@ -30,7 +31,7 @@ fn segment(
     threshold_m: f64,
     config: &CalibrationConfig,
     rng: &mut SplitMix64,
-) -> Vec<WorldPlane> {
+) -> Vec<Plane> {
     let rotation: Matrix3<f64> = *angles.rotation().matrix();
     let points: Vec<Vector3<f64>> = subsample(beams, config.ransac_points)
         .iter()
@@ -59,7 +60,7 @@ fn associate(
     beams: &[PosedBeam],
     angles: MountAngles,
     lever: &Vector3<f64>,
-    planes: &[WorldPlane],
+    planes: &[Plane],
     gate: f64,
     config: &CalibrationConfig,
 ) -> Result<Association, CalibrationError> {
@@ -286,7 +287,7 @@ fn assigned_stamps(fit: &[PosedBeam], association: &Association) -> Vec<i64> {
 /// Where the fixed-trajectory loop left off.
 struct Solved {
     angles: MountAngles,
-    planes: Vec<WorldPlane>,
+    planes: Vec<Plane>,
     association: Association,
     gate: f64,
     history: Vec<IterationRecord>,

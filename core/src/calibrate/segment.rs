@@ -18,17 +18,9 @@ use crate::planes::{
 };
 use crate::rng::SplitMix64;
 
-/// A plane of the scene, `n · p = d`, `n` unit.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct WorldPlane {
-    pub(crate) normal: Vector3<f64>,
-    pub(crate) offset_m: f64,
-}
-
-impl WorldPlane {
-    fn distance(&self, p: &Vector3<f64>) -> f64 {
-        self.normal.dot(p) - self.offset_m
-    }
+/// `plane`'s signed distance of `p`, m.
+fn distance(plane: &Plane, p: &Vector3<f64>) -> f64 {
+    plane.normal_vector().dot(p) - plane.offset_m
 }
 
 /// Settings of the calibration's sequential RANSAC ([`ransac`]).
@@ -55,7 +47,7 @@ pub(crate) fn ransac(
     points: &[Vector3<f64>],
     settings: &RansacSettings,
     rng: &mut SplitMix64,
-) -> Vec<WorldPlane> {
+) -> Vec<Plane> {
     // Rays that met nothing (an infinite range) place no point.
     let world: Vec<[f64; 3]> = points
         .iter()
@@ -108,13 +100,7 @@ pub(crate) fn ransac(
             None => planes.push((plane, fit.inliers)),
         }
     }
-    planes
-        .into_iter()
-        .map(|(p, _)| WorldPlane {
-            normal: Vector3::from(p.normal),
-            offset_m: p.offset_m,
-        })
-        .collect()
+    planes.into_iter().map(|(p, _)| p).collect()
 }
 
 /// A beam assigned to a plane, with its noise scale from the model.
@@ -177,7 +163,7 @@ pub(crate) fn assign(
     beams: &[PosedBeam],
     rotation: &Matrix3<f64>,
     lever: &Vector3<f64>,
-    planes: &[WorldPlane],
+    planes: &[Plane],
     settings: &AssignSettings,
 ) -> Vec<Assigned> {
     let gate = settings.gate;
@@ -194,9 +180,9 @@ pub(crate) fn assign(
             let dir =
                 beam.world_from_base.rotation * (rotation * (beam.point_in_lidar.coords / range));
             for (rho, plane) in predicted.iter_mut().zip(planes) {
-                let nb = plane.normal.dot(&dir);
+                let nb = plane.normal_vector().dot(&dir);
                 *rho = if nb.abs() > 1e-9 {
-                    -plane.distance(&origin.coords) / nb
+                    -distance(plane, &origin.coords) / nb
                 } else {
                     f64::NAN
                 };
@@ -212,7 +198,7 @@ pub(crate) fn assign(
             let ambiguous = predicted.iter().enumerate().any(|(k, rho)| {
                 k != best && *rho > 0.0 && (rho - rho_hat).abs() < 2.5 * gate * rho.max(rho_hat)
             });
-            let cos = planes[best].normal.dot(&dir).abs();
+            let cos = planes[best].normal_vector().dot(&dir).abs();
             (!ambiguous && cos >= settings.min_incidence_cos).then_some(Assigned {
                 beam: index,
                 plane: best,
@@ -249,10 +235,10 @@ mod tests {
         // distances, so the fitted planes are exact to well within 1 µm.
         let floor = planes
             .iter()
-            .any(|p| p.normal.z.abs() > 1.0 - 1e-9 && p.offset_m.abs() < 1e-6);
+            .any(|p| p.normal[2].abs() > 1.0 - 1e-9 && p.offset_m.abs() < 1e-6);
         let wall = planes
             .iter()
-            .any(|p| p.normal.x.abs() > 1.0 - 1e-9 && (p.offset_m.abs() - 3.0).abs() < 1e-6);
+            .any(|p| p.normal[0].abs() > 1.0 - 1e-9 && (p.offset_m.abs() - 3.0).abs() < 1e-6);
         assert!(floor && wall, "{planes:?}");
     }
 
@@ -296,18 +282,18 @@ mod tests {
         let planes = ransac(&points, &settings, &mut rng);
         assert_eq!(planes.len(), 1, "{planes:?}");
         // The union's least-squares plane lies between the two views.
-        let tilt = planes[0].normal.z.abs().acos();
+        let tilt = planes[0].normal[2].abs().acos();
         assert!(tilt > 0.0 && tilt < 0.05, "{planes:?}");
     }
 
     #[test]
     fn assignment_keeps_a_symmetric_window_and_drops_corner_rays() {
-        let floor = WorldPlane {
-            normal: Vector3::z(),
+        let floor = Plane {
+            normal: [0.0, 0.0, 1.0],
             offset_m: 0.0,
         };
-        let wall = WorldPlane {
-            normal: Vector3::x(),
+        let wall = Plane {
+            normal: [1.0, 0.0, 0.0],
             offset_m: 2.0,
         };
         let lever = Vector3::new(0.0, 0.0, 2.0);

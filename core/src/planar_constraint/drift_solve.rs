@@ -10,9 +10,10 @@ use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use super::drift::{Step, TrajectoryBasis};
 use super::residual::{LocalPlane, MountFrame, PointOnPlane};
 use crate::calibrate::PosedBeam;
-use crate::calibrate::segment::{Assigned, WorldPlane};
+use crate::calibrate::segment::Assigned;
 use crate::frames::MountAngles;
 use crate::lsq::{self, BlockedNormal, Damping, Problem, SchurNormal, SchurSystem};
+use crate::planes::Plane;
 
 /// Fewest residuals per thread worth a second thread for the normal equations.
 const MIN_SPLIT_RESIDUALS: usize = 20_000;
@@ -59,7 +60,7 @@ impl<'a> DriftProblem<'a> {
         lever: Vector3<f64>,
         angles: MountAngles,
         q: &[f64],
-        planes: &[WorldPlane],
+        planes: &[Plane],
         prior: DriftPrior,
     ) -> Self {
         let globals = 3 + basis.parameters();
@@ -76,7 +77,10 @@ impl<'a> DriftProblem<'a> {
             assigned,
             weights,
             lever,
-            local: planes.iter().map(|p| LocalPlane::new(&p.normal)).collect(),
+            local: planes
+                .iter()
+                .map(|p| LocalPlane::new(&p.normal_vector()))
+                .collect(),
             x,
             prior,
             s2: 1.0,
@@ -108,12 +112,12 @@ impl<'a> DriftProblem<'a> {
         [self.x[o], self.x[o + 1], self.x[o + 2]]
     }
 
-    pub(crate) fn planes(&self) -> Vec<WorldPlane> {
+    pub(crate) fn planes(&self) -> Vec<Plane> {
         (0..self.local.len())
             .map(|s| {
                 let [a, b, d] = self.plane_params(s);
-                WorldPlane {
-                    normal: self.local[s].normal(a, b),
+                Plane {
+                    normal: self.local[s].normal(a, b).into(),
                     offset_m: d,
                 }
             })
@@ -149,8 +153,12 @@ impl<'a> DriftProblem<'a> {
             .iter()
             .map(|a| {
                 let p = &planes[a.plane];
-                self.term(a, &q)
-                    .range_residual(&rotation, &self.lever, &p.normal, p.offset_m)
+                self.term(a, &q).range_residual(
+                    &rotation,
+                    &self.lever,
+                    &p.normal_vector(),
+                    p.offset_m,
+                )
             })
             .collect()
     }

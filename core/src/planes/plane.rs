@@ -21,6 +21,11 @@ pub struct Plane {
 }
 
 impl Plane {
+    /// The unit normal as a vector.
+    pub fn normal_vector(&self) -> nalgebra::Vector3<f64> {
+        nalgebra::Vector3::from(self.normal)
+    }
+
     /// The plane through `point` with normal `normal` (normalised); `None` for a zero or
     /// non-finite normal.
     pub fn from_normal_and_point(normal: [f64; 3], point: [f64; 3]) -> Option<Self> {

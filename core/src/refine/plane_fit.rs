@@ -20,10 +20,11 @@ use serde::Serialize;
 
 use crate::calibrate::PosedBeam;
 use crate::calibrate::segment::{
-    AssignSettings, RansacSettings, WorldPlane, assign, ransac, robust_range_weights,
+    AssignSettings, RansacSettings, assign, ransac, robust_range_weights,
 };
 use crate::frames::{LidarMount, wrap_angle};
 use crate::planar_constraint::{DriftPrior, DriftProblem, TrajectoryBasis};
+use crate::planes::Plane;
 use crate::rng::SplitMix64;
 use crate::trajectory::{StampedPoint, StampedPose, Trajectory};
 
@@ -304,7 +305,7 @@ fn segment(
     lever: &Vector3<f64>,
     config: &PlaneFitConfig,
     rng: &mut SplitMix64,
-) -> Vec<WorldPlane> {
+) -> Vec<Plane> {
     let step = beams.len().div_ceil(config.ransac_points.max(1)).max(1);
     let points: Vec<Vector3<f64>> = beams
         .iter()
