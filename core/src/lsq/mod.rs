@@ -20,6 +20,8 @@
 //!   made of ([`covariance`]).
 //! - [`SparseNormal`] holds block-sparse normal equations (a pose graph over a long
 //!   recording) and solves them by a Cholesky factorisation in envelope storage.
+//! - [`truncated_step`] is the Gauss–Newton step along the constrained directions only,
+//!   for a registration's association loop (ICP pairs the points anew before each step).
 //! - [`Loss`] gives the robust weights of iteratively reweighted least squares (Huber,
 //!   Cauchy); [`median`] and [`mad_sigma`] the robust scale they are set by.
 
@@ -27,8 +29,10 @@ mod driver;
 mod robust;
 mod schur;
 mod sparse;
+mod truncated;
 
 pub use driver::{Config, Damping, LinearSystem, Problem, Report, Stop, minimize};
 pub use robust::{Loss, mad_sigma, median};
 pub use schur::{BlockedNormal, LandmarkBlock, SchurNormal, SchurSystem, covariance, hold, sigmas};
 pub use sparse::{SparseNormal, SparseSystem};
+pub use truncated::truncated_step;

@@ -5,6 +5,7 @@ use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use serde::Serialize;
 
 use super::{PlaneCloud, Pose2};
+use crate::lsq::truncated_step;
 
 /// Settings of [`register_planar`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -131,7 +132,9 @@ pub fn register_planar(
             last = acc;
             break;
         }
-        let (step, _) = constrained_step(&acc, config);
+        let scale = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, 1.0 / config.lever_m));
+        let count = acc.count.max(1) as f64;
+        let step = truncated_step(&acc.h, &acc.g, &scale, count, config.min_constraint);
         estimate = Pose2::new(
             estimate.x_m + step.x,
             estimate.y_m + step.y,
@@ -196,29 +199,6 @@ fn accumulate(
         acc.sum_sq_m2 += r * r;
     }
     acc
-}
-
-/// The Gauss–Newton step restricted to the well-constrained eigen-directions, and the
-/// eigen-decomposition (in lever-scaled coordinates) it used.
-fn constrained_step(
-    acc: &Accumulated,
-    config: &IcpConfig,
-) -> (Vector3<f64>, SymmetricEigen<f64, nalgebra::U3>) {
-    let scale = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, 1.0 / config.lever_m));
-    // In scaled coordinates u = (x, y, θ·L): H_u = S H S, g_u = S g.
-    let count = acc.count.max(1) as f64;
-    let h_u = scale * acc.h * scale / count;
-    let g_u = scale * acc.g / count;
-    let eigen = SymmetricEigen::new(h_u);
-    let mut step_u = Vector3::zeros();
-    for k in 0..3 {
-        let lambda = eigen.eigenvalues[k];
-        if lambda >= config.min_constraint {
-            let v = eigen.eigenvectors.column(k);
-            step_u -= v * (v.dot(&g_u) / lambda);
-        }
-    }
-    (scale * step_u, eigen)
 }
 
 fn finish(
