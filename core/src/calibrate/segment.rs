@@ -12,6 +12,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::PosedBeam;
+use crate::lsq::{Loss, mad_sigma};
 use crate::planes::{
     ExtractionConfig, Iterations, Plane, PointSet, RansacConfig, extract_planes_with,
     fit_least_squares,
@@ -140,20 +141,14 @@ pub(crate) fn robust_range_weights(
         .zip(assigned)
         .map(|(r, a)| r / a.range_m)
         .collect();
-    let relative_sigma =
-        (1.4826 * super::solve::median(standardised.iter().map(|u| u.abs()).collect())).max(1e-12);
-    let threshold = huber_threshold * relative_sigma;
+    let relative_sigma = mad_sigma(&standardised).max(1e-12);
+    let huber = Loss::Huber {
+        threshold: huber_threshold * relative_sigma,
+    };
     let weights = standardised
         .iter()
         .zip(assigned)
-        .map(|(u, a)| {
-            let huber = if u.abs() <= threshold {
-                1.0
-            } else {
-                threshold / u.abs()
-            };
-            huber / (a.range_m * a.range_m)
-        })
+        .map(|(u, a)| huber.weight(*u) / (a.range_m * a.range_m))
         .collect();
     (weights, relative_sigma)
 }

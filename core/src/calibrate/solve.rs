@@ -3,8 +3,6 @@
 use nalgebra::Vector3;
 
 use super::{CalibrationConfig, CalibrationError, CalibrationReport, PosedBeam, View};
-/// The median, where [`super::segment`] reads it.
-pub(crate) use crate::lsq::median;
 
 /// Estimates the mount angles from the beams of a drive that sees its surfaces from both
 /// sides of the scan plane (a circle), each beam posed by the estimated trajectory.
