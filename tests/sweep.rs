@@ -478,6 +478,25 @@ fn baseline_without_wall(path: &Path) -> Value {
     base
 }
 
+/// Runs are independent: the same grid on one thread and on three gives the same rows
+/// (all but `wall_s`), in the same order.
+#[test]
+fn a_sweep_gives_the_same_rows_whatever_its_job_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let rows = |jobs: &str| {
+        let out = dir.path().join(format!("jobs-{jobs}.csv"));
+        let mut args = vec!["sweep"];
+        // FIVE_RUNS ends with its own `--jobs 1`: the grid without it.
+        args.extend(&FIVE_RUNS[..FIVE_RUNS.len() - 2]);
+        args.extend(["--jobs", jobs, "--out", s(&out)]);
+        run_ok(&args);
+        without_wall(&out)
+    };
+    let one = rows("1");
+    assert_eq!(one.len(), 5);
+    assert_eq!(rows("3"), one);
+}
+
 #[test]
 fn shards_of_one_to_five_merge_to_the_sweep_in_one_piece() {
     let dir = tempfile::tempdir().unwrap();
