@@ -1,6 +1,6 @@
 //! `scantwin sweep`'s parts: the parameter grid, the result table (CSV and summary),
 //! baselines, shards and their merge, and the Slurm array job of the shards. The
-//! subcommand itself is `cmd/sweep.rs`; one run is `pipeline.rs`.
+//! subcommand itself is `src/cmd/sweep/` in the binary; one run is [`crate::pipeline`].
 
 pub mod baseline;
 pub mod grid;
