@@ -702,8 +702,7 @@ fn report_markdown(
                      calibration: mapped with the exact mount, the same recording measures \
                      {} (`exact_mount_ekf.ply`). What limits it is the EKF trajectory, whose \
                      errors along the room (distance scale and heading, the trajectory RMS \
-                     above) move the walls; correcting that drift by registering the \
-                     revisited walls is the next step.",
+                     above) move the walls.",
                     worst_mm - 5.0,
                     PAPER_MEASURED
                         .iter()
