@@ -62,6 +62,7 @@ pub fn rays_bench(args: &RaysRequest) -> anyhow::Result<RaysBench> {
         .ok_or_else(|| usage("bench rays: give --mesh MESH"))?;
     let mesh = scantwin_scenes::read_mesh_file(mesh_path).map_err(input)?;
     let bench = scantwin_sim::RayBench::of_mesh(mesh)?;
+    let mut wrote = None;
     let (what, rays) = match (&args.rays, args.fan) {
         (Some(path), _) => (
             format!("rays of {}", path.display()),
@@ -71,6 +72,7 @@ pub fn rays_bench(args: &RaysRequest) -> anyhow::Result<RaysBench> {
             let rays = bench.fans(args.count);
             if let Some(path) = &args.write_rays {
                 write_rays(path, &rays)?;
+                wrote = Some(path.clone());
             }
             ("scan-fan rays".to_owned(), rays)
         }
@@ -85,10 +87,7 @@ pub fn rays_bench(args: &RaysRequest) -> anyhow::Result<RaysBench> {
         rays: rays.len(),
         rays_per_s,
         hits,
-        wrote: args
-            .write_rays
-            .clone()
-            .filter(|_| args.fan && args.rays.is_none()),
+        wrote,
     })
 }
 

@@ -40,8 +40,7 @@ use crate::truth_align::TruthAlignment;
 const DENSITY_MAX_POINTS: usize = 4_000_000;
 
 /// How the trajectory is estimated.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Fusion {
     /// EKF of wheel odometry and IMU; it estimates the odometry scale (slip, tyre
     /// radius) from the turns.

@@ -82,16 +82,21 @@ impl<'a> JointProblem<'a> {
     /// Unweighted residuals, one per assigned beam.
     pub(crate) fn raw_residuals(&self) -> Vec<f64> {
         let rotation: Matrix3<f64> = *self.angles().rotation().matrix();
-        let planes = self.planes();
+        // Each plane's normal as a vector once, not once per beam.
+        let planes: Vec<(Vector3<f64>, f64)> = self
+            .planes()
+            .iter()
+            .map(|p| (p.normal_vector(), p.offset_m))
+            .collect();
         self.assigned
             .iter()
             .map(|a| {
-                let p = &planes[a.plane];
+                let (normal, offset_m) = &planes[a.plane];
                 let term = self.term(a);
                 if self.range_space {
-                    term.range_residual(&rotation, &self.lever, &p.normal_vector(), p.offset_m)
+                    term.range_residual(&rotation, &self.lever, normal, *offset_m)
                 } else {
-                    term.residual(&rotation, &self.lever, &p.normal_vector(), p.offset_m)
+                    term.residual(&rotation, &self.lever, normal, *offset_m)
                 }
             })
             .collect()

@@ -147,18 +147,19 @@ impl<'a> DriftProblem<'a> {
     /// Unweighted range residuals, one per assigned beam.
     pub(crate) fn raw_residuals(&self) -> Vec<f64> {
         let rotation: Matrix3<f64> = *self.angles().rotation().matrix();
-        let planes = self.planes();
+        // Each plane's normal as a vector once, not once per beam.
+        let planes: Vec<(Vector3<f64>, f64)> = self
+            .planes()
+            .iter()
+            .map(|p| (p.normal_vector(), p.offset_m))
+            .collect();
         let q = self.q();
         self.assigned
             .iter()
             .map(|a| {
-                let p = &planes[a.plane];
-                self.term(a, &q).range_residual(
-                    &rotation,
-                    &self.lever,
-                    &p.normal_vector(),
-                    p.offset_m,
-                )
+                let (normal, offset_m) = &planes[a.plane];
+                self.term(a, &q)
+                    .range_residual(&rotation, &self.lever, normal, *offset_m)
             })
             .collect()
     }

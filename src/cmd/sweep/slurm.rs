@@ -29,8 +29,7 @@ pub(super) fn emit_slurm(
     shards: usize,
     cpus: usize,
 ) -> anyhow::Result<()> {
-    let absolute = absolute_file;
-    let out = absolute(out_arg)?;
+    let out = absolute_file(out_arg)?;
     let dir = job_directory(dir)?;
     let shown = dir.display().to_string();
     let program = std::env::current_exe().context("cannot find this program's path")?;
@@ -72,13 +71,13 @@ pub(super) fn emit_slurm(
     if let Some(path) = &args.baseline.write_baseline {
         merge_args.extend([
             "--write-baseline".to_owned(),
-            absolute(path)?.display().to_string(),
+            absolute_file(path)?.display().to_string(),
         ]);
     }
     if let Some(path) = &args.baseline.baseline {
         merge_args.extend([
             "--baseline".to_owned(),
-            absolute(path)?.display().to_string(),
+            absolute_file(path)?.display().to_string(),
         ]);
     }
     for tolerance in &args.baseline.tolerance {
