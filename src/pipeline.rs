@@ -1,12 +1,14 @@
 //! One run of the pipeline on a simulated scene, scored against its truth:
-//! simulate → (calibrate, on a circle drive) → map (EKF) → measure (room dimensions);
-//! or a recorded drive (a scantwin recording or a ROS 2 bag) of a scene's room, mapped
-//! and measured against the room's truth dimensions.
+//! simulate → (calibrate, on the scene's circle drive or on its room's calibration drive)
+//! → map (the default map: EKF, then the refinement) → measure (room dimensions); or a
+//! recorded drive (a scantwin recording or a ROS 2 bag) of a scene's room, mapped and
+//! measured against the room's truth dimensions.
 //!
 //! `sweep` runs it once per grid point or recording; every step goes through the same
 //! functions the subcommands use ([`simulate_into`], [`calibrate_recording`],
 //! [`map_recording`], [`measure`], the bag reader of `map`), so a run equals `simulate`
-//! + `calibrate` + `map` + `measure` with the same settings.
+//! (+ `simulate` of the calibration drive) + `calibrate` + `map` + `measure` with the
+//! same settings.
 
 use std::path::Path;
 use std::time::Instant;
@@ -16,7 +18,7 @@ use scantwin_core::frames::MountAngles;
 use scantwin_core::frames::PlanarPose;
 use scantwin_core::truth::TruthPlane;
 use scantwin_scenes::robot::RobotSpec;
-use scantwin_scenes::{PlanSegment, Scene};
+use scantwin_scenes::{PlanSegment, Scene, generated, generated_calibration, generated_seed};
 use scantwin_sim::SimConfig;
 
 use crate::bag::BagOptions;
@@ -33,6 +35,8 @@ const EXACT_IMU_SIGMA: f64 = 1e-6;
 /// What a run varies.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RunSettings {
+    /// The generated room (`generated:N`) the run drives in; `None`: the sweep's scene.
+    pub room: Option<u64>,
     /// Seed of every random draw.
     pub seed: u64,
     /// The injected (true) mount error.
@@ -50,6 +54,7 @@ pub struct RunSettings {
 impl Default for RunSettings {
     fn default() -> Self {
         Self {
+            room: None,
             seed: 0,
             mount_error: MountAngles::default(),
             slip_fraction: 0.0,
@@ -118,17 +123,25 @@ impl RunSettings {
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunMetrics {
     /// Calibrated minus true (α, β, γ), rad, the truth being the injected mount relative
-    /// to the floor-levelled base (`calibrate`'s `truth`): scenes whose plan has a `circle`.
+    /// to the floor-levelled base (`calibrate`'s `truth`): runs with a calibration drive
+    /// ([`CalibrationDrive`]).
     pub angle_error_rad: Option<[f64; 3]>,
     /// Measured minus true distance of each truth dimension (`L1`, …), m, in the
     /// truth's order.
     pub dimension_error_m: Vec<(String, Option<f64>)>,
-    /// RMS planar position error of the EKF trajectory, m.
+    /// RMS planar position error of the trajectory the cloud was assembled with (the
+    /// map's: refined when the refinement ran), m.
     pub trajectory_rms_m: Option<f64>,
-    /// Planar position error at the end of the EKF trajectory, m.
+    /// RMS planar position error of the EKF's trajectory, before any refinement, m.
+    pub ekf_trajectory_rms_m: Option<f64>,
+    /// Planar position error at the end of the map's trajectory, m.
     pub trajectory_final_m: Option<f64>,
     /// RMS distance of the cloud's points to their beams' true hits, m.
     pub cloud_rms_m: Option<f64>,
+    /// `cloud_rms_m` over the same RMS of the cloud placed with the true trajectory (the
+    /// lidar's own noise and the mount's error): 1 is the floor. Only when the map
+    /// reports that cloud (the refinement's `cloud_error_true_trajectory`).
+    pub cloud_noise_ratio: Option<f64>,
     /// Wall time of the run, s.
     pub wall_s: f64,
     /// Steps that were skipped or refused, one line each.
@@ -144,14 +157,64 @@ pub fn drives_circle(scene: &Scene) -> bool {
         .any(|segment| matches!(segment, PlanSegment::Circle { .. }))
 }
 
-/// Runs the pipeline on `scene` with `settings` in `dir` (created; the caller removes
-/// it). Simulation and mapping errors fail the run; a refused calibration or a failed
-/// measurement leaves its metrics empty with a note.
+/// The drive a run's mount (and odometry) is calibrated on.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CalibrationDrive {
+    /// The scene's own plan drives a circle: its recording calibrates.
+    Own,
+    /// A drive of its own in the same room (a generated room's `generated-circle:N`),
+    /// simulated whole with the run's seed, slip, noise, mount error and robot into the
+    /// run's `calibration/` directory.
+    Separate(Box<Scene>),
+    /// The room has no calibration drive, and why (the run's note): mapped with the
+    /// nominal mount.
+    Unavailable(String),
+    /// No calibration: mapped with the nominal mount.
+    None,
+}
+
+/// A run's scene with the drive its mount is calibrated on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunScene {
+    /// What is simulated, mapped and measured.
+    pub scene: Scene,
+    /// What calibrates the mount the map uses.
+    pub calibration: CalibrationDrive,
+}
+
+impl RunScene {
+    /// `scene` with its calibration drive: its own circle when it drives one; for a
+    /// generated room (`generated:N`, as generated: not an edited copy of it) without
+    /// one, the room's calibration drive ([`generated_calibration`]); else none.
+    pub fn new(scene: Scene) -> Self {
+        let calibration = if drives_circle(&scene) {
+            CalibrationDrive::Own
+        } else {
+            match generated_seed(&scene.name) {
+                Some(Ok(seed)) if generated(seed).is_ok_and(|room| room == scene) => {
+                    match generated_calibration(seed) {
+                        Ok(drive) => CalibrationDrive::Separate(Box::new(drive)),
+                        Err(why) => CalibrationDrive::Unavailable(why.to_string()),
+                    }
+                }
+                _ => CalibrationDrive::None,
+            }
+        };
+        Self { scene, calibration }
+    }
+}
+
+/// Runs the pipeline on `run_scene` with `settings` in `dir` (created; the caller
+/// removes it). Simulation and mapping errors fail the run; a refused calibration or a
+/// failed measurement leaves its metrics empty with a note.
 ///
-/// The map uses the calibrated mount when the calibration ran, the nominal one
-/// otherwise, and the EKF; the room is measured on that cloud.
+/// `settings.duration_s` limits the mapped drive and a calibration on the scene's own
+/// circle; a separate calibration drive is simulated whole (a part circle does not
+/// calibrate). The map uses the calibrated mount when the calibration ran, the nominal
+/// one otherwise, and the default map (the EKF, then the refinement); the room is
+/// measured on that cloud.
 pub fn run(
-    scene: &Scene,
+    run_scene: &RunScene,
     settings: &RunSettings,
     robot: &RobotSpec,
     dir: &Path,
@@ -159,16 +222,34 @@ pub fn run(
     #[allow(clippy::disallowed_methods)] // the run reports its own wall time
     let started = Instant::now();
     let config = settings.sim_config(robot)?;
-    let summary = simulate_into(scene, &config, dir)?;
+    let summary = simulate_into(&run_scene.scene, &config, dir)?;
     let recording = dir.join("recording.mcap");
     let mut notes = Vec::new();
 
+    let calibration_recording = match &run_scene.calibration {
+        CalibrationDrive::Own => Some(recording.clone()),
+        CalibrationDrive::Separate(drive) => {
+            let calibration_dir = dir.join("calibration");
+            let whole = SimConfig {
+                duration_s: None,
+                ..config.clone()
+            };
+            simulate_into(drive, &whole, &calibration_dir)
+                .with_context(|| format!("calibration drive `{}`", drive.name))?;
+            Some(calibration_dir.join("recording.mcap"))
+        }
+        CalibrationDrive::Unavailable(why) => {
+            notes.push(format!("calibration: {why}; mapped with the nominal mount"));
+            None
+        }
+        CalibrationDrive::None => None,
+    };
     let mut angle_error_rad = None;
     let mut calibrated = None;
     let mut resting = None;
     let mut odometry = None;
-    if drives_circle(scene) {
-        match calibrate_recording(&recording) {
+    if let Some(calibration_recording) = &calibration_recording {
+        match calibrate_recording(calibration_recording) {
             Ok(calibration) => {
                 let report = &calibration.report;
                 resting = calibration.resting_roll_pitch_rad;
@@ -292,9 +373,9 @@ fn write_room_truth(scene: &Scene, frame: Option<&PlanarPose>, path: &Path) -> a
     std::fs::write(path, text + "\n").with_context(|| format!("{}: cannot write", path.display()))
 }
 
-/// Maps `recording` (as `map --calibration`: the mount `angles` with the resting
-/// attitude measured, and the calibrated `odometry` intrinsics with the fixed-scale EKF
-/// when there are some) into `dir/cloud.ply` and measures the room against `truth` (the
+/// Maps `recording` (as `map --calibration` with the refinement: the mount `angles` with
+/// the resting attitude measured, and the calibrated `odometry` intrinsics with the
+/// fixed-scale EKF when there are some) into `dir/cloud.ply` and measures the room against `truth` (the
 /// dimensions `names`, in the truth's order); `notes` gathers what was skipped. The
 /// angle errors and the wall time are the caller's.
 #[allow(clippy::too_many_arguments)] // the inputs of `map --calibration` and `measure`
@@ -315,10 +396,24 @@ fn map_and_measure(
         odometry,
         fusion: default_fusion(odometry.as_ref()),
         voxel_m: None,
-        refine: false,
+        refine: true,
     };
     let map_summary = map_recording(recording, &settings, &cloud)?.summary;
     let trajectory = map_summary.report.trajectory_error.as_ref();
+    let refine = map_summary.refine.as_ref();
+    // The EKF's own error: the refinement's `before` when it ran, else the map's.
+    let ekf_trajectory = match refine {
+        Some(r) => r.trajectory_error_before.as_ref(),
+        None => trajectory,
+    };
+    let cloud_rms_m = map_summary.report.cloud_error.as_ref().map(|c| c.rms_m);
+    let noise_rms_m = refine
+        .and_then(|r| r.cloud_error_true_trajectory.as_ref())
+        .map(|c| c.rms_m);
+    let cloud_noise_ratio = match (cloud_rms_m, noise_rms_m) {
+        (Some(cloud), Some(noise)) if noise > 0.0 => Some(cloud / noise),
+        _ => None,
+    };
 
     let mut dimension_error_m: Vec<(String, Option<f64>)> =
         names.iter().map(|name| (name.clone(), None)).collect();
@@ -356,8 +451,10 @@ fn map_and_measure(
         angle_error_rad: None,
         dimension_error_m,
         trajectory_rms_m: trajectory.map(|t| t.rms_position_m),
+        ekf_trajectory_rms_m: ekf_trajectory.map(|t| t.rms_position_m),
         trajectory_final_m: trajectory.map(|t| t.final_position_m),
-        cloud_rms_m: map_summary.report.cloud_error.as_ref().map(|c| c.rms_m),
+        cloud_rms_m,
+        cloud_noise_ratio,
         wall_s: 0.0,
         notes,
     })
@@ -419,5 +516,22 @@ mod tests {
         let lab = Scene::resolve("lab").unwrap();
         assert!(drives_circle(&circle));
         assert!(!drives_circle(&lab));
+        assert_eq!(RunScene::new(circle).calibration, CalibrationDrive::Own);
+        assert_eq!(RunScene::new(lab).calibration, CalibrationDrive::None);
+    }
+
+    #[test]
+    fn a_generated_room_calibrates_on_its_own_calibration_drive() {
+        let room = Scene::resolve("generated:2").unwrap();
+        let expected = generated_calibration(2).unwrap();
+        assert!(drives_circle(&expected));
+        assert_eq!(
+            RunScene::new(room.clone()).calibration,
+            CalibrationDrive::Separate(Box::new(expected))
+        );
+        // An edited copy of the room is not the room its calibration drive drives in.
+        let mut edited = room;
+        edited.description.push_str(", edited");
+        assert_eq!(RunScene::new(edited).calibration, CalibrationDrive::None);
     }
 }

@@ -39,10 +39,25 @@ pub enum SceneError {
         message: String,
     },
     /// A `generated:` name whose seed is not a whole number.
-    #[error("`{name}`: expected generated:N with N a whole number from 0 to 2^64 − 1")]
+    #[error("`{name}`: expected a whole number from 0 to 2^64 − 1 after the `:`")]
     GeneratedSeed {
         /// The name asked for.
         name: String,
+    },
+    /// A generated room where no calibration circle keeps its clearance.
+    #[error(
+        "generated room {seed} has no calibration drive: no circle of radius ≥ {least_m} m keeps \
+         {clearance_m} m from its walls and obstacles (the largest: {largest_m} m)"
+    )]
+    NoCalibrationCircle {
+        /// The room's seed.
+        seed: u64,
+        /// The largest radius that clears them, m (0 when not even a point does).
+        largest_m: f64,
+        /// The least radius of a calibration circle, m.
+        least_m: f64,
+        /// The clearance kept, m.
+        clearance_m: f64,
     },
     /// No built-in scene has this name, and it is not a file.
     #[error("no built-in scene `{name}` and no such file (built-ins: {known})")]
@@ -74,7 +89,8 @@ impl SceneError {
             SceneError::Invalid { key, .. } => Some(key),
             SceneError::Read { .. }
             | SceneError::Unknown { .. }
-            | SceneError::GeneratedSeed { .. } => None,
+            | SceneError::GeneratedSeed { .. }
+            | SceneError::NoCalibrationCircle { .. } => None,
         }
     }
 

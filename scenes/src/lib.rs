@@ -46,7 +46,11 @@ mod validate;
 
 pub use builtin::{builtin, builtin_names};
 pub use error::SceneError;
-pub use generate::{CLEARANCE_M, GENERATED_PREFIX, generate_toml, generated, generated_seed};
+pub use generate::{
+    CALIBRATION_RADIUS_MAX_M, CALIBRATION_RADIUS_MIN_M, CLEARANCE_M, GENERATED_CIRCLE_PREFIX,
+    GENERATED_PREFIX, generate_calibration_toml, generate_toml, generated, generated_calibration,
+    generated_circle_seed, generated_seed,
+};
 pub use geometry::{Shape, Solid};
 pub use mesh::read_mesh_file;
 pub use plan::{PlanSegment, StartPose, TurnDirection};

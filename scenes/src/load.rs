@@ -83,13 +83,17 @@ impl Scene {
     }
 
     /// A built-in scene by name, a generated room by `generated:N` (see
-    /// [`crate::generated`]), else a scene file by path.
+    /// [`crate::generated`]) and its calibration drive by `generated-circle:N` (see
+    /// [`crate::generated_calibration`]), else a scene file by path.
     pub fn resolve(name_or_path: &str) -> Result<Scene, SceneError> {
         if let Some(scene) = crate::builtin(name_or_path) {
             return scene;
         }
         if let Some(seed) = crate::generated_seed(name_or_path) {
             return crate::generated(seed?);
+        }
+        if let Some(seed) = crate::generated_circle_seed(name_or_path) {
+            return crate::generated_calibration(seed?);
         }
         let path = Path::new(name_or_path);
         if path.exists() {
@@ -98,9 +102,10 @@ impl Scene {
         Err(SceneError::Unknown {
             name: name_or_path.to_owned(),
             known: format!(
-                "{}, {}N",
+                "{}, {}N, {}N",
                 crate::builtin_names().join(", "),
-                crate::GENERATED_PREFIX
+                crate::GENERATED_PREFIX,
+                crate::GENERATED_CIRCLE_PREFIX
             ),
         })
     }

@@ -8,13 +8,15 @@
 //! { "format": "scantwin-sweep-baseline/1", "scene": "calibration", "duration_s": null,
 //!   "varied": ["seed", "slip"],
 //!   "metrics": ["alpha_err_rad", …, "wall_s"],
-//!   "runs": [ { "params": { "seed": 0, "alpha": 0.0, …, "imu_noise": 1.0 },
+//!   "runs": [ { "params": { "room": null, "seed": 0, "alpha": 0.0, …, "imu_noise": 1.0 },
 //!               "metrics": { "alpha_err_rad": 0.0003, "dim_L1_err_m": null, … } } ] }
 //! ```
 //!
 //! `varied` names the parameters that tell the runs apart (the seed and every parameter
-//! swept over two values or more); a run is compared with the baseline's run of the same
-//! values of them. The other parameters and the duration are the sweep's common
+//! swept over two values or more: the room of a sweep over generated rooms too); a run is
+//! compared with the baseline's run of the same values of them. `room` is null (or
+//! absent) when the runs drive the sweep's scene, and `scene` is `generated` for a sweep
+//! over generated rooms. The other parameters and the duration are the sweep's common
 //! settings: they may differ from the baseline's (the report lists each difference), so
 //! a baseline also compares one setting against another. Every metric is an error, so
 //! the larger magnitude is worse; `wall_s` is stored but never compared (it measures the
@@ -41,6 +43,8 @@ pub const DEFAULT_RELATIVE: f64 = 0.05;
 pub const DEFAULT_ABSOLUTE_RAD: f64 = 1e-4;
 /// Default absolute slack of length metrics: 1 mm.
 pub const DEFAULT_ABSOLUTE_M: f64 = 1e-3;
+/// Default absolute slack of ratios (`cloud_noise_ratio`): 0.01.
+pub const DEFAULT_ABSOLUTE_RATIO: f64 = 0.01;
 
 /// BASE.json.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -77,11 +81,11 @@ impl Baseline {
                 params: Param::ALL
                     .iter()
                     .map(|&p| {
-                        let value = p.value(&row.point.settings);
-                        let json = if p == Param::Seed {
-                            Value::from(row.point.settings.seed)
-                        } else {
-                            Value::from(value)
+                        let settings = &row.point.settings;
+                        let json = match p {
+                            Param::Seed => Value::from(settings.seed),
+                            Param::Room => settings.room.map_or(Value::Null, Value::from),
+                            _ => p.value(settings).map_or(Value::Null, Value::from),
                         };
                         (p.name().to_owned(), json)
                     })
@@ -125,7 +129,7 @@ impl Baseline {
             );
         }
         for (i, run) in baseline.runs.iter().enumerate() {
-            run.key(&Param::ALL)
+            run.check()
                 .map_err(|what| anyhow!("{}: key `runs[{i}].params.{what}", path.display()))?;
         }
         Ok(baseline)
@@ -151,17 +155,31 @@ impl Baseline {
 }
 
 impl BaselineRun {
+    /// The value of `p`: `None` for a `room` that is null or absent (the sweep's scene);
+    /// the error names the parameter.
+    fn value(&self, p: Param) -> Result<Option<f64>, String> {
+        match self.params.get(p.name()) {
+            None | Some(Value::Null) if p == Param::Room => Ok(None),
+            Some(value) if value.is_number() => Ok(value.as_f64()),
+            _ => Err(format!("{p}`: missing or not a number")),
+        }
+    }
+
+    /// Whether every parameter has a value as [`BaselineRun::value`] reads it.
+    fn check(&self) -> Result<(), String> {
+        Param::ALL
+            .iter()
+            .try_for_each(|&p| self.value(p).map(|_| ()))
+    }
+
     /// The key of its grid point over `params`, as [`key`] makes it; the error names the
     /// parameter.
     fn key(&self, params: &[Param]) -> Result<String, String> {
         let mut parts = Vec::new();
         for &p in params {
-            let value = self
-                .params
-                .get(p.name())
-                .and_then(Value::as_f64)
-                .ok_or_else(|| format!("{p}`: missing or not a number"))?;
-            parts.push(format!("{}={}", p.name(), p.format(value)));
+            if let Some(value) = self.value(p)? {
+                parts.push(format!("{}={}", p.name(), p.format(value)));
+            }
         }
         Ok(parts.join(" "))
     }
@@ -255,6 +273,8 @@ impl Tolerances {
     pub fn of(&self, metric: &str) -> (f64, f64) {
         let default_absolute = if metric.ends_with("_rad") {
             DEFAULT_ABSOLUTE_RAD
+        } else if metric.ends_with("_ratio") {
+            DEFAULT_ABSOLUTE_RATIO
         } else {
             DEFAULT_ABSOLUTE_M
         };
@@ -380,13 +400,12 @@ pub fn compare(
     if let (Some(first), Some(base_first)) = (rows.first(), baseline.runs.first()) {
         for p in Param::ALL.into_iter().filter(|p| !varied.contains(p)) {
             let now = p.value(&first.point.settings);
-            let before = base_first.params.get(p.name()).and_then(Value::as_f64);
-            if before != Some(now) {
-                comparison.setting_changes.push(format!(
-                    "{p} {} → {}",
-                    before.map_or("(none)".to_owned(), |b| p.format(b)),
-                    p.format(now)
-                ));
+            let before = base_first.value(p).ok().flatten();
+            if before != now {
+                let show = |v: Option<f64>| v.map_or("(none)".to_owned(), |v| p.format(v));
+                comparison
+                    .setting_changes
+                    .push(format!("{p} {} → {}", show(before), show(now)));
             }
         }
         let duration_s = first.point.settings.duration_s;

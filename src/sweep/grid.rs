@@ -1,5 +1,6 @@
-//! The parameters a sweep varies, their values (`--param NAME=V1,V2,…`) and the grid of
-//! runs: the cartesian product of every parameter's values and the seeds.
+//! The parameters a sweep varies, their values (`--param NAME=V1,V2,…`, and for the
+//! integer ones ranges `A..B`) and the grid of runs: the cartesian product of every
+//! parameter's values and the seeds.
 
 use std::fmt;
 
@@ -8,6 +9,9 @@ use crate::pipeline::RunSettings;
 /// A parameter of the grid.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Param {
+    /// The generated room `generated:N` of every run (an integer): instead of the
+    /// sweep's `--scene`.
+    Room,
     /// Seed of every random draw (an integer).
     Seed,
     /// Injected mount yaw α, rad.
@@ -26,7 +30,8 @@ pub enum Param {
 
 impl Param {
     /// Every parameter, in the order of the CSV's columns.
-    pub const ALL: [Param; 7] = [
+    pub const ALL: [Param; 8] = [
+        Param::Room,
         Param::Seed,
         Param::Alpha,
         Param::Beta,
@@ -39,6 +44,7 @@ impl Param {
     /// Its name on the command line and in the CSV.
     pub fn name(self) -> &'static str {
         match self {
+            Param::Room => "room",
             Param::Seed => "seed",
             Param::Alpha => "alpha",
             Param::Beta => "beta",
@@ -53,11 +59,49 @@ impl Param {
         Self::ALL.into_iter().find(|p| p.name() == name)
     }
 
+    /// Whether its values are whole numbers (seeds), which may be given as ranges.
+    fn is_integer(self) -> bool {
+        matches!(self, Param::Room | Param::Seed)
+    }
+
+    /// Parses one item of a value list: a value, or for an integer parameter a range
+    /// `A..B` (B excluded, as Rust writes it), checking the range.
+    fn parse_values(self, text: &str) -> Result<Vec<f64>, String> {
+        let Some((from, to)) = text.split_once("..") else {
+            return self.parse_value(text).map(|v| vec![v]);
+        };
+        if !self.is_integer() {
+            return Err(format!(
+                "{}: `{text}`: ranges A..B are for the integer parameters (room, seed)",
+                self.name()
+            ));
+        }
+        let (from, to) = (self.parse_value(from.trim())?, self.parse_value(to.trim())?);
+        if to <= from {
+            return Err(format!(
+                "{}: `{text}` is empty (A..B runs from A to B − 1)",
+                self.name()
+            ));
+        }
+        if to - from > MAX_RANGE as f64 {
+            return Err(format!(
+                "{}: `{text}`: at most {MAX_RANGE} values in a range",
+                self.name()
+            ));
+        }
+        Ok((from as u64..to as u64).map(|v| v as f64).collect())
+    }
+
     /// Parses one value, checking its range.
     fn parse_value(self, text: &str) -> Result<f64, String> {
         let bad = |expected: &str| format!("{}: `{text}` is not {expected}", self.name());
-        if self == Param::Seed {
-            let seed: u64 = text.parse().map_err(|_| bad("a seed (an integer ≥ 0)"))?;
+        if self.is_integer() {
+            let what = if self == Param::Room {
+                "a room's seed (an integer ≥ 0)"
+            } else {
+                "a seed (an integer ≥ 0)"
+            };
+            let seed: u64 = text.parse().map_err(|_| bad(what))?;
             // Seeds are carried as f64 in the grid: keep them exact.
             if seed > (1 << 53) {
                 return Err(bad("a seed ≤ 2^53"));
@@ -78,9 +122,10 @@ impl Param {
         }
     }
 
-    /// Its value in `settings`.
-    pub fn value(self, settings: &RunSettings) -> f64 {
-        match self {
+    /// Its value in `settings`; `None` for `room` when the runs drive the sweep's scene.
+    pub fn value(self, settings: &RunSettings) -> Option<f64> {
+        Some(match self {
+            Param::Room => return settings.room.map(|room| room as f64),
             Param::Seed => settings.seed as f64,
             Param::Alpha => settings.mount_error.alpha_rad,
             Param::Beta => settings.mount_error.beta_rad,
@@ -88,11 +133,18 @@ impl Param {
             Param::Slip => settings.slip_fraction,
             Param::LidarNoise => settings.lidar_noise_scale,
             Param::ImuNoise => settings.imu_noise_scale,
-        }
+        })
+    }
+
+    /// Its value in `settings` as the CSV's cell: [`Param::format`], empty without one.
+    pub fn cell(self, settings: &RunSettings) -> String {
+        self.value(settings)
+            .map_or_else(String::new, |v| self.format(v))
     }
 
     fn set(self, settings: &mut RunSettings, value: f64) {
         match self {
+            Param::Room => settings.room = Some(value as u64),
             Param::Seed => settings.seed = value as u64,
             Param::Alpha => settings.mount_error.alpha_rad = value,
             Param::Beta => settings.mount_error.beta_rad = value,
@@ -103,9 +155,10 @@ impl Param {
         }
     }
 
-    /// `seed` as an integer, the others as Rust prints an `f64` (shortest exact form).
+    /// `room` and `seed` as integers, the others as Rust prints an `f64` (shortest exact
+    /// form).
     pub fn format(self, value: f64) -> String {
-        if self == Param::Seed {
+        if self.is_integer() {
             format!("{}", value as u64)
         } else {
             format!("{value}")
@@ -118,6 +171,9 @@ impl fmt::Display for Param {
         f.write_str(self.name())
     }
 }
+
+/// The most values one range `A..B` may give.
+const MAX_RANGE: u64 = 100_000;
 
 /// One `--param NAME=V1,V2,…`.
 #[derive(Debug, Clone, PartialEq)]
@@ -139,18 +195,21 @@ pub fn parse_axis(text: &str) -> Result<Axis, String> {
     };
     let Some((name, values)) = text.split_once('=') else {
         return Err(format!(
-            "`{text}`: expected NAME=V1,V2,… with NAME one of {}",
+            "`{text}`: expected NAME=V1,V2,… (or NAME=A..B for room and seed) with NAME one of {}",
             known()
         ));
     };
     let name = name.trim();
     let param = Param::from_name(name)
         .ok_or_else(|| format!("unknown parameter `{name}` (known: {})", known()))?;
-    let values = values
-        .split(',')
-        .map(|v| param.parse_value(v.trim()))
-        .collect::<Result<Vec<f64>, String>>()?;
-    Ok(Axis { param, values })
+    let mut parsed = Vec::new();
+    for item in values.split(',') {
+        parsed.extend(param.parse_values(item.trim())?);
+    }
+    Ok(Axis {
+        param,
+        values: parsed,
+    })
 }
 
 /// One run of the grid.
@@ -258,12 +317,26 @@ impl Grid {
     }
 }
 
-/// `name=value` pairs of `params` in `settings`: with [`Grid::varied`], a run's name
-/// within its sweep and the key that matches it with its baseline's run.
+/// The scene name of a sweep over generated rooms (`--param room=…`), in its CSV's rows
+/// as `generated:N`, in its baseline and merge as this.
+pub const ROOMS_SCENE: &str = "generated";
+
+/// The scene a run of a sweep of `sweep_scene` drives: its room's `generated:N` when it
+/// has one, else the sweep's scene.
+pub fn run_scene_name(sweep_scene: &str, settings: &RunSettings) -> String {
+    match settings.room {
+        Some(room) => format!("{}{room}", scantwin_scenes::GENERATED_PREFIX),
+        None => sweep_scene.to_owned(),
+    }
+}
+
+/// `name=value` pairs of `params` in `settings` (those it has a value of): with
+/// [`Grid::varied`], a run's name within its sweep and the key that matches it with its
+/// baseline's run.
 pub fn key(settings: &RunSettings, params: &[Param]) -> String {
     params
         .iter()
-        .map(|p| format!("{}={}", p.name(), p.format(p.value(settings))))
+        .filter_map(|p| Some(format!("{}={}", p.name(), p.format(p.value(settings)?))))
         .collect::<Vec<_>>()
         .join(" ")
 }
@@ -278,6 +351,15 @@ mod tests {
         assert_eq!(axis.param, Param::Slip);
         assert_eq!(axis.values, vec![0.0, 0.05, 0.1]);
         assert_eq!(parse_axis("alpha=-0.0058").unwrap().values, vec![-0.0058]);
+        let rooms = parse_axis("room=0..3").unwrap();
+        assert_eq!(rooms.param, Param::Room);
+        assert_eq!(rooms.values, vec![0.0, 1.0, 2.0], "the end excluded");
+        assert_eq!(
+            parse_axis("seed=7, 2..4").unwrap().values,
+            vec![7.0, 2.0, 3.0],
+            "lists and ranges mix"
+        );
+        assert_eq!(parse_axis("room=3,7").unwrap().values, vec![3.0, 7.0]);
         for (bad, says) in [
             ("slop=1", "unknown parameter `slop`"),
             ("slip", "expected NAME=V1"),
@@ -287,6 +369,11 @@ mod tests {
             ("imu_noise=-1", "imu_noise: `-1`"),
             ("gamma=nan", "gamma: `nan`"),
             ("lidar_noise=", "lidar_noise: ``"),
+            ("room=4..4", "room: `4..4` is empty"),
+            ("room=0..x", "room: `x`"),
+            ("seed=-1..3", "seed: `-1`"),
+            ("slip=0..1", "ranges A..B are for the integer parameters"),
+            ("room=0..1000000", "at most 100000"),
         ] {
             let err = parse_axis(bad).unwrap_err();
             assert!(err.contains(says), "{bad}: {err}");
@@ -321,9 +408,29 @@ mod tests {
         assert_eq!(grid.varied(), [Param::Seed, Param::Slip, Param::ImuNoise]);
         assert_eq!(
             key(&s(7), &Param::ALL),
-            "seed=1 alpha=0 beta=0 gamma=0 slip=0.1 lidar_noise=1 imu_noise=1"
+            "seed=1 alpha=0 beta=0 gamma=0 slip=0.1 lidar_noise=1 imu_noise=1",
+            "no room: the sweep's scene"
         );
         assert_eq!(key(&s(7), &grid.varied()), "seed=1 slip=0.1 imu_noise=1");
+        assert_eq!(Param::Room.cell(&s(7)), "");
+    }
+
+    #[test]
+    fn a_room_axis_sets_each_runs_room() {
+        let axes = [
+            parse_axis("room=2..4").unwrap(),
+            parse_axis("slip=0,0.02").unwrap(),
+        ];
+        let grid = Grid::new(&axes, None, Some(5.0)).unwrap();
+        assert_eq!(grid.points.len(), 4);
+        let rooms: Vec<Option<u64>> = grid.points.iter().map(|p| p.settings.room).collect();
+        assert_eq!(rooms, [Some(2), Some(2), Some(3), Some(3)]);
+        assert_eq!(grid.varied(), [Param::Room, Param::Seed, Param::Slip]);
+        assert_eq!(
+            key(&grid.points[3].settings, &grid.varied()),
+            "room=3 seed=0 slip=0.02"
+        );
+        assert_eq!(Param::Room.cell(&grid.points[3].settings), "3");
     }
 
     #[test]

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, anyhow, bail};
 
 use crate::pipeline::RunMetrics;
-use crate::sweep::grid::{Grid, Param, key};
+use crate::sweep::grid::{Grid, Param, ROOMS_SCENE, key, run_scene_name};
 use crate::sweep::shard::{GridIdentity, IDENTITY_COLUMNS, Shard, parse_shard};
 use crate::sweep::slurm::SWEEP_SCRIPT;
 use crate::sweep::table::{Row, metrics_from_cells, parse_csv};
@@ -23,8 +23,6 @@ pub struct ShardFile {
     pub identity: GridIdentity,
     /// Which shard it is.
     pub shard: Shard,
-    /// The scene swept.
-    pub scene: String,
     /// Its metric columns.
     pub metric_names: Vec<String>,
     /// Its runs.
@@ -38,6 +36,8 @@ pub struct ShardRow {
     pub line: usize,
     /// Its index in the grid.
     pub run: usize,
+    /// Its scene cell (the run's scene: `generated:N` in a sweep over rooms).
+    pub scene: String,
     /// Its parameter cells, in [`Param::ALL`]'s order.
     pub params: Vec<String>,
     /// Its metrics.
@@ -101,7 +101,6 @@ pub fn read_shard(path: &Path) -> anyhow::Result<ShardFile> {
         ));
     }
     let (identity, shard) = identity_of(*first_line, first)?;
-    let scene = first[IDENTITY_COLUMNS.len() + 1].clone();
     let mut rows = Vec::new();
     for (line, cells) in &records {
         let line = *line;
@@ -126,12 +125,6 @@ pub fn read_shard(path: &Path) -> anyhow::Result<ShardFile> {
                 format!("column `run`: `{run_cell}` is not a run index"),
             )
         })?;
-        if cells[IDENTITY_COLUMNS.len() + 1] != scene {
-            return Err(at(
-                line,
-                format!("column `scene`: not `{scene}` as on line {first_line}"),
-            ));
-        }
         let params_at = IDENTITY_COLUMNS.len() + 2;
         let metrics_at = params_at + Param::ALL.len();
         let metrics = metrics_from_cells(
@@ -143,6 +136,7 @@ pub fn read_shard(path: &Path) -> anyhow::Result<ShardFile> {
         rows.push(ShardRow {
             line,
             run,
+            scene: cells[IDENTITY_COLUMNS.len() + 1].clone(),
             params: cells[params_at..metrics_at].to_vec(),
             metrics,
         });
@@ -151,7 +145,6 @@ pub fn read_shard(path: &Path) -> anyhow::Result<ShardFile> {
         path: path.to_owned(),
         identity,
         shard,
-        scene,
         metric_names,
         rows,
     })
@@ -160,7 +153,7 @@ pub fn read_shard(path: &Path) -> anyhow::Result<ShardFile> {
 /// The whole sweep, merged from its shards.
 #[derive(Debug, Clone)]
 pub struct Merged {
-    /// The scene swept.
+    /// The scene swept ([`ROOMS_SCENE`] for a sweep over generated rooms).
     pub scene: String,
     /// The grid.
     pub grid: Grid,
@@ -239,6 +232,13 @@ pub fn merge(paths: &[PathBuf]) -> anyhow::Result<Merged> {
     let count = first.shard.count;
     let varied = grid.varied();
     let runs = grid.points.len();
+    // Every run's scene cell is its room's, or the one scene of the sweep.
+    let rooms = grid.axes.iter().any(|a| a.param == Param::Room);
+    let scene = if rooms {
+        ROOMS_SCENE.to_owned()
+    } else {
+        first.rows[0].scene.clone()
+    };
     let mut found: Vec<Vec<(&ShardFile, &ShardRow)>> = vec![Vec::new(); runs];
     for file in &files {
         for row in &file.rows {
@@ -254,10 +254,15 @@ pub fn merge(paths: &[PathBuf]) -> anyhow::Result<Merged> {
                     file.shard
                 )));
             }
-            let expected: Vec<String> = Param::ALL
-                .iter()
-                .map(|p| p.format(p.value(&point.settings)))
-                .collect();
+            let run_scene = run_scene_name(&scene, &point.settings);
+            if row.scene != run_scene {
+                return Err(at(format!(
+                    "column `scene`: `{}`, but run {} of the grid drives `{run_scene}`",
+                    row.scene, row.run
+                )));
+            }
+            let expected: Vec<String> =
+                Param::ALL.iter().map(|p| p.cell(&point.settings)).collect();
             if row.params != expected {
                 return Err(at(format!(
                     "run {}: parameters {} are not the grid's ({})",
@@ -356,11 +361,15 @@ pub fn merge(paths: &[PathBuf]) -> anyhow::Result<Merged> {
                     .identity
                     .duration_s
                     .map_or_else(String::new, |d| format!(" --duration {d}"));
+                let scene_arg = if rooms {
+                    String::new()
+                } else {
+                    format!("--scene {scene} ")
+                };
                 let _ = write!(
                     message,
-                    ": run {} again: `scantwin sweep --scene {} {}{duration} --shard K/{count} --out SHARD.csv` for K = {}",
+                    ": run {} again: `scantwin sweep {scene_arg}{}{duration} --shard K/{count} --out SHARD.csv` for K = {}",
                     if shards.len() == 1 { "it" } else { "them" },
-                    first.scene,
                     params.join(" "),
                     indices.join(", ")
                 );
@@ -378,7 +387,7 @@ pub fn merge(paths: &[PathBuf]) -> anyhow::Result<Merged> {
         })
         .collect();
     Ok(Merged {
-        scene: first.scene.clone(),
+        scene,
         grid,
         metric_names: first.metric_names.clone(),
         shards: count,

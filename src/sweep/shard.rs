@@ -9,9 +9,8 @@
 
 use std::fmt;
 
-use scantwin_scenes::Scene;
-
 use crate::sweep::grid::{Grid, parse_axis};
+use crate::sweep::scenes::SweepScenes;
 
 /// The identity columns of a shard CSV, before the sweep's own.
 pub const IDENTITY_COLUMNS: [&str; 4] = ["grid", "shard", "axes", "duration_s"];
@@ -71,14 +70,14 @@ pub struct GridIdentity {
 }
 
 impl GridIdentity {
-    /// The identity of `grid` on `scene`.
-    pub fn of(scene: &Scene, grid: &Grid) -> anyhow::Result<Self> {
+    /// The identity of `grid` on `scenes`.
+    pub fn of(scenes: &SweepScenes, grid: &Grid) -> anyhow::Result<Self> {
         let axes = axes_text(grid);
         let duration_s = grid.points.first().and_then(|p| p.settings.duration_s);
         let definition = format!(
-            "scantwin {}\nscene {}\naxes {axes}\nduration_s {}\n",
+            "scantwin {}\n{}axes {axes}\nduration_s {}\n",
             env!("CARGO_PKG_VERSION"),
-            serde_json::to_string(scene)?,
+            scenes.definition()?,
             duration_text(duration_s),
         );
         Ok(Self {
@@ -142,12 +141,12 @@ mod tests {
 
     #[test]
     fn the_identity_gives_the_grid_back_and_tells_grids_apart() {
-        let scene = Scene::resolve("calibration").unwrap();
         let axes = [
             parse_axis("slip=0,0.03").unwrap(),
             parse_axis("alpha=-0.0058").unwrap(),
         ];
         let grid = Grid::new(&axes, Some(3), Some(2.5)).unwrap();
+        let scene = SweepScenes::new(Some("calibration"), &grid).unwrap();
         let identity = GridIdentity::of(&scene, &grid).unwrap();
         assert_eq!(identity.axes, "slip=0,0.03 alpha=-0.0058 seed=0,1,2");
         assert_eq!(identity.fingerprint.len(), 16);
@@ -157,11 +156,20 @@ mod tests {
             GridIdentity::of(&scene, &other).unwrap().fingerprint,
             identity.fingerprint
         );
-        let lab = Scene::resolve("lab").unwrap();
+        let lab = SweepScenes::new(Some("lab"), &grid).unwrap();
         assert_ne!(
             GridIdentity::of(&lab, &grid).unwrap().fingerprint,
             identity.fingerprint
         );
+        // Over rooms, the rooms (and their calibration drives) are in the fingerprint.
+        let over = |rooms: &str| {
+            let grid = Grid::new(&[parse_axis(rooms).unwrap()], None, None).unwrap();
+            let scenes = SweepScenes::new(None, &grid).unwrap();
+            let identity = GridIdentity::of(&scenes, &grid).unwrap();
+            assert_eq!(identity.grid().unwrap(), grid);
+            identity.fingerprint
+        };
+        assert_ne!(over("room=0..2"), over("room=1..3"));
         // Published FNV-1a 64 test vector.
         assert_eq!(fnv1a64(b"a"), 0xaf63_dc4c_8601_ec8c);
     }

@@ -7,7 +7,7 @@ use std::path::Path;
 
 use crate::output::write_file;
 use crate::pipeline::RunMetrics;
-use crate::sweep::grid::{Grid, GridPoint, Param};
+use crate::sweep::grid::{Grid, GridPoint, Param, run_scene_name};
 use crate::sweep::shard::{GridIdentity, IDENTITY_COLUMNS, Shard, duration_text};
 
 /// A finished run.
@@ -20,7 +20,7 @@ pub struct Row {
 }
 
 /// The metric columns, in order, with their values (empty: does not apply or not
-/// produced). Names end in their unit: `_rad`, `_m`, `_s`.
+/// produced). Names end in their unit: `_rad`, `_m`, `_s`, or `_ratio` (no unit).
 pub fn metrics(m: &RunMetrics) -> Vec<(String, Option<f64>)> {
     let angle = |k: usize| m.angle_error_rad.map(|a| a[k]);
     let mut out = vec![
@@ -33,8 +33,10 @@ pub fn metrics(m: &RunMetrics) -> Vec<(String, Option<f64>)> {
     }
     out.extend([
         ("traj_rms_m".to_owned(), m.trajectory_rms_m),
+        ("traj_ekf_rms_m".to_owned(), m.ekf_trajectory_rms_m),
         ("traj_final_m".to_owned(), m.trajectory_final_m),
         ("cloud_rms_m".to_owned(), m.cloud_rms_m),
+        ("cloud_noise_ratio".to_owned(), m.cloud_noise_ratio),
         ("wall_s".to_owned(), Some(m.wall_s)),
     ]);
     out
@@ -47,8 +49,10 @@ pub fn metric_names(dimension_names: &[String]) -> Vec<String> {
         angle_error_rad: None,
         dimension_error_m: dimension_names.iter().map(|n| (n.clone(), None)).collect(),
         trajectory_rms_m: None,
+        ekf_trajectory_rms_m: None,
         trajectory_final_m: None,
         cloud_rms_m: None,
+        cloud_noise_ratio: None,
         wall_s: 0.0,
         notes: Vec::new(),
     };
@@ -64,9 +68,10 @@ pub struct ShardColumns<'a> {
     pub shard: Shard,
 }
 
-/// Writes the CSV (under `.partial`, renamed when complete): `run`, `scene`, every
-/// parameter, every metric, `notes`; a shard CSV has [`IDENTITY_COLUMNS`] in front.
-/// Numbers are printed in their shortest exact form.
+/// Writes the CSV (under `.partial`, renamed when complete): `run`, `scene` (the run's:
+/// `generated:N` of its room, else `scene`), every parameter (empty where a run has no
+/// value: `room` when the runs drive `scene`), every metric, `notes`; a shard CSV has
+/// [`IDENTITY_COLUMNS`] in front. Numbers are printed in their shortest exact form.
 pub fn write_csv(
     path: &Path,
     scene: &str,
@@ -95,12 +100,11 @@ pub fn write_csv(
                 duration_text(identity.duration_s),
             ]);
         }
-        cells.extend([row.point.index.to_string(), csv_cell(scene)]);
-        cells.extend(
-            Param::ALL
-                .iter()
-                .map(|p| p.format(p.value(&row.point.settings))),
-        );
+        cells.extend([
+            row.point.index.to_string(),
+            csv_cell(&run_scene_name(scene, &row.point.settings)),
+        ]);
+        cells.extend(Param::ALL.iter().map(|p| p.cell(&row.point.settings)));
         cells.extend(metric_cells(&row.metrics));
         let _ = writeln!(text, "{}", cells.join(","));
     }
@@ -227,8 +231,10 @@ pub fn metrics_from_cells(
         angle_error_rad,
         dimension_error_m,
         trajectory_rms_m: get("traj_rms_m"),
+        ekf_trajectory_rms_m: get("traj_ekf_rms_m"),
         trajectory_final_m: get("traj_final_m"),
         cloud_rms_m: get("cloud_rms_m"),
+        cloud_noise_ratio: get("cloud_noise_ratio"),
         wall_s: get("wall_s").ok_or("column `wall_s`: empty")?,
         notes: if notes.is_empty() {
             Vec::new()
@@ -253,6 +259,8 @@ pub fn display_unit(metric: &str) -> (&'static str, f64) {
         ("mrad", 1e3)
     } else if metric.ends_with("_m") {
         ("mm", 1e3)
+    } else if metric.ends_with("_ratio") {
+        ("×", 1.0)
     } else {
         ("s", 1.0)
     }
@@ -298,7 +306,7 @@ pub fn summary(grid: &Grid, rows: &[Row]) -> String {
             .iter()
             .map(|&value| {
                 let members = (0..rows.len())
-                    .filter(|&i| axis.param.value(&rows[i].point.settings) == value)
+                    .filter(|&i| axis.param.value(&rows[i].point.settings) == Some(value))
                     .collect();
                 (axis.param.format(value), members)
             })
@@ -325,7 +333,8 @@ pub fn summary(grid: &Grid, rows: &[Row]) -> String {
             let short_name = names[k]
                 .trim_end_matches("_rad")
                 .trim_end_matches("_m")
-                .trim_end_matches("_s");
+                .trim_end_matches("_s")
+                .trim_end_matches("_ratio");
             let _ = write!(out, "{:<22}", format!("  {short_name} ({unit})"));
             for (_, members) in &columns {
                 let values: Vec<f64> = members.iter().filter_map(|&i| table[i][k]).collect();
@@ -383,14 +392,20 @@ mod tests {
     #[test]
     fn metrics_parse_back_from_their_cells() {
         let names = metric_names(&["L1".to_owned()]);
-        let cells: Vec<String> = ["0.001", "-0.002", "0.00003", "", "0.01", "0.02", "", "1.5"]
-            .iter()
-            .map(|c| (*c).to_owned())
-            .collect();
+        let cells: Vec<String> = [
+            "0.001", "-0.002", "0.00003", "", "0.01", "0.012", "0.02", "", "1.1", "1.5",
+        ]
+        .iter()
+        .map(|c| (*c).to_owned())
+        .collect();
         let m = metrics_from_cells(&names, &cells, "a; b").unwrap();
         assert_eq!(m.angle_error_rad, Some([0.001, -0.002, 0.00003]));
         assert_eq!(m.dimension_error_m, vec![("L1".to_owned(), None)]);
         assert_eq!((m.trajectory_rms_m, m.cloud_rms_m), (Some(0.01), None));
+        assert_eq!(
+            (m.ekf_trajectory_rms_m, m.cloud_noise_ratio),
+            (Some(0.012), Some(1.1))
+        );
         assert_eq!(m.notes, ["a", "b"]);
         let printed: Vec<String> = metrics(&m)
             .into_iter()
@@ -426,8 +441,10 @@ mod tests {
                 "dim_L1_err_m",
                 "dim_L2_err_m",
                 "traj_rms_m",
+                "traj_ekf_rms_m",
                 "traj_final_m",
                 "cloud_rms_m",
+                "cloud_noise_ratio",
                 "wall_s"
             ]
         );

@@ -115,11 +115,16 @@ pub struct ScenesArgs {
 #[derive(Debug, Subcommand)]
 pub enum ScenesAction {
     /// Write the generated room of a seed as an ordinary scene file (the scene
-    /// `generated:N` names).
+    /// `generated:N` names), or with --calibration its calibration drive
+    /// (`generated-circle:N`).
     Generate {
         /// The seed.
         #[arg(long)]
         seed: u64,
+        /// Write the room's calibration drive: the same solids, the largest circle that
+        /// keeps 0.6 m from them (radius 0.5–1.8 m), two turns in place.
+        #[arg(long)]
+        calibration: bool,
         /// The scene file to write.
         #[arg(long)]
         out: PathBuf,

@@ -46,17 +46,21 @@ pub struct MergeArgs {
     pub baseline: BaselineArgs,
 }
 
-/// The grid of runs: `scantwin sweep --scene … --out …`.
+/// The grid of runs: `scantwin sweep --scene … --out …`, or `scantwin sweep --param
+/// room=A..B --out …` over generated rooms.
 #[derive(Debug, Args)]
 pub struct SweepArgs {
-    /// A built-in scene name (see `scantwin scenes`) or a scene TOML file.
-    #[arg(long, required = true)]
+    /// A built-in scene name (see `scantwin scenes`), `generated:N` or a scene TOML
+    /// file. Not with --param room=… (each run's room is its scene).
+    #[arg(long)]
     pub scene: Option<String>,
-    /// A parameter and its values, NAME=V1,V2,… (repeatable; the grid is the product).
-    /// NAME: alpha, beta, gamma (injected mount error, rad), slip (fraction in [0, 1)),
-    /// lidar_noise (factor on the range σ), imu_noise (factor on the IMU's errors),
-    /// seed (integers, instead of --seeds). One left out keeps its default: angles 0,
-    /// slip 0, noise factors 1.
+    /// A parameter and its values, NAME=V1,V2,… (repeatable; the grid is the product);
+    /// an integer parameter also takes ranges A..B (A to B − 1), e.g. room=0..20.
+    /// NAME: room (generated rooms: each run drives `generated:N`, calibrated on the
+    /// room's calibration drive; instead of --scene), seed (integers, instead of
+    /// --seeds), alpha, beta, gamma (injected mount error, rad), slip (fraction in
+    /// [0, 1)), lidar_noise (factor on the range σ), imu_noise (factor on the IMU's
+    /// errors). One left out keeps its default: angles 0, slip 0, noise factors 1.
     #[arg(long = "param", value_name = "NAME=V1,V2,…", allow_hyphen_values = true,
           value_parser = scantwin::sweep::grid::parse_axis)]
     pub params: Vec<scantwin::sweep::grid::Axis>,
@@ -66,7 +70,8 @@ pub struct SweepArgs {
     /// Runs in parallel [default: all cores; with --emit: CPUs per task, default 1].
     #[arg(long, value_name = "J")]
     pub jobs: Option<usize>,
-    /// Simulated seconds of every run [default: the scene's whole plan].
+    /// Simulated seconds of every run's mapped drive [default: the scene's whole plan];
+    /// a generated room's calibration drive always runs whole.
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
     /// The CSV to write: one row per run (with --shard: the shard's CSV; with --emit:
@@ -133,16 +138,23 @@ pub struct BaselineArgs {
 
 /// The long help's closing text of `sweep`.
 const SWEEP_HELP: &str = "\
-Each run simulates the scene with its settings, calibrates the mount when the scene's plan \
-drives a `circle` (then maps with the calibrated mount, else with the nominal one), maps \
-with the EKF and measures the room's truth dimensions on that cloud.
+Each run simulates the scene with its settings and calibrates the mount when the scene's \
+plan drives a `circle`; in a generated room (`--param room=…`, or --scene generated:N) it \
+simulates the room's calibration drive (`generated-circle:N`: the largest circle that keeps \
+0.6 m from every obstacle, two turns in place) with the same settings and calibrates on it. \
+It then maps as `map` does by default (with the calibration when one ran, else the nominal \
+mount: the EKF, then the refinement) and measures the room's truth dimensions on that cloud.
 
-CSV columns: run, scene, seed, alpha, beta, gamma, slip, lidar_noise, imu_noise, then the \
-metrics (empty when they do not apply or were not produced; `notes` says why):
+CSV columns: run, scene (the run's: generated:N in a sweep over rooms), room (empty without \
+one), seed, alpha, beta, gamma, slip, lidar_noise, imu_noise, then the metrics (empty when \
+they do not apply or were not produced; `notes` says why):
   alpha_err_rad, beta_err_rad, gamma_err_rad  calibrated minus injected angle
   dim_<NAME>_err_m                            measured minus true dimension (L1, L2, L3)
-  traj_rms_m, traj_final_m                    EKF trajectory error (RMS, at the end)
+  traj_rms_m, traj_final_m                    the map's trajectory error (RMS, at the end)
+  traj_ekf_rms_m                              the EKF's trajectory error before refinement
   cloud_rms_m                                 RMS distance of the points to their true hits
+  cloud_noise_ratio                           cloud_rms_m over that of the cloud placed with
+                                              the true trajectory (1: the lidar's own noise)
   wall_s                                      wall time of the run
 and `notes`.
 
@@ -161,5 +173,6 @@ Shards and clusters: --shard K/N runs the runs whose index modulo N is K into a 
 DIR/sweep.sbatch, an array job of the N shards that also submits the merge; \
 `sbatch DIR/sweep.sbatch` runs the sweep on a Slurm cluster.
 
-Example: scantwin sweep --scene calibration --param slip=0,0.02 --param imu_noise=1,2 \
---seeds 3 --out sweep.csv --write-baseline base.json";
+Examples: scantwin sweep --scene calibration --param slip=0,0.02 --param imu_noise=1,2 \
+--seeds 3 --out sweep.csv --write-baseline base.json
+  scantwin sweep --param room=0..20 --param slip=0,0.02,0.05 --out rooms.csv";

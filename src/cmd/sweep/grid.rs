@@ -1,5 +1,5 @@
-//! `sweep --scene S --out CSV`: the grid's runs (or one shard of them), or the Slurm
-//! job of its shards.
+//! `sweep --scene S --out CSV` (or `sweep --param room=A..B --out CSV`): the grid's runs
+//! (or one shard of them), or the Slurm job of its shards.
 
 use std::path::Path;
 use std::time::Instant;
@@ -8,15 +8,15 @@ use scantwin::pipeline;
 use scantwin::robot_file::resolve_robot;
 use scantwin::sweep::grid::{Grid, GridPoint, key};
 use scantwin::sweep::runner::{directory_of, run_each};
+use scantwin::sweep::scenes::SweepScenes;
 use scantwin::sweep::shard::GridIdentity;
 use scantwin::sweep::table::{self, Row, ShardColumns};
-use scantwin_scenes::Scene;
 
 use super::report::{BaselinePlan, report};
 use super::usage;
 use crate::cmd::cli::SweepArgs;
 
-pub(super) fn sweep(args: &SweepArgs, scene_arg: &str, out: &Path) -> anyhow::Result<()> {
+pub(super) fn sweep(args: &SweepArgs, out: &Path) -> anyhow::Result<()> {
     // Every check on the arguments comes before any work or file.
     let grid = Grid::new(&args.params, args.seeds, args.duration).map_err(usage)?;
     let jobs = match args.jobs {
@@ -25,17 +25,15 @@ pub(super) fn sweep(args: &SweepArgs, scene_arg: &str, out: &Path) -> anyhow::Re
         None if args.emit.is_some() => 1,
         None => std::thread::available_parallelism().map_or(1, |n| n.get()),
     };
-    let scene = Scene::resolve(scene_arg)?;
+    let scenes = SweepScenes::new(args.scene.as_deref(), &grid)?;
+    // Generated rooms name no robot description: the robot is --robot's or the
+    // reference robot in every room.
     let robot = resolve_robot(
         args.robot.robot.as_deref(),
         args.robot.lidar_link.as_deref(),
-        Some(&scene),
+        Some(&scenes.first().scene),
     )?;
-    let dimensions: Vec<String> = scene
-        .truth_dimensions()
-        .into_iter()
-        .map(|d| d.name)
-        .collect();
+    let dimensions = scenes.dimension_names()?;
     let plan = BaselinePlan::new(&args.baseline, &table::metric_names(&dimensions))?;
     let csv_dir = directory_of(out)?;
     let runs = grid.points.len();
@@ -62,9 +60,8 @@ pub(super) fn sweep(args: &SweepArgs, scene_arg: &str, out: &Path) -> anyhow::Re
         }
         return super::slurm::emit_slurm(
             args,
-            scene_arg,
             out,
-            &scene,
+            &scenes,
             &robot,
             &grid,
             Path::new(dir),
@@ -74,7 +71,13 @@ pub(super) fn sweep(args: &SweepArgs, scene_arg: &str, out: &Path) -> anyhow::Re
     }
 
     if !args.recordings.is_empty() {
-        return super::recordings::sweep_recordings(args, &scene, out, &csv_dir, jobs);
+        return super::recordings::sweep_recordings(
+            args,
+            &scenes.first().scene,
+            out,
+            &csv_dir,
+            jobs,
+        );
     }
     let varied = grid.varied();
     let label = |point: &GridPoint| -> String {
@@ -88,7 +91,7 @@ pub(super) fn sweep(args: &SweepArgs, scene_arg: &str, out: &Path) -> anyhow::Re
     let common = grid.common();
     println!(
         "sweeping `{}`: {}{} runs on {jobs} threads{}",
-        scene.name,
+        scenes.name,
         args.shard
             .map_or_else(String::new, |s| format!("shard {s}, {} of ", points.len())),
         runs,
@@ -108,7 +111,7 @@ pub(super) fn sweep(args: &SweepArgs, scene_arg: &str, out: &Path) -> anyhow::Re
         jobs,
         |point| label(point),
         |point, dir| {
-            let metrics = pipeline::run(&scene, &point.settings, &robot, dir)?;
+            let metrics = pipeline::run(scenes.of(&point.settings), &point.settings, &robot, dir)?;
             Ok(Row {
                 point: **point,
                 metrics,
@@ -118,10 +121,10 @@ pub(super) fn sweep(args: &SweepArgs, scene_arg: &str, out: &Path) -> anyhow::Re
     let wall_s = started.elapsed().as_secs_f64();
 
     if let Some(shard) = args.shard {
-        let identity = GridIdentity::of(&scene, &grid)?;
+        let identity = GridIdentity::of(&scenes, &grid)?;
         table::write_csv(
             out,
-            &scene.name,
+            &scenes.name,
             &rows,
             Some(ShardColumns {
                 identity: &identity,
@@ -139,7 +142,7 @@ pub(super) fn sweep(args: &SweepArgs, scene_arg: &str, out: &Path) -> anyhow::Re
         }
         return Ok(());
     }
-    table::write_csv(out, &scene.name, &rows, None)?;
+    table::write_csv(out, &scenes.name, &rows, None)?;
     println!(
         "{} runs in {wall_s:.1} s; wrote {}",
         rows.len(),
@@ -148,5 +151,5 @@ pub(super) fn sweep(args: &SweepArgs, scene_arg: &str, out: &Path) -> anyhow::Re
     if let Some(dir) = &args.keep {
         println!("kept every run's files under {}", dir.display());
     }
-    report(&plan, &scene.name, &grid, &rows)
+    report(&plan, &scenes.name, &grid, &rows)
 }

@@ -1,5 +1,5 @@
-//! `scantwin sweep`: a grid of simulated runs (or recorded drives) of one scene, scored
-//! against its truth into a CSV, with baselines, shards and Slurm array jobs; `sweep
+//! `scantwin sweep`: a grid of simulated runs (or recorded drives) of one scene or of
+//! generated rooms, scored against their truth into a CSV, with baselines, shards and Slurm array jobs; `sweep
 //! merge` joins the shards. One run is [`scantwin::pipeline`]; the table, the grid and
 //! the baselines are [`scantwin::sweep`].
 
@@ -19,10 +19,10 @@ fn usage(message: String) -> anyhow::Error {
 pub fn run(command: SweepCommand) -> anyhow::Result<()> {
     match (command.merge, command.run) {
         (Some(SweepSubcommand::Merge(args)), _) => report::merge(args),
-        (None, args) => match (args.scene.clone(), args.out.clone()) {
-            (Some(scene), Some(out)) => grid::sweep(&args, &scene, &out),
-            _ => Err(usage(
-                "sweep: give --scene and --out, or `sweep merge`".to_owned(),
+        (None, args) => match args.out.clone() {
+            Some(out) => grid::sweep(&args, &out),
+            None => Err(usage(
+                "sweep: give --out (and --scene or --param room=…), or `sweep merge`".to_owned(),
             )),
         },
     }

@@ -7,11 +7,11 @@ use scantwin::pipeline;
 use scantwin::progress;
 use scantwin::sweep::grid::{Grid, key};
 use scantwin::sweep::runner::directory_of;
+use scantwin::sweep::scenes::SweepScenes;
 use scantwin::sweep::shard::GridIdentity;
 use scantwin::sweep::slurm::{
     self, LOG_DIR, MERGE_SCRIPT, SWEEP_SCRIPT, SlurmJob, absolute_file, job_directory,
 };
-use scantwin_scenes::Scene;
 use scantwin_scenes::robot::RobotSpec;
 
 use crate::cmd::cli::SweepArgs;
@@ -20,9 +20,8 @@ use crate::cmd::cli::SweepArgs;
 /// DIR/merge.sbatch (and DIR/logs/).
 pub(super) fn emit_slurm(
     args: &SweepArgs,
-    scene_arg: &str,
     out_arg: &Path,
-    scene: &Scene,
+    scenes: &SweepScenes,
     robot: &RobotSpec,
     grid: &Grid,
     dir: &Path,
@@ -34,19 +33,23 @@ pub(super) fn emit_slurm(
     let shown = dir.display().to_string();
     let program = std::env::current_exe().context("cannot find this program's path")?;
 
-    // The sweep's own arguments, as every task runs them (paths made absolute).
-    let mut sweep_args = vec!["--scene".to_owned()];
-    let scene_path = Path::new(scene_arg);
-    if scantwin_scenes::builtin(scene_arg).is_none() && scene_path.exists() {
-        sweep_args.push(
-            scene_path
-                .canonicalize()
-                .with_context(|| format!("{scene_arg}: cannot resolve"))?
-                .display()
-                .to_string(),
-        );
-    } else {
-        sweep_args.push(scene_arg.to_owned());
+    // The sweep's own arguments, as every task runs them (paths made absolute); a
+    // sweep over rooms has its rooms in its `--param room=…`.
+    let mut sweep_args = Vec::new();
+    if let Some(scene_arg) = args.scene.as_deref() {
+        sweep_args.push("--scene".to_owned());
+        let scene_path = Path::new(scene_arg);
+        if scantwin_scenes::builtin(scene_arg).is_none() && scene_path.exists() {
+            sweep_args.push(
+                scene_path
+                    .canonicalize()
+                    .with_context(|| format!("{scene_arg}: cannot resolve"))?
+                    .display()
+                    .to_string(),
+            );
+        } else {
+            sweep_args.push(scene_arg.to_owned());
+        }
     }
     for axis in &grid.axes {
         let values: Vec<String> = axis.values.iter().map(|&v| axis.param.format(v)).collect();
@@ -99,20 +102,25 @@ pub(super) fn emit_slurm(
         .tempdir_in(&csv_dir)
         .with_context(|| format!("{}: cannot create a directory", csv_dir.display()))?;
     progress::hide_step_bars();
-    let metrics = pipeline::run(scene, &first.settings, robot, &work.path().join("run-0"))
-        .context("run 0, timed for the time limit")?;
+    let metrics = pipeline::run(
+        scenes.of(&first.settings),
+        &first.settings,
+        robot,
+        &work.path().join("run-0"),
+    )
+    .context("run 0, timed for the time limit")?;
     drop(work);
     std::fs::create_dir_all(dir.join(LOG_DIR))
         .with_context(|| format!("{shown}: cannot create directory"))?;
 
-    let identity = GridIdentity::of(scene, grid)?;
+    let identity = GridIdentity::of(scenes, grid)?;
     let job = SlurmJob {
         dir: dir.clone(),
         program,
         sweep_args,
         merge_args,
         fingerprint: identity.fingerprint.clone(),
-        scene: scene.name.clone(),
+        scene: scenes.name.clone(),
         runs: grid.points.len(),
         shards,
         cpus,
