@@ -1,5 +1,6 @@
 //! `scantwin sweep`: a sweep's rows equal single runs of the same settings through
-//! `simulate`, `calibrate`, `map` and `measure`; a worse setting against a stored
+//! `simulate`, `calibrate`, `map` and `measure` (over generated rooms too, each
+//! calibrated on its room's calibration drive); a worse setting against a stored
 //! baseline names what got worse and exits 1; bad parameters exit 2 and write nothing.
 
 // A test crate: its helpers panic on purpose, like the tests that call them.
@@ -57,38 +58,64 @@ fn number(row: &BTreeMap<String, String>, column: &str) -> Option<f64> {
     (!cell.is_empty()).then(|| cell.parse().unwrap())
 }
 
-/// Runs `simulate` (+ `calibrate` when `calibrate`) + `map` + `measure` in `dir`
-/// with one row's settings; returns the metrics as the sweep names them.
+/// What a single run calibrates on.
+#[derive(Clone, Copy)]
+enum Calibrate<'a> {
+    /// Nothing: the nominal mount.
+    No,
+    /// Its own drive's recording.
+    OnTheDrive,
+    /// This scene's drive, simulated whole with the same settings.
+    On(&'a str),
+}
+
+/// Runs `simulate` (+ `calibrate` as `calibration` says) + `map` + `measure` in `dir`
+/// with one row's settings (its scene among them); returns the metrics as the sweep
+/// names them.
 fn single_run(
     dir: &Path,
     row: &BTreeMap<String, String>,
     extra: &[&str],
-    calibrate: bool,
+    calibration: Calibrate<'_>,
 ) -> BTreeMap<String, Option<f64>> {
     let mount = format!(
         "--mount-error={},{},{}",
         row["alpha"], row["beta"], row["gamma"]
     );
-    let mut args = vec![
-        "simulate",
-        "--scene",
-        "calibration",
-        "--out",
-        s(dir),
-        "--seed",
-        &row["seed"],
-        "--slip",
-        &row["slip"],
-        &mount,
-    ];
-    args.extend_from_slice(extra);
-    run_ok(&args);
+    let simulate = |scene: &str, out: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "simulate",
+            "--scene",
+            scene,
+            "--out",
+            s(out),
+            "--seed",
+            &row["seed"],
+            "--slip",
+            &row["slip"],
+            &mount,
+        ];
+        args.extend_from_slice(extra);
+        run_ok(&args);
+    };
+    simulate(&row["scene"], dir, extra);
     let recording = dir.join("recording.mcap");
+    let calibration_recording = match calibration {
+        Calibrate::No => None,
+        Calibrate::OnTheDrive => Some(recording.clone()),
+        Calibrate::On(scene) => {
+            let out = dir.join("calibration");
+            simulate(scene, &out, &[]);
+            Some(out.join("recording.mcap"))
+        }
+    };
     let cloud = dir.join("cloud.ply");
     let map_report = dir.join("map.json");
     let mut metrics = BTreeMap::new();
+    // The sweep maps as `map` does by default: with the refinement.
     let mut map_args = vec![
         s(&recording),
+        "--refine",
         "--out",
         s(&cloud),
         "--report",
@@ -96,10 +123,10 @@ fn single_run(
     ];
     let cal_toml = dir.join("cal.toml");
     let cal_json = dir.join("cal.json");
-    if calibrate {
+    if let Some(calibration_recording) = &calibration_recording {
         run_ok(&[
             "calibrate",
-            s(&recording),
+            s(calibration_recording),
             "--out",
             s(&cal_toml),
             "--report",
@@ -132,7 +159,17 @@ fn single_run(
         "traj_final_m".into(),
         f(&map["trajectory_error"]["final_position_m"]),
     );
-    metrics.insert("cloud_rms_m".into(), f(&map["cloud_error"]["rms_m"]));
+    metrics.insert(
+        "traj_ekf_rms_m".into(),
+        f(&map["refine"]["trajectory_error_before"]["rms_position_m"]),
+    );
+    let cloud_rms = f(&map["cloud_error"]["rms_m"]);
+    metrics.insert("cloud_rms_m".into(), cloud_rms);
+    let noise = f(&map["refine"]["cloud_error_true_trajectory"]["rms_m"]);
+    metrics.insert(
+        "cloud_noise_ratio".into(),
+        cloud_rms.zip(noise).map(|(cloud, noise)| cloud / noise),
+    );
     let measure_report = dir.join("measure.json");
     run_ok(&[
         "measure",
@@ -201,7 +238,7 @@ fn sweep_rows_equal_single_runs_of_the_same_settings() {
         &dir.path().join("single"),
         row,
         &["--duration", SHORT_S],
-        false,
+        Calibrate::No,
     );
     assert!(single["traj_rms_m"].is_some() && single["cloud_rms_m"].is_some());
     assert!(
@@ -233,9 +270,143 @@ fn a_calibrating_sweep_row_equals_simulate_calibrate_map_measure() {
     ]);
     let rows = read_csv(&csv);
     assert_eq!(rows.len(), 1);
-    let single = single_run(&dir.path().join("single"), &rows[0], &[], true);
+    let single = single_run(
+        &dir.path().join("single"),
+        &rows[0],
+        &[],
+        Calibrate::OnTheDrive,
+    );
     assert!(single["gamma_err_rad"].is_some());
     assert_row_is(&rows[0], &single);
+}
+
+/// Seconds of each generated room's loop in the room sweeps (its calibration drive runs
+/// whole): enough for a trajectory, a cloud and the room's width and height.
+const ROOM_S: &str = "6";
+
+#[test]
+fn a_sweep_over_generated_rooms_calibrates_each_in_its_own_room() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let grid = ["--param", "room=2..4", "--duration", ROOM_S, "--jobs", "2"];
+    let csv = d.join("rooms.csv");
+    let base = d.join("base.json");
+    let mut args = vec!["sweep"];
+    args.extend(grid);
+    args.extend(["--out", s(&csv), "--write-baseline", s(&base)]);
+    run_ok(&args);
+    let rows = read_csv(&csv);
+    assert_eq!(rows.len(), 2, "rooms 2 and 3: the range's end excluded");
+    for (row, room) in rows.iter().zip(["2", "3"]) {
+        assert_eq!(row["room"], room);
+        assert_eq!(row["scene"], format!("generated:{room}"));
+        for metric in [
+            "alpha_err_rad",
+            "beta_err_rad",
+            "gamma_err_rad",
+            "traj_rms_m",
+            "traj_ekf_rms_m",
+            "cloud_noise_ratio",
+        ] {
+            assert!(number(row, metric).is_some(), "room {room}: no {metric}");
+        }
+        assert!(
+            !row["notes"].contains("calibration"),
+            "room {room}: {}",
+            row["notes"]
+        );
+    }
+    // Room 3 by hand: its calibration drive simulated and calibrated, the loop mapped
+    // with that calibration and measured; the same numbers, bit for bit.
+    let single = single_run(
+        &d.join("single"),
+        &rows[1],
+        &["--duration", ROOM_S],
+        Calibrate::On("generated-circle:3"),
+    );
+    assert_row_is(&rows[1], &single);
+    let stored = json(&base);
+    assert_eq!(stored["scene"], "generated");
+    assert_eq!(stored["varied"], serde_json::json!(["room", "seed"]));
+
+    // Its shards merge back into the same rows, matched with the baseline by room.
+    let shards: Vec<_> = (0..2).map(|k| d.join(format!("shard-{k}.csv"))).collect();
+    for (k, shard) in shards.iter().enumerate() {
+        let spec = format!("{k}/2");
+        let mut args = vec!["sweep"];
+        args.extend(grid);
+        args.extend(["--shard", &spec, "--out", s(shard)]);
+        run_ok(&args);
+    }
+    let merged = d.join("merged.csv");
+    let out = run_ok(&[
+        "sweep",
+        "merge",
+        s(&shards[0]),
+        s(&shards[1]),
+        "--out",
+        s(&merged),
+        "--baseline",
+        s(&base),
+    ]);
+    assert_eq!(without_wall(&merged), without_wall(&csv));
+    let verdict = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        verdict.contains("2 runs compared, 0 metrics worse"),
+        "{verdict}"
+    );
+
+    // Its Slurm job runs the rooms, with no scene of its own.
+    let jobs = d.join("jobs");
+    let mut args = vec!["sweep"];
+    args.extend(grid);
+    args.extend([
+        "--out",
+        s(&merged),
+        "--emit",
+        "slurm",
+        s(&jobs),
+        "--shards",
+        "2",
+    ]);
+    run_ok(&args);
+    let script = std::fs::read_to_string(jobs.join("sweep.sbatch")).unwrap();
+    assert!(
+        script.contains("room=2,3") && !script.contains("--scene"),
+        "{script}"
+    );
+}
+
+#[test]
+fn a_sweep_takes_a_scene_or_rooms_not_both_nor_neither() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("results.csv");
+    for (args, says) in [
+        (vec![], "give --scene, or --param room="),
+        (
+            vec!["--scene", "calibration", "--param", "room=0..2"],
+            "give one",
+        ),
+        (vec!["--param", "room=3..3"], "room: `3..3` is empty"),
+        (vec!["--param", "slip=0..1"], "integer parameters"),
+        (
+            vec!["--param", "room=0..2", "--recordings", "a.mcap"],
+            "cannot be used with",
+        ),
+    ] {
+        let mut full = vec!["sweep", "--out", s(&csv)];
+        full.extend(&args);
+        let out = scantwin().args(&full).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {out:?}");
+        let err = String::from_utf8(out.stderr).unwrap();
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        0,
+        "files written"
+    );
 }
 
 #[test]
@@ -422,8 +593,11 @@ fn sweep_help_documents_the_parameters_metrics_and_tolerance() {
         "lidar_noise",
         "imu_noise",
         "seed",
+        "room",
         "traj_rms_m",
+        "traj_ekf_rms_m",
         "cloud_rms_m",
+        "cloud_noise_ratio",
         "dim_<NAME>_err_m",
         "--tolerance",
         "|baseline|·(1 + REL) + ABS",
