@@ -1,9 +1,7 @@
 //! What a sweep drives: one scene (`--scene`) for every run, or the generated room of
 //! each run (`--param room=…`, the scene `generated:N` with its calibration drive).
 
-use std::collections::BTreeMap;
-
-use anyhow::bail;
+use anyhow::{anyhow, bail};
 use scantwin_scenes::{Scene, generated};
 
 use crate::error::UsageError;
@@ -15,8 +13,9 @@ use crate::sweep::grid::{Grid, Param, ROOMS_SCENE};
 pub struct SweepScenes {
     /// The sweep's scene name: `--scene`'s, or [`ROOMS_SCENE`] over generated rooms.
     pub name: String,
-    /// Every run's scene, by its room (`None`: the one scene of `--scene`).
-    scenes: BTreeMap<Option<u64>, RunScene>,
+    /// Every run's scene with its room (`None`: the one scene of `--scene`), in the
+    /// order of the rooms given; never empty.
+    scenes: Vec<(Option<u64>, RunScene)>,
 }
 
 impl SweepScenes {
@@ -30,14 +29,18 @@ impl SweepScenes {
                 let scene = Scene::resolve(scene)?;
                 Ok(Self {
                     name: scene.name.clone(),
-                    scenes: BTreeMap::from([(None, RunScene::new(scene))]),
+                    scenes: vec![(None, RunScene::new(scene))],
                 })
             }
-            (None, Some(rooms)) => {
-                let mut scenes = BTreeMap::new();
-                for &room in &rooms.values {
-                    let room = room as u64;
-                    scenes.insert(Some(room), RunScene::new(generated(room)?));
+            (None, Some(axis)) => {
+                let mut scenes: Vec<(Option<u64>, RunScene)> = Vec::new();
+                for room in axis.values.iter().map(|&v| v as u64) {
+                    if !scenes.iter().any(|(r, _)| *r == Some(room)) {
+                        scenes.push((Some(room), RunScene::new(generated(room)?)));
+                    }
+                }
+                if scenes.is_empty() {
+                    return Err(UsageError("--param room=: no room".to_owned()).into());
                 }
                 Ok(Self {
                     name: ROOMS_SCENE.to_owned(),
@@ -55,26 +58,28 @@ impl SweepScenes {
         }
     }
 
-    /// The scene a run with `settings` drives.
-    pub fn of(&self, settings: &RunSettings) -> &RunScene {
-        // `new` holds a scene for every room of the grid, or the one scene.
+    /// The scene a run with `settings` drives: its room's, or the one scene; an error
+    /// for a room (or a lack of one) that is not this sweep's.
+    pub fn of(&self, settings: &RunSettings) -> anyhow::Result<&RunScene> {
         self.scenes
-            .get(&settings.room)
-            .or_else(|| self.scenes.values().next())
-            .unwrap_or_else(|| unreachable!("a sweep has a scene"))
+            .iter()
+            .find(|(room, _)| *room == settings.room)
+            .map(|(_, scene)| scene)
+            .ok_or_else(|| match settings.room {
+                Some(room) => anyhow!("room {room} is not one of this sweep's"),
+                None => anyhow!("a run without a room in a sweep over rooms"),
+            })
     }
 
     /// The first run's scene (the one scene of `--scene`).
     pub fn first(&self) -> &RunScene {
-        self.scenes
-            .values()
-            .next()
-            .unwrap_or_else(|| unreachable!("a sweep has a scene"))
+        // `new` never leaves the list empty.
+        &self.scenes[0].1
     }
 
     /// Every scene, in the order of their rooms.
     pub fn all(&self) -> impl Iterator<Item = &RunScene> {
-        self.scenes.values()
+        self.scenes.iter().map(|(_, scene)| scene)
     }
 
     /// The truth dimensions every run measures (the CSV's `dim_<NAME>_err_m` columns):
@@ -130,7 +135,7 @@ mod tests {
         let names: Vec<&str> = rooms
             .points
             .iter()
-            .map(|p| scenes.of(&p.settings).scene.name.as_str())
+            .map(|p| scenes.of(&p.settings).unwrap().scene.name.as_str())
             .collect();
         assert_eq!(names, ["generated:2", "generated:3"]);
         assert!(
@@ -143,7 +148,11 @@ mod tests {
         let plain = Grid::new(&[], Some(2), None).unwrap();
         let one = SweepScenes::new(Some("calibration"), &plain).unwrap();
         assert_eq!(one.name, "calibration");
-        assert_eq!(one.of(&plain.points[1].settings).scene.name, "calibration");
+        assert_eq!(
+            one.of(&plain.points[1].settings).unwrap().scene.name,
+            "calibration"
+        );
+        assert!(scenes.of(&plain.points[0].settings).is_err(), "no room");
         for (scene, grid) in [(Some("calibration"), &rooms), (None, &plain)] {
             let err = SweepScenes::new(scene, grid).unwrap_err();
             assert!(err.downcast_ref::<UsageError>().is_some(), "{err}");

@@ -129,8 +129,8 @@ pub struct BaselineArgs {
     pub baseline: Option<PathBuf>,
     /// [METRIC=]REL[+ABS] (repeatable): a metric is worse when
     /// |now| > |baseline|·(1 + REL) + ABS. Without METRIC it applies to every metric
-    /// without its own; without +ABS, ABS is 0.1 mrad for angles and 1 mm for lengths
-    /// [default: 0.05].
+    /// without its own; without +ABS, ABS is 0.1 mrad for angles, 1 mm for lengths and
+    /// 0.01 for ratios [default: 0.05].
     #[arg(long, value_name = "[METRIC=]REL[+ABS]", requires = "baseline",
           value_parser = scantwin::sweep::baseline::parse_tolerance)]
     pub tolerance: Vec<scantwin::sweep::baseline::Tolerance>,

@@ -111,7 +111,7 @@ pub(super) fn sweep(args: &SweepArgs, out: &Path) -> anyhow::Result<()> {
         jobs,
         |point| label(point),
         |point, dir| {
-            let metrics = pipeline::run(scenes.of(&point.settings), &point.settings, &robot, dir)?;
+            let metrics = pipeline::run(scenes.of(&point.settings)?, &point.settings, &robot, dir)?;
             Ok(Row {
                 point: **point,
                 metrics,

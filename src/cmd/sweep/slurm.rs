@@ -103,7 +103,7 @@ pub(super) fn emit_slurm(
         .with_context(|| format!("{}: cannot create a directory", csv_dir.display()))?;
     progress::hide_step_bars();
     let metrics = pipeline::run(
-        scenes.of(&first.settings),
+        scenes.of(&first.settings)?,
         &first.settings,
         robot,
         &work.path().join("run-0"),
