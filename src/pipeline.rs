@@ -529,6 +529,13 @@ mod tests {
             RunScene::new(room.clone()).calibration,
             CalibrationDrive::Separate(Box::new(expected))
         );
+        // A room too cramped for a calibration circle says so.
+        match RunScene::new(generated(94).unwrap()).calibration {
+            CalibrationDrive::Unavailable(why) => {
+                assert!(why.contains("no calibration drive"), "{why}");
+            }
+            other => panic!("room 94: {other:?}"),
+        }
         // An edited copy of the room is not the room its calibration drive drives in.
         let mut edited = room;
         edited.description.push_str(", edited");

@@ -378,6 +378,32 @@ fn a_sweep_over_generated_rooms_calibrates_each_in_its_own_room() {
 }
 
 #[test]
+fn a_room_without_a_calibration_circle_is_mapped_with_the_nominal_mount_and_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("cramped.csv");
+    // Room 94: no circle of 0.5 m keeps its clearance.
+    run_ok(&[
+        "sweep",
+        "--param",
+        "room=94",
+        "--duration",
+        "2",
+        "--out",
+        s(&csv),
+    ]);
+    let rows = read_csv(&csv);
+    assert_eq!(rows.len(), 1);
+    assert_eq!(number(&rows[0], "alpha_err_rad"), None);
+    assert!(number(&rows[0], "traj_rms_m").is_some());
+    assert!(
+        rows[0]["notes"].contains("no calibration drive")
+            && rows[0]["notes"].contains("nominal mount"),
+        "{}",
+        rows[0]["notes"]
+    );
+}
+
+#[test]
 fn a_sweep_takes_a_scene_or_rooms_not_both_nor_neither() {
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("results.csv");

@@ -155,7 +155,7 @@ they do not apply or were not produced; `notes` says why):
   cloud_rms_m                                 RMS distance of the points to their true hits
   cloud_noise_ratio                           cloud_rms_m over that of the cloud placed with
                                               the true trajectory (1: the lidar's own noise)
-  wall_s                                      wall time of the run
+  wall_s                                      wall time of the run (calibration drive included)
 and `notes`.
 
 Baselines: --write-baseline BASE.json stores each run's parameters and metrics; \
