@@ -15,6 +15,7 @@ use std::process::Command;
 use common::{json, listing, python, repo_root, run_err, run_ok, s, write_room};
 use scantwin_core::cloud_io::{PlyWriter, read_ply};
 use scantwin_core::recording::{RecordingReader, RecordingWriter};
+use scantwin_core::refine::PlaneFitConfig;
 use scantwin_core::sensor::Message;
 
 /// Runs `scripts/interop/<script> ARGS` with the venv's Python; its JSON stdout.
@@ -304,7 +305,10 @@ fn bags_written_by_rosbags_map_to_the_simulators_cloud() {
 
     // Scored by `sweep --recordings`: the recording with its truth (its map in the
     // scene's frame), the same drive without it and its bag (their maps start at the
-    // origin, the room's planes taken to the scene's start pose) measure the same room.
+    // origin, the room's planes taken to the scene's start pose) measure the same room,
+    // to what the map's refinement determines a trajectory to in either frame: its plane
+    // fit stops once a round moves no pose more than its tolerance.
+    let refined_to_m = PlaneFitConfig::default().tolerance;
     let csv = dir.path().join("recorded.csv");
     let bag = dir.path().join("bag-mcap");
     run_ok(&[
@@ -354,7 +358,7 @@ fn bags_written_by_rosbags_map_to_the_simulators_cloud() {
         for row in &rows[1..] {
             let got = value(row, d).unwrap_or(f64::NAN);
             assert!(
-                (got - want).abs() <= 1e-6,
+                (got - want).abs() <= refined_to_m,
                 "{d}: {got} against {want}: {text}"
             );
         }
