@@ -10,11 +10,8 @@ fn main() -> anyhow::Result<()> {
     let (Some(recording), Some(out)) = (args.next(), args.next()) else {
         anyhow::bail!("usage: map_a_recording REC.mcap OUT.ply");
     };
-    let settings = MapSettings {
-        refine: true,
-        ..MapSettings::default()
-    };
-    let outcome = map_recording(recording.as_ref(), &settings, out.as_ref())?;
+    // The defaults: the recording's nominal mount, the EKF, the refinement.
+    let outcome = map_recording(recording.as_ref(), &MapSettings::default(), out.as_ref())?;
     let summary = &outcome.summary;
     println!("{} points in {}", summary.points, out.to_string_lossy());
     match summary.report.trajectory_error.as_ref() {

@@ -120,6 +120,7 @@ pub fn run_demo(out: &Path, mut step: impl FnMut(&str)) -> anyhow::Result<DemoOu
         .truth
         .as_ref()
         .map_or(PAPER_MOUNT.to_array(), |t| t.expected_rad);
+    let calibration_file = circle_calibration.file();
     let calibration = circle_calibration.report;
     write_file(
         &out.join("calibration/calibration.json"),
@@ -133,27 +134,24 @@ pub fn run_demo(out: &Path, mut step: impl FnMut(&str)) -> anyhow::Result<DemoOu
 
     step("4/4 mapping the lab and measuring the room …");
     let mut maps = Vec::new();
-    for (label, file, mount, fusion) in [
+    // The estimator's own trajectories first (no refinement), then the default map
+    // with the calibration, as `map --calibration CAL.toml` makes it.
+    let calibrated = MapSettings::with_calibration(Some(&calibration_file));
+    let estimator = |fusion| MapSettings {
+        fusion,
+        refine: false,
+        ..MapSettings::default()
+    };
+    for (label, file, settings) in [
         (
             "nominal mount, odometry",
             "nominal_odometry",
-            None,
-            Fusion::Odometry,
+            estimator(Fusion::Odometry),
         ),
-        ("nominal mount, EKF", "nominal_ekf", None, Fusion::Ekf),
-        (
-            "calibrated mount, EKF",
-            "calibrated_ekf",
-            Some(calibration.angles()),
-            Fusion::Ekf,
-        ),
+        ("nominal mount, EKF", "nominal_ekf", estimator(Fusion::Ekf)),
+        ("calibrated, default map", "calibrated_ekf", calibrated),
     ] {
         let cloud = out.join(format!("lab/{file}.ply"));
-        let settings = MapSettings {
-            mount_angles: mount,
-            fusion,
-            ..MapSettings::default()
-        };
         let map = map_recording(&lab_recording, &settings, &cloud)?;
         let (summary, trajectory) = (map.summary, map.trajectory);
         write_file(
@@ -192,8 +190,7 @@ pub fn run_demo(out: &Path, mut step: impl FnMut(&str)) -> anyhow::Result<DemoOu
     let exact_cloud = out.join("lab/exact_mount_ekf.ply");
     let exact = MapSettings {
         mount_angles: Some(MountAngles::from_array(truth_mount)),
-        fusion: Fusion::Ekf,
-        ..MapSettings::default()
+        ..calibrated
     };
     map_recording(&lab_recording, &exact, &exact_cloud)?;
     let exact_measurement = measure(&MeasureRequest {

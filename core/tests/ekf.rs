@@ -432,3 +432,66 @@ fn roll_and_pitch_come_from_the_imu_unless_planar() {
         }
     }
 }
+
+/// A straight at 0.2 m/s for 4 s, wheels at 50 Hz and the IMU at 100 Hz (gyro and yaw
+/// exact: no turn), the right encoder over-reading by 30 % for 0.3 s from t = 1 s (a
+/// slip burst: 18 mm of excess on one wheel). Returns the final X, m, and the filter's
+/// slip counters.
+fn straight_with_a_burst(config: EkfConfig) -> (f64, scantwin_core::ekf::SlipStats) {
+    let robot = robot();
+    let r = robot.drive.wheel_radius_m;
+    let mut ekf = Ekf::new(&robot, config);
+    let (speed, burst) = (0.2, 0.3);
+    let (mut left, mut right) = (0.0, 0.0);
+    ekf.push_wheels(&wheels(0, 0.0, 0.0));
+    ekf.push_imu(&imu(0, 0.0, 0.0));
+    for step in 1..=200 {
+        let t_s = step as f64 * 0.02;
+        // The IMU sample half-way through the interval and at its end.
+        ekf.push_imu(&imu(step * 20 * MS - 10 * MS, 0.0, 0.0));
+        ekf.push_imu(&imu(step * 20 * MS, 0.0, 0.0));
+        let ground = speed * 0.02;
+        left += ground / r;
+        let extra = if (1.0..1.3).contains(&(t_s - 1e-9)) {
+            burst
+        } else {
+            0.0
+        };
+        right += ground * (1.0 + extra) / r;
+        ekf.push_wheels(&wheels(step * 20 * MS, left, right));
+    }
+    drain(&mut ekf);
+    (ekf.state().unwrap().x[0], ekf.stats().slip)
+}
+
+#[test]
+fn a_slip_burst_on_one_wheel_is_taken_off_by_the_gyro() {
+    let config = EkfConfig {
+        estimate_odometry_scale: false,
+        ..EkfConfig::from_robot(&robot())
+    };
+    let truth = 0.8;
+    let excess = 0.2 * 0.3 * 0.3;
+    let (corrected, stats) = straight_with_a_burst(config);
+    let (as_measured, off) = straight_with_a_burst(EkfConfig {
+        slip_correction: None,
+        ..config
+    });
+    assert_eq!(off, Default::default());
+    // Without the correction the distance keeps about half the burst's excess (the
+    // gyro pulls the heading back, not the distance).
+    assert!(
+        (as_measured - truth - excess / 2.0).abs() < 0.2 * excess,
+        "as measured {as_measured}"
+    );
+    // With it, what is left is at most half the dead band (four counts of 0.14 mm).
+    let deadband = config.slip_correction.unwrap().deadband_m;
+    assert!(
+        (corrected - truth).abs() <= 0.5 * deadband + 1e-6,
+        "corrected {corrected}, {stats:?}"
+    );
+    assert!(
+        (stats.removed_m - (excess - deadband)).abs() < 1e-6,
+        "{stats:?}"
+    );
+}

@@ -19,7 +19,7 @@ pub fn run(args: MapArgs) -> anyhow::Result<()> {
         calibration,
         fusion: args.fusion.map(Into::into),
         voxel_m: args.voxel,
-        refine: args.refine,
+        refine: !args.no_refine,
         bag: args.bag.options()?,
         truth_from: args.truth_from,
         rrd: args.rrd,

@@ -1,5 +1,5 @@
 //! Mapping a recording: the collator, the estimator and the per-beam assembly into a
-//! cloud (`scantwin map`), with the refinement of the trajectory as an optional stage
+//! cloud (`scantwin map`), with the refinement of the trajectory as a stage (on by default)
 //! between the estimator and the assembly, and the errors against truth when the
 //! recording carries it.
 //!
@@ -91,7 +91,8 @@ pub struct MapSettings {
     /// Voxel size of a downsampling of the cloud, m.
     pub voxel_m: Option<f64>,
     /// Refine the estimated trajectory (submap registration, pose graph, plane fit)
-    /// before the cloud is assembled.
+    /// before the cloud is assembled: the default (kept only when it leaves the cloud
+    /// at least as consistent with its planes as the estimator's trajectory).
     pub refine: bool,
 }
 
@@ -106,7 +107,7 @@ impl MapSettings {
             odometry,
             fusion: default_fusion(odometry.as_ref()),
             voxel_m: None,
-            refine: false,
+            refine: true,
         }
     }
 }
@@ -132,7 +133,7 @@ pub struct MapRequest {
     pub fusion: Option<Fusion>,
     /// Voxel size of a downsampling of the cloud, m.
     pub voxel_m: Option<f64>,
-    /// Refine the trajectory before assembling the cloud.
+    /// Refine the trajectory before assembling the cloud (the default).
     pub refine: bool,
     /// How to read a ROS 2 bag.
     pub bag: BagOptions,
@@ -144,7 +145,8 @@ pub struct MapRequest {
 }
 
 impl MapRequest {
-    /// Maps `input` into `out` with the defaults: nominal mount, default fusion.
+    /// Maps `input` into `out` with the defaults: nominal mount, default fusion, the
+    /// refinement.
     pub fn new(input: impl Into<PathBuf>, out: impl Into<PathBuf>) -> Self {
         Self {
             input: input.into(),
@@ -152,7 +154,7 @@ impl MapRequest {
             calibration: None,
             fusion: None,
             voxel_m: None,
-            refine: false,
+            refine: true,
             bag: BagOptions::default(),
             truth_from: None,
             rrd: None,
@@ -202,7 +204,7 @@ pub struct MapSummary {
     /// Counters and errors against truth.
     #[serde(flatten)]
     pub report: MapReport,
-    /// What `--refine` did, when asked.
+    /// What the refinement did (absent with `--no-refine`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub refine: Option<RefineSummary>,
     /// How `--truth-from`'s truth was paired with the recording, when given.
@@ -312,18 +314,28 @@ pub fn map_recording(
     if let Some(odometry) = &settings.odometry {
         robot.drive = odometry.drive(&robot.drive);
     }
-    let config = mapper_config(&robot, settings, start);
     let fusion = settings.fusion;
-
     let refined = if settings.refine {
+        let config = mapper_config(&robot, settings, start);
         Some(refine::refine(recording, &robot, config)?)
     } else {
         None
     };
-    let mut mapper = match &refined {
-        Some(refined) => Mapper::with_poses(&robot, config, refined.poses.clone()),
+    // A declined refinement maps as `--no-refine` does.
+    let refined_poses = refined.as_ref().and_then(|r| r.poses.clone());
+    let config = mapper_config(
+        &robot,
+        &MapSettings {
+            refine: refined_poses.is_some(),
+            ..*settings
+        },
+        start,
+    );
+    let mut mapper = match refined_poses {
+        Some(poses) => Mapper::with_poses(&robot, config, poses),
         None => Mapper::new(&robot, config),
     };
+    let planar_refined = refined.as_ref().is_some_and(|r| r.poses.is_some());
 
     let staged = Staged::new(out.to_owned());
     let mut cloud = CloudWriter::create(format, staged.staging())?;
@@ -359,7 +371,7 @@ pub fn map_recording(
             Topic::Scan.name()
         );
     }
-    let warnings = warnings(recording, &counts, &report, fusion);
+    let warnings = warnings(recording, &counts, &report, fusion, config.ekf.imu_attitude);
     if cloud.is_empty() {
         bail!(
             "{}: no point could be placed ({} scans, {} poses): does the recording have {}?",
@@ -374,8 +386,8 @@ pub fn map_recording(
 
     let sample = positions.points;
     let density_m = mean_nearest_neighbour_distance(&sample);
-    let mount_convention = if refined.is_some() {
-        "planar poses (--refine); the mount relative to the floor-levelled base"
+    let mount_convention = if planar_refined {
+        "planar poses (refined); the mount relative to the floor-levelled base"
     } else {
         match fusion {
             Fusion::Odometry => "planar poses; the mount relative to the floor-levelled base",
@@ -449,6 +461,7 @@ fn warnings(
     counts: &stream::StreamCounts,
     report: &MapReport,
     fusion: Fusion,
+    attitude_asked: bool,
 ) -> Vec<String> {
     let mut warnings = Vec::new();
     if counts.truncated {
@@ -465,7 +478,7 @@ fn warnings(
         ));
     }
     let attitude = report.ekf.attitude;
-    if counts.imus > 0 && fusion != Fusion::Odometry && attitude.accepted == 0 {
+    if counts.imus > 0 && fusion != Fusion::Odometry && attitude_asked && attitude.accepted == 0 {
         warnings.push(format!(
             "{}: no finite orientation in {} ({} readings not finite): planar poses (height, roll and pitch held at the start's)",
             recording.display(),

@@ -1,13 +1,20 @@
 //! The refinement stage of a map: the estimator's trajectory, smoothed, corrected by a
-//! pose graph of submap registrations and fitted to the room's large planes, before
-//! the cloud is assembled with it.
+//! pose graph of submap registrations and fitted to the room's large planes (heading
+//! and distance scale free), before the cloud is assembled with it.
+//!
+//! Each candidate trajectory is judged by the same measure, [`plane_consistency`]: the
+//! robust spread of the beams about the planes of its own cloud. The plane fit starts
+//! from whichever of the smoothed and the registered trajectories is the more
+//! consistent, and the refined trajectory is kept only when it is at least as
+//! consistent as the estimator's own; otherwise the map is the estimator's and says
+//! why.
 
 use std::path::Path;
 
 use scantwin_core::assemble::{CloudError, CloudPoint, MapReport, Mapper, MapperConfig};
 use scantwin_core::refine::{
     PlaneFitConfig, PlaneFitReport, PlaneFitSkipped, Pose2, RefineConfig, RefineReport,
-    fit_to_planes, move_points, refine_trajectory,
+    fit_to_planes, move_points, plane_consistency, refine_trajectory,
 };
 use scantwin_core::robot::RobotDescription;
 use scantwin_core::trajectory::{StampedPoint, StampedPose, TrajectoryError, trajectory_error};
@@ -16,7 +23,7 @@ use serde::Serialize;
 use super::stream;
 use crate::score;
 
-/// What `--refine` did (`MAP.json`'s `refine` section).
+/// What the refinement did (`MAP.json`'s `refine` section).
 #[derive(Debug, Serialize)]
 pub struct RefineSummary {
     /// Wall time of the refinement: the first pass (EKF + smoothing), the submaps, the
@@ -34,6 +41,12 @@ pub struct RefineSummary {
     pub trajectory_error_after: Option<TrajectoryError>,
     /// The last stage: the trajectory fitted to the room's large planes, or why not.
     pub plane_fit: PlaneFitOutcome,
+    /// How consistent each trajectory's cloud is with its own planes, and which one the
+    /// plane fit started from.
+    pub consistency: Consistency,
+    /// Why the refined trajectory was not used (the map is then the estimator's, as
+    /// with `--no-refine`); `None` when it was.
+    pub declined: Option<String>,
     /// The cloud assembled with the estimator's trajectory against the true hits.
     pub cloud_error_before: Option<CloudError>,
     /// The refined cloud against the true hits.
@@ -49,7 +62,23 @@ pub struct RefineSummary {
     pub anchors: Vec<AnchorSummary>,
 }
 
-/// What the plane fit of `--refine` did.
+/// The consistency of the trajectories ([`plane_consistency`]: the robust σ of the
+/// beams' range residuals about the planes of each one's cloud, relative to the
+/// range); `None` where too few beams fell on planes to tell.
+#[derive(Debug, Clone, Serialize)]
+pub struct Consistency {
+    /// The estimator's (filtered) trajectory: what `--no-refine` maps with.
+    pub ekf: Option<f64>,
+    /// The refined trajectory.
+    pub refined: Option<f64>,
+    /// The trajectory the kept plane fit started from: `smoothed`, or `registered`
+    /// (the pose graph's) when the fit from the smoothed one was declined.
+    pub start: &'static str,
+    /// Why the fit from the smoothed trajectory was not kept, when it was not.
+    pub smoothed_start_declined: Option<String>,
+}
+
+/// What the plane fit of the refinement did.
 #[derive(Debug, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PlaneFitOutcome {
@@ -79,8 +108,11 @@ pub struct AnchorSummary {
 /// What the refinement stage made: the corrected trajectory, and how it got there.
 #[derive(Debug)]
 pub(super) struct Refinement {
-    /// The corrected trajectory the cloud is assembled with.
-    pub poses: Vec<StampedPose>,
+    /// The corrected trajectory the cloud is assembled with; `None` when the refinement
+    /// declined (see `declined`) and the map is the estimator's.
+    pub poses: Option<Vec<StampedPose>>,
+    consistency: Consistency,
+    declined: Option<String>,
     /// The first pass (the estimator's trajectory): counters and errors against truth.
     before: MapReport,
     smoothed: Option<TrajectoryError>,
@@ -103,6 +135,8 @@ impl Refinement {
             trajectory_error_smoothed: self.smoothed,
             trajectory_error_registered: self.registered,
             plane_fit: self.plane_fit,
+            consistency: self.consistency,
+            declined: self.declined,
             trajectory_error_after: after.trajectory_error,
             cloud_error_before: self.before.cloud_error,
             cloud_error_after: after.cloud_error,
@@ -145,27 +179,70 @@ pub(super) fn refine(
             ..*p
         })
         .collect();
-    let points = move_points(points, &base, &registered);
-    let plane_fit = fit_to_planes(
-        &registered,
-        &points,
-        &config.mount,
-        &PlaneFitConfig::default(),
-    );
-    drop(points);
+    let fit_config = PlaneFitConfig::default();
+    // The plane stages use an even sample of the beams; the rest are not needed again.
+    let step = points.len().div_ceil(fit_config.max_beams.max(1)).max(1);
+    let points: Vec<StampedPoint> = points.iter().step_by(step).copied().collect();
+    let consistency_of = |poses: &[StampedPose], points: &[StampedPoint]| {
+        plane_consistency(poses, points, &config.mount, &fit_config)
+    };
+    let ekf_consistency = consistency_of(filtered, &move_points(points.clone(), &base, filtered));
     let truth = first.truth_poses();
     let smoothed_error = trajectory_error(&base, truth);
     let registered_error = trajectory_error(&registered, truth);
-    let (poses, plane_fit) = match plane_fit {
-        Ok((poses, report)) => (poses, PlaneFitOutcome::Fitted(report)),
-        Err(skipped) => (registered, PlaneFitOutcome::Skipped(skipped)),
+    // The fit starts from the smoothed trajectory: its error is the estimator's (a
+    // heading walk and a distance scale), the form of the fit's correction, where the
+    // pose graph's piecewise corrections are not. The registered trajectory is the
+    // second start, when the first fit is skipped or leaves the cloud less consistent
+    // than the estimator's (a drift beyond what the fit's first gate takes in).
+    let mut first_declined = None;
+    let mut chosen = None;
+    for (start, start_poses) in [("smoothed", &base), ("registered", &registered)] {
+        let start_points = move_points(points.clone(), &base, start_poses);
+        let (poses, outcome) =
+            match fit_to_planes(start_poses, &start_points, &config.mount, &fit_config) {
+                Ok((poses, report)) => (poses, PlaneFitOutcome::Fitted(report)),
+                Err(skipped) => (start_poses.clone(), PlaneFitOutcome::Skipped(skipped)),
+            };
+        let refined = consistency_of(&poses, &move_points(start_points, start_poses, &poses));
+        let declined = match &outcome {
+            PlaneFitOutcome::Skipped(why) => Some(format!("the plane fit was skipped ({why:?})")),
+            PlaneFitOutcome::Fitted(_) => decline_reason(refined, ekf_consistency),
+        };
+        let accepted = declined.is_none();
+        if start == "smoothed" && !accepted {
+            first_declined = declined.clone();
+        }
+        chosen = Some((start, poses, outcome, refined, declined));
+        if accepted {
+            break;
+        }
+    }
+    drop(points);
+    let (start, poses, plane_fit, refined_consistency, declined) =
+        chosen.expect("two starts are tried");
+    // A skipped fit from the registered start still leaves the graph's correction,
+    // kept when it is at least as consistent as the estimator's.
+    let declined = match (&plane_fit, declined) {
+        (PlaneFitOutcome::Skipped(_), Some(_)) => {
+            decline_reason(refined_consistency, ekf_consistency)
+        }
+        (_, declined) => declined,
+    };
+    let consistency = Consistency {
+        ekf: ekf_consistency,
+        refined: refined_consistency,
+        start,
+        smoothed_start_declined: first_declined,
     };
     let anchors = score::anchor_summaries(outcome.correction.anchors(), truth);
     let time_s = started.elapsed().as_secs_f64();
     // Scoring only (truth), not part of the refinement's time.
     let noise_floor = score::noise_floor(recording, robot, config, &base, truth)?;
     Ok(Refinement {
-        poses,
+        poses: declined.is_none().then_some(poses),
+        consistency,
+        declined,
         before,
         smoothed: smoothed_error,
         registered: registered_error,
@@ -175,4 +252,19 @@ pub(super) fn refine(
         anchors,
         time_s,
     })
+}
+
+/// Why a refined trajectory is not kept: its cloud must be at least as consistent
+/// with its planes as the estimator's.
+fn decline_reason(refined: Option<f64>, ekf: Option<f64>) -> Option<String> {
+    match (refined, ekf) {
+        (Some(refined), Some(ekf)) if refined > ekf => Some(format!(
+            "the refined cloud is less consistent with its planes than the estimator's \
+             (relative range residual σ {refined:.5} against {ekf:.5})"
+        )),
+        (None, _) => {
+            Some("too few beams fell on large planes to judge the refined trajectory".to_owned())
+        }
+        _ => None,
+    }
 }

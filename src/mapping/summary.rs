@@ -2,6 +2,8 @@
 
 use std::fmt;
 
+use scantwin_core::refine::PlaneFitConfig;
+
 use super::{MapSummary, PlaneFitOutcome};
 
 impl fmt::Display for MapSummary {
@@ -96,8 +98,43 @@ impl fmt::Display for MapSummary {
                     fit.max_heading_correction_rad * 1e3,
                     fit.rounds,
                     if fit.converged { "" } else { ", not converged" }
-                )?,
+                )
+                .and_then(|()| {
+                    if fit.scale.observed {
+                        writeln!(
+                            f,
+                            "refine: distance scale from the walls {:+.3} % ± {:.3} %",
+                            fit.scale.correction * 100.0,
+                            fit.scale.sigma * 100.0
+                        )
+                    } else {
+                        writeln!(
+                            f,
+                            "refine: distance scale held: the walls do not observe it (σ {:.3} % against the prior's {:.1} %; no far wall in view)",
+                            fit.scale.sigma * 100.0,
+                            PlaneFitConfig::default().scale_sigma * 100.0
+                        )
+                    }
+                })?,
                 PlaneFitOutcome::Skipped(why) => writeln!(f, "refine: plane fit skipped: {why:?}")?,
+            }
+            let c = &r.consistency;
+            let show = |v: Option<f64>| v.map_or_else(|| "–".to_owned(), |v| format!("{v:.5}"));
+            writeln!(
+                f,
+                "refine: consistency with the planes (robust σ of range residuals / range): EKF {}, refined {} (the fit from the {} trajectory)",
+                show(c.ekf),
+                show(c.refined),
+                c.start
+            )?;
+            if let Some(why) = &c.smoothed_start_declined {
+                writeln!(
+                    f,
+                    "refine: the fit from the smoothed trajectory was not kept: {why}"
+                )?;
+            }
+            if let Some(why) = &r.declined {
+                writeln!(f, "refine: declined: {why}; the map is the estimator's")?;
             }
         }
         Ok(())

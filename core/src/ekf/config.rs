@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::SlipConfig;
 use crate::frames::PlanarPose;
 use crate::robot::RobotDescription;
 
@@ -70,6 +71,9 @@ pub struct EkfConfig {
     pub turn_min_rad: f64,
     /// χ² gate of a turn's observation of k (one degree of freedom).
     pub turn_gate_chi2: f64,
+    /// Take slip bursts off the wheel that over-read, told by the gyro (`slip.rs`);
+    /// `None`: the wheels as measured. Needs the gyro ([`Self::use_gyro`]).
+    pub slip_correction: Option<SlipConfig>,
     /// Use IMU yaw updates.
     pub use_yaw: bool,
     /// Use gyro rate updates.
@@ -130,6 +134,10 @@ impl EkfConfig {
             turn_rate_rps: 1.0_f64.to_radians(),
             turn_min_rad: 0.5,
             turn_gate_chi2: 10.83,
+            slip_correction: Some(SlipConfig::for_encoders(
+                robot.drive.wheel_radius_m,
+                robot.encoder.counts_per_rev,
+            )),
             use_yaw: true,
             use_gyro: true,
             estimate_gyro_bias: true,

@@ -7,6 +7,7 @@ use nalgebra::UnitQuaternion;
 
 use super::attitude::{AttitudeFilter, AttitudeNoise, base_from_imu};
 use super::motion_model::{BIAS, OFFSET, OMEGA, SCALE, THETA, X, Y};
+use super::slip::SlipCorrection;
 use super::smoother::SmootherLog;
 use super::turns::{TurnFigures, TurnObservation, TurnTracker};
 use super::{
@@ -108,6 +109,7 @@ pub struct Ekf {
     stats: EkfStats,
     smoother: Option<SmootherLog>,
     turns: TurnTracker,
+    slip: Option<SlipCorrection>,
 }
 
 impl Ekf {
@@ -154,6 +156,7 @@ impl Ekf {
             stats: EkfStats::default(),
             smoother: None,
             turns,
+            slip: config.slip_correction.map(SlipCorrection::new),
         }
     }
 
@@ -236,11 +239,11 @@ impl Ekf {
             wheels.left_angle_rad - last.left_angle_rad,
             wheels.right_angle_rad - last.right_angle_rad,
         );
-        let increment = WheelIncrement {
+        let increment = self.without_slip(&WheelIncrement {
             left_m,
             right_m,
             dt_s: span_ns * 1e-9,
-        };
+        });
         let mut consumed = 0.0;
         while let Some(reading) = self
             .pending_imu
@@ -264,6 +267,39 @@ impl Ekf {
             self.predict(&increment.scaled(1.0 - consumed), wheels.stamp_ns);
             self.emit();
         }
+    }
+
+    /// `increment` (ending at the wheel reading being taken) with a slip burst taken
+    /// off the wheel that over-read: the gyro's turn over the interval is the mean
+    /// rate of the IMU samples waiting inside it, less the bias estimate. Unchanged
+    /// without the correction, the gyro, or a sample inside the interval.
+    fn without_slip(&mut self, increment: &WheelIncrement) -> WheelIncrement {
+        let (Some(slip), Some(state), Some(end)) =
+            (self.slip.as_mut(), self.state.as_ref(), self.last_wheels)
+        else {
+            return *increment;
+        };
+        if !self.config.use_gyro || self.config.mode != FusionMode::Ekf {
+            return *increment;
+        }
+        let (sum, count) = self
+            .pending_imu
+            .iter()
+            .take_while(|r| r.stamp_ns <= end.stamp_ns)
+            .filter_map(|r| r.gyro_rps.map(|g| g[2]))
+            .fold((0.0, 0_u32), |(sum, count), rate| (sum + rate, count + 1));
+        if count == 0 {
+            return *increment;
+        }
+        let turn_rad = (sum / f64::from(count) - state.x[BIAS]) * increment.dt_s;
+        let corrected = slip.correct(
+            increment,
+            turn_rad,
+            2.0 * self.drive.half_track_m,
+            state.x[SCALE],
+        );
+        self.stats.slip = slip.stats();
+        corrected
     }
 
     /// Takes one IMU sample; it waits for the wheel reading after it (or is applied at

@@ -5,6 +5,7 @@ mod attitude;
 mod config;
 mod filter;
 mod motion_model;
+mod slip;
 mod smoother;
 mod stats;
 mod turns;
@@ -16,4 +17,5 @@ pub use motion_model::{
     ControlJacobian, STATE_DIM, StateJacobian, StateMatrix, StateVector, WheelIncrement,
     predict_mean, prediction_jacobians,
 };
+pub use slip::{SlipConfig, SlipStats};
 pub use stats::{EkfStats, SensorCounts};

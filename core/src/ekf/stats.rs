@@ -2,6 +2,8 @@
 
 use serde::Serialize;
 
+use super::SlipStats;
+
 /// Counts for one sensor (or one component of a sensor's message).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 pub struct SensorCounts {
@@ -21,7 +23,7 @@ pub struct SensorCounts {
 }
 
 /// Per-sensor counts of [`super::Ekf`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct EkfStats {
     /// Wheel readings (the prediction).
     pub wheels: SensorCounts,
@@ -39,6 +41,8 @@ pub struct EkfStats {
     /// Whole turns that observed the odometry scale (`gated`: rejected by
     /// [`super::EkfConfig::turn_gate_chi2`]).
     pub turns: SensorCounts,
+    /// Slip bursts taken off the wheels ([`super::EkfConfig::slip_correction`]).
+    pub slip: SlipStats,
     /// Poses emitted.
     pub poses: u64,
 }

@@ -225,6 +225,11 @@ impl TrajectoryBasis {
         (0..self.knots).map(|j| q[Self::scale_index(j)]).collect()
     }
 
+    /// The indices of the knots' scale corrections in `q`.
+    pub(crate) fn scale_indices(&self) -> Vec<usize> {
+        (0..self.knots).map(Self::scale_index).collect()
+    }
+
     /// The prior residuals' structure: pairs of parameter indices `(current, previous)`
     /// of each random-walk step, scale steps first (`s₀` alone: `None`), then headings
     /// (`δ₁` against the fixed `δ₀`: `None`).

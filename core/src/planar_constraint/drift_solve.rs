@@ -341,6 +341,17 @@ impl<'a> DriftProblem<'a> {
         lsq::minimize(self, &config).converged()
     }
 
+    /// The covariance of the correction `q`, the planes marginalised and the angles as
+    /// held or free as solved: `s² S⁻¹` of the reduced system. `None` when it is
+    /// singular.
+    pub(crate) fn correction_covariance(&self) -> Option<DMatrix<f64>> {
+        let totals = self.normal(1, |_| 0).totals();
+        let (reduced, _) = self.reduce(&totals, 1);
+        let inverse = reduced.cholesky()?.inverse();
+        let n = self.basis.parameters();
+        Some(inverse.view((3, 3), (n, n)) * self.s2)
+    }
+
     /// `s²` at the current parameters: `Σ w e² / (m − n)`.
     pub(crate) fn variance(&self) -> f64 {
         let n = self.x.len() as f64;

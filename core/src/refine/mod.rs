@@ -29,7 +29,10 @@ pub(crate) mod tests;
 pub use correction::{AnchorCorrection, CorrectedAnchor};
 pub use icp::{IcpConfig, IcpFailure, Registration, register_planar};
 pub use plane_cloud::PlaneCloud;
-pub use plane_fit::{PlaneFitConfig, PlaneFitReport, PlaneFitSkipped, fit_to_planes};
+pub use plane_fit::{
+    PlaneFitConfig, PlaneFitReport, PlaneFitSkipped, ScaleEstimate, fit_to_planes,
+    plane_consistency,
+};
 pub use pose_graph::{Edge, EdgeKind, PoseGraph, SolverConfig, SolverReport, StopReason};
 pub use pose2::Pose2;
 pub use refiner::{

@@ -48,9 +48,15 @@ pub struct MapArgs {
     /// Voxel size for downsampling, m.
     #[arg(long)]
     pub voxel: Option<f64>,
-    /// Correct drift: register submaps of the first pass, optimise a pose graph over
-    /// them (loop closures included) and assemble again with the corrected trajectory.
-    #[arg(long)]
+    /// Map with the estimator's trajectory as it is, without the refinement that by
+    /// default corrects it (the trajectory fitted to the room's large planes, heading
+    /// and distance scale free, after a pose graph of submap registrations; kept only
+    /// when it leaves the cloud at least as consistent with its planes).
+    #[arg(long, conflicts_with = "refine")]
+    pub no_refine: bool,
+    /// The refinement, which is the default (accepted for scripts written when it was
+    /// not).
+    #[arg(long, hide = true)]
     pub refine: bool,
     /// Score against the simulation behind emulated devices (`emulate --truth-out
     /// SIM.mcap`), for a recording made through them: scans paired by their wire
