@@ -604,10 +604,16 @@ fn live_maps_online_the_cloud_map_makes_from_its_recording_and_stops_cleanly_on_
     );
     assert!(text.contains(" 0 messages too late"), "{text}");
 
+    // `live` maps with the estimator's trajectory as it comes: `map --no-refine`.
     let mapped = dir.path().join("map.ply");
     run_ok(scantwin(
         "map",
-        &[rec.to_str().unwrap(), "--out", mapped.to_str().unwrap()],
+        &[
+            rec.to_str().unwrap(),
+            "--no-refine",
+            "--out",
+            mapped.to_str().unwrap(),
+        ],
     ));
     let online = scantwin_core::cloud_io::read_ply(&cloud).unwrap().points;
     let offline = scantwin_core::cloud_io::read_ply(&mapped).unwrap().points;

@@ -435,14 +435,15 @@ fn roll_and_pitch_come_from_the_imu_unless_planar() {
 
 /// A straight at 0.2 m/s for 4 s, wheels at 50 Hz and the IMU at 100 Hz (gyro and yaw
 /// exact: no turn), the right encoder over-reading by 30 % for 0.3 s from t = 1 s (a
-/// slip burst: 18 mm of excess on one wheel). Returns the final X, m, and the filter's
-/// slip counters.
-fn straight_with_a_burst(config: EkfConfig) -> (f64, scantwin_core::ekf::SlipStats) {
+/// slip burst: 18 mm of excess on one wheel). Returns the final X, m, the filter's
+/// slip counters and the σ of its gyro bias estimate when the burst starts, rad/s.
+fn straight_with_a_burst(config: EkfConfig) -> (f64, scantwin_core::ekf::SlipStats, f64) {
     let robot = robot();
     let r = robot.drive.wheel_radius_m;
     let mut ekf = Ekf::new(&robot, config);
     let (speed, burst) = (0.2, 0.3);
     let (mut left, mut right) = (0.0, 0.0);
+    let mut bias_sigma_at_burst = f64::NAN;
     ekf.push_wheels(&wheels(0, 0.0, 0.0));
     ekf.push_imu(&imu(0, 0.0, 0.0));
     for step in 1..=200 {
@@ -458,10 +459,17 @@ fn straight_with_a_burst(config: EkfConfig) -> (f64, scantwin_core::ekf::SlipSta
             0.0
         };
         right += ground * (1.0 + extra) / r;
+        if step == 50 {
+            bias_sigma_at_burst = ekf.state().unwrap().p[(4, 4)].sqrt();
+        }
         ekf.push_wheels(&wheels(step * 20 * MS, left, right));
     }
     drain(&mut ekf);
-    (ekf.state().unwrap().x[0], ekf.stats().slip)
+    (
+        ekf.state().unwrap().x[0],
+        ekf.stats().slip,
+        bias_sigma_at_burst,
+    )
 }
 
 #[test]
@@ -472,8 +480,8 @@ fn a_slip_burst_on_one_wheel_is_taken_off_by_the_gyro() {
     };
     let truth = 0.8;
     let excess = 0.2 * 0.3 * 0.3;
-    let (corrected, stats) = straight_with_a_burst(config);
-    let (as_measured, off) = straight_with_a_burst(EkfConfig {
+    let (corrected, stats, bias_sigma) = straight_with_a_burst(config);
+    let (as_measured, off, _) = straight_with_a_burst(EkfConfig {
         slip_correction: None,
         ..config
     });
@@ -484,14 +492,17 @@ fn a_slip_burst_on_one_wheel_is_taken_off_by_the_gyro() {
         (as_measured - truth - excess / 2.0).abs() < 0.2 * excess,
         "as measured {as_measured}"
     );
-    // With it, what is left is at most half the dead band (four counts of 0.14 mm).
-    let deadband = config.slip_correction.unwrap().deadband_m;
+    // With it, what is left is at most half the band: four counts of 0.14 mm, widened
+    // by what three σ of the bias estimate and the radius mismatch allowed for at
+    // 0.2 m/s accumulate over the leak's time.
+    let slip = config.slip_correction.unwrap();
+    let band = slip.deadband_m
+        + (3.0 * bias_sigma * 2.0 * robot().drive.half_track_m + slip.radius_mismatch * 0.2)
+            * slip.leak_s;
+    println!("left {} m, band {band} m, {stats:?}", corrected - truth);
+    assert!(band < 0.2 * excess, "band {band}");
     assert!(
-        (corrected - truth).abs() <= 0.5 * deadband + 1e-6,
+        (corrected - truth).abs() <= 0.5 * band + 1e-6,
         "corrected {corrected}, {stats:?}"
-    );
-    assert!(
-        (stats.removed_m - (excess - deadband)).abs() < 1e-6,
-        "{stats:?}"
     );
 }

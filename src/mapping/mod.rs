@@ -335,7 +335,6 @@ pub fn map_recording(
         Some(poses) => Mapper::with_poses(&robot, config, poses),
         None => Mapper::new(&robot, config),
     };
-    let planar_refined = refined.as_ref().is_some_and(|r| r.poses.is_some());
 
     let staged = Staged::new(out.to_owned());
     let mut cloud = CloudWriter::create(format, staged.staging())?;
@@ -386,14 +385,16 @@ pub fn map_recording(
 
     let sample = positions.points;
     let density_m = mean_nearest_neighbour_distance(&sample);
-    let mount_convention = if planar_refined {
-        "planar poses (refined); the mount relative to the floor-levelled base"
-    } else {
-        match fusion {
-            Fusion::Odometry => "planar poses; the mount relative to the floor-levelled base",
-            Fusion::Ekf | Fusion::EkfFixedScale => {
-                "3D poses (Z, roll and pitch from the IMU's attitude); the mount relative to the base"
-            }
+    let refined_planar = refined
+        .as_ref()
+        .is_some_and(|r| r.planar && r.poses.is_some());
+    let mount_convention = match fusion {
+        _ if refined_planar => {
+            "planar poses (refined on a level floor: Z, roll and pitch the start's); the mount relative to the base"
+        }
+        Fusion::Odometry => "planar poses; the mount relative to the floor-levelled base",
+        Fusion::Ekf | Fusion::EkfFixedScale => {
+            "3D poses (Z, roll and pitch from the IMU's attitude); the mount relative to the base"
         }
     };
     let refine = refined.map(|refined| refined.summary(&report));
@@ -432,9 +433,10 @@ fn mapper_config(
     // the resting attitude a calibration from planar poses folded into it.
     let rest = settings.resting_roll_pitch_rad.unwrap_or_default();
     config.ekf.resting_roll_pitch_rad = rest;
-    // The refinement registers and fits planar poses: it maps with planar poses.
-    let planar = settings.refine || settings.fusion == Fusion::Odometry;
-    config.ekf.imu_attitude = !settings.refine;
+    // The refinement corrects the planar part of the poses (X, Y, heading) and keeps
+    // the estimator's height, roll and pitch, so it maps with 3D poses as the
+    // estimator does; odometry alone has no attitude.
+    let planar = settings.fusion == Fusion::Odometry;
     if let Some(angles) = settings.mount_angles {
         let angles = if planar {
             angles

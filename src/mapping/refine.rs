@@ -12,6 +12,7 @@
 use std::path::Path;
 
 use scantwin_core::assemble::{CloudError, CloudPoint, MapReport, Mapper, MapperConfig};
+use scantwin_core::frames::PlanarPose;
 use scantwin_core::refine::{
     PlaneFitConfig, PlaneFitReport, PlaneFitSkipped, Pose2, RefineConfig, RefineReport,
     fit_to_planes, move_points, plane_consistency, refine_trajectory,
@@ -39,6 +40,10 @@ pub struct RefineSummary {
     pub trajectory_error_registered: Option<TrajectoryError>,
     /// The refined trajectory (graph, then plane fit) against truth.
     pub trajectory_error_after: Option<TrajectoryError>,
+    /// Whether the refinement worked on planar poses: the floor was level (the base's
+    /// tilt from rest under 5 mrad RMS), so the height, roll and pitch are the start's;
+    /// otherwise the estimator's 3D poses keep theirs.
+    pub planar: bool,
     /// The last stage: the trajectory fitted to the room's large planes, or why not.
     pub plane_fit: PlaneFitOutcome,
     /// How consistent each trajectory's cloud is with its own planes, and which one the
@@ -71,11 +76,12 @@ pub struct Consistency {
     pub ekf: Option<f64>,
     /// The refined trajectory.
     pub refined: Option<f64>,
-    /// The trajectory the kept plane fit started from: `smoothed`, or `registered`
-    /// (the pose graph's) when the fit from the smoothed one was declined.
+    /// The trajectory the kept plane fit started from: `smoothed` or `registered` (the
+    /// pose graph's). The first start is the smoothed one when the fit's distance
+    /// scale is free, the registered one when it is held.
     pub start: &'static str,
-    /// Why the fit from the smoothed trajectory was not kept, when it was not.
-    pub smoothed_start_declined: Option<String>,
+    /// Why the fit from the first start was not kept, when it was not.
+    pub first_start_declined: Option<String>,
 }
 
 /// What the plane fit of the refinement did.
@@ -108,6 +114,8 @@ pub struct AnchorSummary {
 /// What the refinement stage made: the corrected trajectory, and how it got there.
 #[derive(Debug)]
 pub(super) struct Refinement {
+    /// Whether the refinement worked on planar poses (a level floor).
+    pub planar: bool,
     /// The corrected trajectory the cloud is assembled with; `None` when the refinement
     /// declined (see `declined`) and the map is the estimator's.
     pub poses: Option<Vec<StampedPose>>,
@@ -134,6 +142,7 @@ impl Refinement {
             trajectory_error_before: self.before.trajectory_error,
             trajectory_error_smoothed: self.smoothed,
             trajectory_error_registered: self.registered,
+            planar: self.planar,
             plane_fit: self.plane_fit,
             consistency: self.consistency,
             declined: self.declined,
@@ -170,6 +179,14 @@ pub(super) fn refine(
     } else {
         smoothed
     };
+    // On a level floor the refinement works on planar poses: the IMU's attitude noise
+    // (≈ 0.7 mrad) and the height it integrates scatter each wall's sheet for nothing.
+    let planar = floor_is_level(filtered, config.ekf.resting_roll_pitch_rad);
+    let base = if planar {
+        flatten(&base, &config.ekf.start_pose)
+    } else {
+        base
+    };
     let points = move_points(points, filtered, &base);
     let outcome = refine_trajectory(&base, &points, &RefineConfig::default());
     let registered: Vec<StampedPose> = base
@@ -179,7 +196,12 @@ pub(super) fn refine(
             ..*p
         })
         .collect();
-    let fit_config = PlaneFitConfig::default();
+    // The distance scale is the walls' to correct only where the estimator's is fixed
+    // (the calibrated wheels); an EKF that learns k at each turn keeps its own.
+    let fit_config = PlaneFitConfig {
+        free_scale: !config.ekf.estimate_odometry_scale,
+        ..PlaneFitConfig::default()
+    };
     // The plane stages use an even sample of the beams; the rest are not needed again.
     let step = points.len().div_ceil(fit_config.max_beams.max(1)).max(1);
     let points: Vec<StampedPoint> = points.iter().step_by(step).copied().collect();
@@ -190,14 +212,21 @@ pub(super) fn refine(
     let truth = first.truth_poses();
     let smoothed_error = trajectory_error(&base, truth);
     let registered_error = trajectory_error(&registered, truth);
-    // The fit starts from the smoothed trajectory: its error is the estimator's (a
-    // heading walk and a distance scale), the form of the fit's correction, where the
-    // pose graph's piecewise corrections are not. The registered trajectory is the
-    // second start, when the first fit is skipped or leaves the cloud less consistent
-    // than the estimator's (a drift beyond what the fit's first gate takes in).
+    // With the scale free the fit starts from the smoothed trajectory: its error is the
+    // estimator's (a heading walk and a distance scale), the form of the fit's
+    // correction, where the pose graph's piecewise corrections are not a scale. With
+    // the scale held it starts from the registered one, whose loop closures it keeps.
+    // The other is the second start, when the first fit is skipped or leaves the cloud
+    // less consistent than the estimator's.
     let mut first_declined = None;
     let mut chosen = None;
-    for (start, start_poses) in [("smoothed", &base), ("registered", &registered)] {
+    let starts = if fit_config.free_scale {
+        [("smoothed", &base), ("registered", &registered)]
+    } else {
+        [("registered", &registered), ("smoothed", &base)]
+    };
+    let first_start = starts[0].0;
+    for (start, start_poses) in starts {
         let start_points = move_points(points.clone(), &base, start_poses);
         let (poses, outcome) =
             match fit_to_planes(start_poses, &start_points, &config.mount, &fit_config) {
@@ -210,7 +239,7 @@ pub(super) fn refine(
             PlaneFitOutcome::Fitted(_) => decline_reason(refined, ekf_consistency),
         };
         let accepted = declined.is_none();
-        if start == "smoothed" && !accepted {
+        if start == first_start && !accepted {
             first_declined = declined.clone();
         }
         chosen = Some((start, poses, outcome, refined, declined));
@@ -233,13 +262,14 @@ pub(super) fn refine(
         ekf: ekf_consistency,
         refined: refined_consistency,
         start,
-        smoothed_start_declined: first_declined,
+        first_start_declined: first_declined,
     };
     let anchors = score::anchor_summaries(outcome.correction.anchors(), truth);
     let time_s = started.elapsed().as_secs_f64();
     // Scoring only (truth), not part of the refinement's time.
     let noise_floor = score::noise_floor(recording, robot, config, &base, truth)?;
     Ok(Refinement {
+        planar,
         poses: declined.is_none().then_some(poses),
         consistency,
         declined,
@@ -267,4 +297,37 @@ fn decline_reason(refined: Option<f64>, ekf: Option<f64>) -> Option<String> {
         }
         _ => None,
     }
+}
+
+/// RMS of the base's tilt from its resting attitude under which a floor counts as level
+/// and the refinement works on planar poses, rad: seven times the filtered attitude's
+/// σ (≈ 0.7 mrad), and a third of a 1.5 % ramp's slope.
+const LEVEL_TILT_RMS_RAD: f64 = 5e-3;
+
+/// Whether `poses` stay level: the RMS of their roll and pitch from `resting` (the
+/// chassis' attitude at rest) is under [`LEVEL_TILT_RMS_RAD`].
+fn floor_is_level(poses: &[StampedPose], resting: [f64; 2]) -> bool {
+    let n = poses.len().max(1) as f64;
+    let mean_square = poses
+        .iter()
+        .map(|p| (p.pose.roll_rad - resting[0]).powi(2) + (p.pose.pitch_rad - resting[1]).powi(2))
+        .sum::<f64>()
+        / n;
+    mean_square.sqrt() < LEVEL_TILT_RMS_RAD
+}
+
+/// `poses` with the height, roll and pitch of `start` (planar poses).
+fn flatten(poses: &[StampedPose], start: &PlanarPose) -> Vec<StampedPose> {
+    poses
+        .iter()
+        .map(|p| StampedPose {
+            pose: PlanarPose {
+                z_m: start.z_m,
+                roll_rad: start.roll_rad,
+                pitch_rad: start.pitch_rad,
+                ..p.pose
+            },
+            ..*p
+        })
+        .collect()
 }

@@ -100,7 +100,12 @@ impl fmt::Display for MapSummary {
                     if fit.converged { "" } else { ", not converged" }
                 )
                 .and_then(|()| {
-                    if fit.scale.observed {
+                    if !fit.scale.free {
+                        writeln!(
+                            f,
+                            "refine: distance scale held: the EKF learns its own at the turns (--fusion ekf-fixed-scale or calibrated wheels free it)"
+                        )
+                    } else if fit.scale.observed {
                         writeln!(
                             f,
                             "refine: distance scale from the walls {:+.3} % ± {:.3} %",
@@ -110,7 +115,12 @@ impl fmt::Display for MapSummary {
                     } else {
                         writeln!(
                             f,
-                            "refine: distance scale held: the walls do not observe it (σ {:.3} % against the prior's {:.1} %; no far wall in view)",
+                            "refine: distance scale held: {} (σ {:.3} % against the prior's {:.1} %)",
+                            if fit.scale.cross_check.is_some_and(|c| !c.agrees()) {
+                                "the walls facing x and those facing y disagree on it"
+                            } else {
+                                "the walls do not observe it (no far wall in view)"
+                            },
                             fit.scale.sigma * 100.0,
                             PlaneFitConfig::default().scale_sigma * 100.0
                         )
@@ -127,10 +137,10 @@ impl fmt::Display for MapSummary {
                 show(c.refined),
                 c.start
             )?;
-            if let Some(why) = &c.smoothed_start_declined {
+            if let Some(why) = &c.first_start_declined {
                 writeln!(
                     f,
-                    "refine: the fit from the smoothed trajectory was not kept: {why}"
+                    "refine: the fit from the first start was not kept: {why}"
                 )?;
             }
             if let Some(why) = &r.declined {

@@ -295,6 +295,7 @@ impl Ekf {
         let corrected = slip.correct(
             increment,
             turn_rad,
+            state.p[(BIAS, BIAS)].max(0.0).sqrt(),
             2.0 * self.drive.half_track_m,
             state.x[SCALE],
         );

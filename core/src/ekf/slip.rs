@@ -15,9 +15,11 @@
 //!
 //! The excess is accumulated (the encoders' quantisation telescopes in the sum) with a
 //! leak of [`SlipConfig::leak_s`] outside bursts, so what a calibrated drive leaves in the
-//! differential (a wheel radius a part in 10⁴ off, the gyro bias's error) settles far
-//! below the dead band; only the excess beyond [`SlipConfig::deadband_m`] (four
-//! encoder counts: two counts' quantisation at each end of the sum) is taken as slip.
+//! differential settles below the band; only the excess beyond it is taken as slip.
+//! The band is [`SlipConfig::deadband_m`] (four encoder counts: two counts'
+//! quantisation at each end of the sum) widened by what the gyro bias estimate's
+//! uncertainty and an uncalibrated robot's radius mismatch
+//! ([`SlipConfig::radius_mismatch`]) can accumulate over the leak's time.
 //! While the two wheels roll in opposite directions (a turn in place) either could be
 //! the one, and nothing is taken off: the position hardly moves then, and the heading
 //! follows the gyro anyway.
@@ -34,18 +36,23 @@ pub struct SlipConfig {
     pub deadband_m: f64,
     /// Time constant of the accumulated excess's leak, s.
     pub leak_s: f64,
+    /// How far the two wheels' rolling radii may differ, as a fraction: an
+    /// uncalibrated robot's wheels read a steady differential this large a part of
+    /// their travel, which the band allows for over the leak's time (a burst's
+    /// excess, a tenth to a third of the travel, is far above it).
+    pub radius_mismatch: f64,
 }
 
 impl SlipConfig {
     /// The dead band of four counts of an encoder of `counts_per_rev` on a wheel of
-    /// `wheel_radius_m`, and a 0.2 s leak: at the reference robot's 0.2 m/s a
-    /// differential error of 0.3 % (the per-run radius spread before calibration)
-    /// accumulates to 0.12 mm, under the 0.55 mm dead band, while a burst's excess
-    /// (tens of mm/s) crosses it within a wheel interval or two.
+    /// `wheel_radius_m`, a 0.2 s leak and a 2 % radius mismatch: at the reference
+    /// robot's 0.2 m/s the band is 0.55 + 0.8 mm, while a burst's excess (tens of
+    /// mm/s) crosses it within a few wheel intervals.
     pub fn for_encoders(wheel_radius_m: f64, counts_per_rev: u32) -> Self {
         Self {
             deadband_m: 4.0 * std::f64::consts::TAU * wheel_radius_m / f64::from(counts_per_rev),
             leak_s: 0.2,
+            radius_mismatch: 0.02,
         }
     }
 }
@@ -93,10 +100,17 @@ impl SlipCorrection {
     /// `increment` with the slipping wheel's excess taken off, given the gyro's turn
     /// over the same interval (bias removed, rad), the track `2d` and the odometry
     /// scale `k` (the encoders' rotation is `k·(Δr − Δl)/(2d)`).
+    /// The band the accumulated excess must leave is the dead band widened by what a
+    /// sound drive can put there over the leak's time: three σ of the gyro bias
+    /// estimate (`bias_sigma_rps`, the turn was corrected with its mean; an error of it
+    /// turns the differential by `δb · 2d` per second, so early in a drive, while the
+    /// filter is still learning the bias, only bursts well above it are taken) and the
+    /// wheels' radius mismatch times their travel.
     pub(crate) fn correct(
         &mut self,
         increment: &WheelIncrement,
         gyro_turn_rad: f64,
+        bias_sigma_rps: f64,
         track_m: f64,
         scale: f64,
     ) -> WheelIncrement {
@@ -106,14 +120,19 @@ impl SlipCorrection {
         } else {
             (-increment.dt_s / self.config.leak_s).exp()
         };
+        let travel_rate = 0.5 * (increment.left_m.abs() + increment.right_m.abs())
+            / increment.dt_s.max(f64::MIN_POSITIVE);
+        let band = self.config.deadband_m
+            + (3.0 * bias_sigma_rps * track_m + self.config.radius_mismatch * travel_rate)
+                * self.config.leak_s;
         self.unexplained_m = self.unexplained_m * leak + excess;
-        let over = self.unexplained_m.abs() - self.config.deadband_m;
+        let over = self.unexplained_m.abs() - band;
         self.in_burst = over.is_finite() && over > 0.0;
         if !self.in_burst {
             return *increment;
         }
         let sign = self.unexplained_m.signum();
-        self.unexplained_m = sign * self.config.deadband_m;
+        self.unexplained_m = sign * band;
         // A positive excess: the right wheel rolled forward too far, or the left
         // backward; a negative one the other way round.
         let right = sign * increment.right_m > 0.0;
@@ -147,8 +166,13 @@ mod tests {
 
     const TRACK_M: f64 = 0.2;
 
+    /// The reference robot's encoders, without the radius mismatch's widening (so the
+    /// band is the dead band).
     fn config() -> SlipConfig {
-        SlipConfig::for_encoders(0.035, 1600)
+        SlipConfig {
+            radius_mismatch: 0.0,
+            ..SlipConfig::for_encoders(0.035, 1600)
+        }
     }
 
     fn step(left_m: f64, right_m: f64) -> WheelIncrement {
@@ -167,7 +191,7 @@ mod tests {
         let mut distance = 0.0;
         for i in 0..50 {
             let right = if (10..25).contains(&i) { 0.0052 } else { 0.004 };
-            let out = slip.correct(&step(0.004, right), 0.0, TRACK_M, 1.0);
+            let out = slip.correct(&step(0.004, right), 0.0, 0.0, TRACK_M, 1.0);
             assert_eq!(out.left_m, 0.004, "the left wheel did not slip");
             distance += 0.5 * (out.left_m + out.right_m);
         }
@@ -197,9 +221,26 @@ mod tests {
                 (right_total / count).floor() * count,
             );
             let turn = (0.0044 - 0.004) / TRACK_M;
-            let out = slip.correct(&step(l - left_read, r - right_read), turn, TRACK_M, 1.0);
+            let out = slip.correct(
+                &step(l - left_read, r - right_read),
+                turn,
+                0.0,
+                TRACK_M,
+                1.0,
+            );
             assert_eq!((out.left_m, out.right_m), (l - left_read, r - right_read));
             (left_read, right_read) = (l, r);
+        }
+        assert_eq!(slip.stats(), SlipStats::default());
+    }
+
+    #[test]
+    fn an_uncalibrated_radius_mismatch_is_not_slip() {
+        let mut slip = SlipCorrection::new(SlipConfig::for_encoders(0.035, 1600));
+        // A straight whose left wheel reads 1.5 % more than the right for 10 s.
+        for _ in 0..500 {
+            let out = slip.correct(&step(0.00406, 0.004), 0.0, 0.0, TRACK_M, 1.0);
+            assert_eq!((out.left_m, out.right_m), (0.00406, 0.004));
         }
         assert_eq!(slip.stats(), SlipStats::default());
     }
@@ -209,7 +250,13 @@ mod tests {
         let mut slip = SlipCorrection::new(config());
         // Turning left in place; the right wheel (forward) and the left (backward)
         // could each be the one that over-read.
-        let out = slip.correct(&step(-0.004, 0.006), 0.04 / TRACK_M * 0.2, TRACK_M, 1.0);
+        let out = slip.correct(
+            &step(-0.004, 0.006),
+            0.04 / TRACK_M * 0.2,
+            0.0,
+            TRACK_M,
+            1.0,
+        );
         assert_eq!((out.left_m, out.right_m), (-0.004, 0.006));
         assert_eq!(slip.stats().ambiguous_intervals, 1);
     }
@@ -219,7 +266,7 @@ mod tests {
         let mut slip = SlipCorrection::new(config());
         // Backwards at 4 mm an interval; the left wheel reads 2 mm extra backwards,
         // which turns the encoders' differential positive.
-        let out = slip.correct(&step(-0.006, -0.004), 0.0, TRACK_M, 1.0);
+        let out = slip.correct(&step(-0.006, -0.004), 0.0, 0.0, TRACK_M, 1.0);
         assert_eq!(out.right_m, -0.004);
         let expected = -0.006 + (0.002 - config().deadband_m);
         assert!((out.left_m - expected).abs() < 1e-15, "{out:?}");

@@ -85,6 +85,12 @@ pub struct PlaneFitConfig {
     /// The scale counts as observed when the walls bring its σ (the drive's mean
     /// correction) below this fraction of [`Self::scale_sigma`]; otherwise it is held.
     pub scale_observed_fraction: f64,
+    /// Whether the scale is free at all. The correction's scale (a constant with a
+    /// slow walk) is the error of an estimator whose odometry scale is fixed (the
+    /// calibrated wheels). An EKF that learns k at each turn jumps by up to its σ there
+    /// (≈ 1.7 % a turn), which no slow walk follows: one leg's scale, seen by the walls,
+    /// says nothing of the next, and is better left to the filter.
+    pub free_scale: bool,
     /// Rounds of (segment, assign, solve).
     pub rounds: usize,
     /// Most Levenberg–Marquardt steps per round.
@@ -117,6 +123,7 @@ impl Default for PlaneFitConfig {
             scale_sigma: 0.02,
             scale_walk_per_sqrt_s: 3e-4,
             scale_observed_fraction: 0.5,
+            free_scale: true,
             rounds: 6,
             steps: 10,
             tolerance: 5e-4,
@@ -156,16 +163,47 @@ pub struct PlaneFitReport {
 /// The drive's distance scale correction as the planes determine it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ScaleEstimate {
+    /// Whether the fit could correct the scale at all ([`PlaneFitConfig::free_scale`]).
+    pub free: bool,
     /// The mean correction over the drive (0.001: the estimator's distances were
     /// 0.1 % short); 0 when held.
     pub correction: f64,
     /// Its σ from the fit's covariance (the planes marginalised), when free; with the
     /// scale held, the σ it would have had, which is what made it held.
     pub sigma: f64,
-    /// Whether the walls determined it ([`PlaneFitConfig::scale_observed_fraction`]):
-    /// otherwise (no far wall in any view, a corridor longer than the lidar's range)
-    /// the scale was held at the estimator's.
+    /// Whether the walls determined it ([`PlaneFitConfig::scale_observed_fraction`])
+    /// and their two directions agreed on it ([`ScaleCrossCheck`]): otherwise (no far
+    /// wall in any view, a corridor longer than the lidar's range; or surfaces before
+    /// the walls that bias one direction's far views) the scale was held at the
+    /// estimator's.
     pub observed: bool,
+    /// The scale told by each direction of wall alone.
+    pub cross_check: Option<ScaleCrossCheck>,
+}
+
+/// The scale solved from the walls facing x alone and from those facing y alone
+/// (`[correction, σ]`, `None` where one direction does not observe it). Each end wall
+/// observes the scale through its far views; the side walls through the legs across
+/// the room, seen from both of the long legs. A surface standing in front of a wall
+/// (furniture against it) biases one direction's far views, and then the two disagree.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ScaleCrossCheck {
+    /// From the walls whose normal is nearer the x axis.
+    pub x_facing: Option<[f64; 2]>,
+    /// From the walls whose normal is nearer the y axis.
+    pub y_facing: Option<[f64; 2]>,
+}
+
+impl ScaleCrossCheck {
+    /// Whether the two agree within three σ of their difference (the two solves share
+    /// the heading correction, so this treats them as independent: a lenient test);
+    /// true when fewer than two directions observe the scale.
+    pub fn agrees(&self) -> bool {
+        match (self.x_facing, self.y_facing) {
+            (Some([a, sa]), Some([b, sb])) => (a - b).abs() <= 3.0 * sa.hypot(sb),
+            _ => true,
+        }
+    }
 }
 
 /// Scale σ of a held scale correction: the estimator's distances as they are.
@@ -304,9 +342,11 @@ pub fn fit_to_planes(
         max_heading_correction_rad: 0.0,
         converged: false,
         scale: ScaleEstimate {
+            free: config.free_scale,
             correction: 0.0,
             sigma: config.scale_sigma,
             observed: false,
+            cross_check: None,
         },
     };
     // One basis over the input trajectory and one correction `q` that every round
@@ -319,7 +359,8 @@ pub fn fit_to_planes(
         .map(|i| basis.corrected_position(i, &q))
         .collect();
     // Whether the walls were found not to observe the scale: held from then on.
-    let mut scale_held = false;
+    let mut scale_held = !config.free_scale;
+    let mut scale_check = None;
     for round in 0..config.rounds.max(1) {
         let current = DriftProblem::corrected(&basis, &beams[..fit_beams], &q);
         let planes = segment(&current, &rotation, &lever, config, &mut rng);
@@ -385,12 +426,55 @@ pub fn fit_to_planes(
         let (mut solved, mut rms_after, scale) = solve(&q, scale_held);
         if let Some(Some(scale)) = scale {
             report.scale = scale;
-            if scale.sigma > config.scale_observed_fraction * config.scale_sigma {
+            let observed = scale.sigma <= config.scale_observed_fraction * config.scale_sigma;
+            // Once, on the second round's narrower gate: do the two directions of wall
+            // tell the same scale?
+            let cross_check = (observed && round == 1.min(config.rounds.max(1) - 1)).then(|| {
+                let group = |x_facing: bool| -> Vec<usize> {
+                    (0..assigned.len())
+                        .filter(|&i| {
+                            let n = planes[assigned[i].plane].normal_vector();
+                            n.z.abs() < 0.5 && (n.x.abs() >= n.y.abs()) == x_facing
+                        })
+                        .collect()
+                };
+                let part = |members: Vec<usize>| {
+                    let subset: Vec<_> = members.iter().map(|&i| assigned[i]).collect();
+                    let subset_weights: Vec<f64> = members.iter().map(|&i| weights[i]).collect();
+                    let mut problem = DriftProblem::new(
+                        &beams,
+                        &basis,
+                        &subset,
+                        &subset_weights,
+                        lever,
+                        mount.angles,
+                        &solved,
+                        &planes,
+                        prior(false),
+                    );
+                    problem.solve(config.steps, 0.0);
+                    mean_scale(&problem, &scale_indices)
+                        .map(|s| [s.correction, s.sigma])
+                        .filter(|[_, sigma]| {
+                            *sigma <= config.scale_observed_fraction * config.scale_sigma
+                        })
+                };
+                ScaleCrossCheck {
+                    x_facing: part(group(true)),
+                    y_facing: part(group(false)),
+                }
+            });
+            if cross_check.is_some() {
+                scale_check = cross_check;
+            }
+            report.scale.cross_check = scale_check;
+            let disagree = report.scale.cross_check.is_some_and(|c| !c.agrees());
+            if !observed || disagree {
                 // Not observed: solve again from the scale as the estimator had it.
                 report.scale = ScaleEstimate {
                     correction: 0.0,
                     observed: false,
-                    ..scale
+                    ..report.scale
                 };
                 scale_held = true;
                 let mut restart = q.clone();
@@ -463,9 +547,11 @@ fn mean_scale(problem: &DriftProblem<'_>, scale_indices: &[usize]) -> Option<Sca
         .sum::<f64>()
         / (n * n);
     Some(ScaleEstimate {
+        free: true,
         correction,
         sigma: variance.max(0.0).sqrt(),
         observed: true,
+        cross_check: None,
     })
 }
 
