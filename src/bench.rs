@@ -167,8 +167,10 @@ const ROOM_M: [f64; 3] = [10.33, 5.85, 2.35];
 /// lab-sized room: every beam's range is the wall, floor or ceiling it meets, with 1 %
 /// noise, quantised like the X4; a noisy IMU, so roll and pitch are not exactly zero),
 /// maps it with the EKF exactly as `scantwin map` does (read + decode, collate, EKF,
-/// per-beam assembly, PLY write and sync, density), and prints points/s (wall and per
-/// CPU-second), the CPU time and the peak resident memory of the mapping alone.
+/// per-beam assembly, PLY write and sync, density), first with the estimator's
+/// trajectory (`--no-refine`), then with the refinement (the default), and prints for
+/// each points/s (wall and per CPU-second), the CPU time and the peak resident memory
+/// of the mapping alone, and the refinement's wall-time ratio.
 pub fn mapping_bench(duration_s: f64, out: &mut dyn Write) -> anyhow::Result<()> {
     anyhow::ensure!(
         duration_s.is_finite() && duration_s > 0.0,
@@ -217,17 +219,43 @@ pub fn mapping_bench(duration_s: f64, out: &mut dyn Write) -> anyhow::Result<()>
         imus,
         bytes as f64 / 1e6
     )?;
+    // The estimator's map (`map --no-refine`) and the default one (the refinement),
+    // side by side on the same recording, each with its own peak memory.
+    let mut walls = Vec::new();
+    for (label, refine) in [("--no-refine", false), ("default (refined)", true)] {
+        let settings = MapSettings {
+            fusion: Fusion::Ekf,
+            refine,
+            ..MapSettings::default()
+        };
+        let wall_s = map_measured(&recording, &settings, dir.path(), label, out)?;
+        walls.push(wall_s);
+    }
+    writeln!(
+        out,
+        "refinement: {:.2}× the wall time of --no-refine",
+        walls[1] / walls[0]
+    )?;
+    Ok(())
+}
+
+/// Maps `recording` with `settings` into `dir` and prints, under `label`, points/s (wall
+/// and per CPU-second), the CPU time and the peak resident memory of the mapping alone;
+/// returns the wall time, s.
+fn map_measured(
+    recording: &std::path::Path,
+    settings: &MapSettings,
+    dir: &std::path::Path,
+    label: &str,
+    out: &mut dyn Write,
+) -> anyhow::Result<f64> {
     // Peak RSS of the mapping alone: reset the high-water mark first (Linux).
     let reset = std::fs::write("/proc/self/clear_refs", "5").is_ok();
     let before_kib = resident_kib("VmRSS");
     let cpu_before_ns = cpu_time_ns();
     #[allow(clippy::disallowed_methods)] // a benchmark reports its own wall time
     let started = std::time::Instant::now();
-    let settings = MapSettings {
-        fusion: Fusion::Ekf,
-        ..MapSettings::default()
-    };
-    let summary = map_recording(&recording, &settings, &dir.path().join("cloud.ply"))?.summary;
+    let summary = map_recording(recording, settings, &dir.join("cloud.ply"))?.summary;
     let wall_s = started.elapsed().as_secs_f64();
     let cpu_s = match (cpu_before_ns, cpu_time_ns()) {
         (Some(before), Some(after)) => Some(after.saturating_sub(before) as f64 * 1e-9),
@@ -236,25 +264,26 @@ pub fn mapping_bench(duration_s: f64, out: &mut dyn Write) -> anyhow::Result<()>
     let peak_kib = resident_kib("VmHWM");
     writeln!(
         out,
-        "mapping: {} points in {wall_s:.2} s wall ({:.2} M points/s); density on {} points",
+        "mapping {label}: {} points in {wall_s:.2} s wall ({:.2} M points/s); density on {} points",
         summary.points,
         summary.points as f64 / wall_s / 1e6,
         summary.density_points
     )?;
     match cpu_s {
-        // Mapping runs on one thread: points per CPU-second is points/s per core, and
-        // stays meaningful when other work shares the machine.
+        // Mapping runs on one thread (the refinement's normal equations on two): points
+        // per CPU-second is points/s per core, and stays meaningful when other work
+        // shares the machine.
         Some(cpu_s) => writeln!(
             out,
-            "cpu: {cpu_s:.2} s on one thread ({:.2} M points/s per core)",
+            "  cpu: {cpu_s:.2} s ({:.2} M points/s per core)",
             summary.points as f64 / cpu_s / 1e6
         )?,
-        None => writeln!(out, "cpu: not available (/proc/self/stat)")?,
+        None => writeln!(out, "  cpu: not available (/proc/self/stat)")?,
     }
     match (before_kib, peak_kib) {
         (Some(before), Some(peak)) => writeln!(
             out,
-            "resident memory: {:.0} MB before mapping, peak {:.0} MB while mapping{}",
+            "  resident memory: {:.0} MB before mapping, peak {:.0} MB while mapping{}",
             before as f64 / 1024.0,
             peak as f64 / 1024.0,
             if reset {
@@ -263,9 +292,20 @@ pub fn mapping_bench(duration_s: f64, out: &mut dyn Write) -> anyhow::Result<()>
                 " (peak since process start: /proc/self/clear_refs not writable)"
             }
         )?,
-        _ => writeln!(out, "resident memory: not available (/proc/self/status)")?,
+        _ => writeln!(out, "  resident memory: not available (/proc/self/status)")?,
     }
-    Ok(())
+    if let Some(refine) = &summary.refine {
+        writeln!(
+            out,
+            "  refinement: {:.2} s{}",
+            refine.time_s,
+            refine
+                .declined
+                .as_ref()
+                .map_or_else(String::new, |why| format!(", declined: {why}"))
+        )?;
+    }
+    Ok(wall_s)
 }
 
 /// The bench's drive: a circle of 2 m radius at 0.2 m/s, turning left from the origin,
