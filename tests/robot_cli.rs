@@ -208,9 +208,12 @@ fn noiseless_lab_cloud_rms(dir: &Path, robot: &Path, seconds: &str) -> f64 {
     let calibration = dir.join("cal.toml");
     common::resting_attitude_calibration(&recording, &calibration);
     let (cloud, report) = (dir.join("cloud.ply"), dir.join("map.json"));
+    // The estimator's trajectory as it is: what the description alone decides (the
+    // refinement's plane fit adds its own millimetre on a noise-free drive).
     run_ok(&[
         "map",
         s(&recording),
+        "--no-refine",
         "--fusion",
         "ekf-fixed-scale",
         "--calibration",

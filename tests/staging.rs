@@ -118,8 +118,9 @@ fn map_leaves_nothing_on_a_cut_recording_a_full_disk_or_a_signal() {
         assert_eq!(listing(&out), before, "{}", cloud.display());
     }
 
-    // SIGTERM and SIGINT while the cloud is being written (a longer drive: 100 k points).
-    let recording = lab(dir.path(), "20");
+    // SIGTERM and SIGINT while the cloud is being written (a longer drive: 300 k points,
+    // written in the map's second pass, after the refinement).
+    let recording = lab(dir.path(), "60");
     for signal in ["TERM", "INT"] {
         let cloud = out.join("new.ply");
         let staging = out.join("new.ply.partial");
