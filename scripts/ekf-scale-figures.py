@@ -78,8 +78,9 @@ def main():
         tag = "cal" if calibrated else "nocal"
         extra = ["--calibration", out / "cal.toml"] if calibrated else []
         report = out / f"{name}-{tag}.json"
-        run(binary, "map", sim / "recording.mcap", "--out", out / f"{name}-{tag}.ply",
-            "--report", report, *extra)
+        # The estimator's own figures: the maps use its trajectory as it is.
+        run(binary, "map", sim / "recording.mcap", "--no-refine", "--out",
+            out / f"{name}-{tag}.ply", "--report", report, *extra)
         m = json.loads(report.read_text())
         measured = out / f"{name}-{tag}-measure.json"
         run(binary, "measure", out / f"{name}-{tag}.ply", "--truth", sim / "truth.json",

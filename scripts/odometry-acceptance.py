@@ -41,8 +41,9 @@ def run(binary, *args):
 def mapped(binary, out, room, name, cal, *extra):
     report = out / f"{room}-{name}.json"
     cloud = out / f"{room}-{name}.ply"
-    run(binary, "map", out / room / "recording.mcap", "--calibration", cal, *extra,
-        "--out", cloud, "--report", report)
+    # The calibration's effect on the estimator: its trajectory as it is.
+    run(binary, "map", out / room / "recording.mcap", "--no-refine", "--calibration", cal,
+        *extra, "--out", cloud, "--report", report)
     measure = out / f"{room}-{name}-measure.json"
     run(binary, "measure", cloud, "--truth", out / room / "truth.json", "--report", measure)
     m = json.loads(report.read_text())
