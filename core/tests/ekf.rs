@@ -437,6 +437,7 @@ fn roll_and_pitch_come_from_the_imu_unless_planar() {
 /// exact: no turn), the right encoder over-reading by 30 % for 0.3 s from t = 1 s (a
 /// slip burst: 18 mm of excess on one wheel). Returns the final X, m, the filter's
 /// slip counters and the σ of its gyro bias estimate when the burst starts, rad/s.
+#[allow(clippy::unwrap_used)] // a test helper: a filter without a state is a failure
 fn straight_with_a_burst(config: EkfConfig) -> (f64, scantwin_core::ekf::SlipStats, f64) {
     let robot = robot();
     let r = robot.drive.wheel_radius_m;

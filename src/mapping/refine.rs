@@ -218,15 +218,12 @@ pub(super) fn refine(
     // the scale held it starts from the registered one, whose loop closures it keeps.
     // The other is the second start, when the first fit is skipped or leaves the cloud
     // less consistent than the estimator's.
-    let mut first_declined = None;
-    let mut chosen = None;
     let starts = if fit_config.free_scale {
         [("smoothed", &base), ("registered", &registered)]
     } else {
         [("registered", &registered), ("smoothed", &base)]
     };
-    let first_start = starts[0].0;
-    for (start, start_poses) in starts {
+    let attempt = |(start, start_poses): (&'static str, &Vec<StampedPose>)| {
         let start_points = move_points(points.clone(), &base, start_poses);
         let (poses, outcome) =
             match fit_to_planes(start_poses, &start_points, &config.mount, &fit_config) {
@@ -238,18 +235,15 @@ pub(super) fn refine(
             PlaneFitOutcome::Skipped(why) => Some(format!("the plane fit was skipped ({why:?})")),
             PlaneFitOutcome::Fitted(_) => decline_reason(refined, ekf_consistency),
         };
-        let accepted = declined.is_none();
-        if start == first_start && !accepted {
-            first_declined = declined.clone();
-        }
-        chosen = Some((start, poses, outcome, refined, declined));
-        if accepted {
-            break;
-        }
-    }
+        (start, poses, outcome, refined, declined)
+    };
+    let first_attempt = attempt(starts[0]);
+    let (first_declined, (start, poses, plane_fit, refined_consistency, declined)) =
+        match first_attempt.4.clone() {
+            None => (None, first_attempt),
+            Some(why) => (Some(why), attempt(starts[1])),
+        };
     drop(points);
-    let (start, poses, plane_fit, refined_consistency, declined) =
-        chosen.expect("two starts are tried");
     // A skipped fit from the registered start still leaves the graph's correction,
     // kept when it is at least as consistent as the estimator's.
     let declined = match (&plane_fit, declined) {

@@ -30,7 +30,7 @@ pub use correction::{AnchorCorrection, CorrectedAnchor};
 pub use icp::{IcpConfig, IcpFailure, Registration, register_planar};
 pub use plane_cloud::PlaneCloud;
 pub use plane_fit::{
-    PlaneFitConfig, PlaneFitReport, PlaneFitSkipped, ScaleEstimate, fit_to_planes,
+    PlaneFitConfig, PlaneFitReport, PlaneFitSkipped, ScaleCrossCheck, ScaleEstimate, fit_to_planes,
     plane_consistency,
 };
 pub use pose_graph::{Edge, EdgeKind, PoseGraph, SolverConfig, SolverReport, StopReason};
