@@ -420,13 +420,7 @@ fn a_sweep_takes_a_scene_or_rooms_not_both_nor_neither() {
             "cannot be used with",
         ),
     ] {
-        let mut full = vec!["sweep", "--out", s(&csv)];
-        full.extend(&args);
-        let out = scantwin().args(&full).output().unwrap();
-        assert_eq!(out.status.code(), Some(2), "{args:?}: {out:?}");
-        let err = String::from_utf8(out.stderr).unwrap();
-        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
-        assert!(err.contains(says), "{args:?}: {err}");
+        assert_usage_error(&["sweep", "--out", s(&csv)], &args, says);
     }
     assert_eq!(
         std::fs::read_dir(dir.path()).unwrap().count(),
@@ -538,19 +532,28 @@ fn bad_parameters_are_one_line_exit_2_and_write_nothing() {
             "unknown metric",
         ),
     ] {
-        let mut full = vec!["sweep", "--scene", "calibration", "--out", s(&csv)];
-        full.extend(&args);
-        let out = scantwin().args(&full).output().unwrap();
-        assert_eq!(out.status.code(), Some(2), "{args:?}: {out:?}");
-        let err = String::from_utf8(out.stderr).unwrap();
-        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
-        assert!(err.contains(says), "{args:?}: {err}");
+        assert_usage_error(
+            &["sweep", "--scene", "calibration", "--out", s(&csv)],
+            &args,
+            says,
+        );
     }
     assert_eq!(
         std::fs::read_dir(dir.path()).unwrap().count(),
         0,
         "files written"
     );
+}
+
+/// `base` followed by `args` fails with exit 2 and one line of stderr containing `says`.
+fn assert_usage_error(base: &[&str], args: &[&str], says: &str) {
+    let mut full = base.to_vec();
+    full.extend(args);
+    let out = scantwin().args(&full).output().unwrap();
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {out:?}");
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+    assert!(err.contains(says), "{args:?}: {err}");
 }
 
 #[test]
