@@ -1,4 +1,5 @@
-//! `simulate` → `map --refine` end to end against the simulation's ground truth.
+//! `simulate` → `map` (the refinement, its default) end to end against the simulation's
+//! ground truth.
 
 // A test crate: its helpers panic on purpose, like the tests that call them.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -22,7 +23,6 @@ fn map_refined(recording: &std::path::Path) -> serde_json::Value {
     run_ok(&[
         "map",
         s(recording),
-        "--refine",
         "--out",
         s(&cloud),
         "--report",

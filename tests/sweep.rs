@@ -112,7 +112,8 @@ fn single_run(
     let cloud = dir.join("cloud.ply");
     let map_report = dir.join("map.json");
     let mut metrics = BTreeMap::new();
-    // The sweep maps as `map` does by default: with the refinement.
+    // The sweep maps as `map` does by default: with the refinement (`--refine`, the
+    // default, still accepted).
     let mut map_args = vec![
         s(&recording),
         "--refine",

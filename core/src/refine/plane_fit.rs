@@ -1,4 +1,5 @@
-//! The trajectory fitted to the room's planes: the last stage of `map --refine`.
+//! The trajectory fitted to the room's planes: the last stage of the refinement that
+//! `map` runs by default.
 //!
 //! Submap registration corrects positions where the drive revisits a place, but a
 //! push-broom scan of a wall parallel to the path says little about the heading at any
