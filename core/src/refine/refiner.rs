@@ -25,11 +25,6 @@ pub struct RefineConfig {
     pub overlap_voxel_m: f64,
     /// Smallest shared fraction of coarse voxels for a registration candidate.
     pub min_overlap: f64,
-    /// Most candidates registered per submap: the earlier submaps it shares the most
-    /// voxels with. A drive that circles a room overlaps every earlier lap; without a
-    /// bound the registrations grow with the square of the drive's length, while a
-    /// few overlaps already tie a submap to the map.
-    pub max_candidates_per_submap: usize,
     /// Candidates whose anchors are further apart in time are loop closures, ns.
     pub loop_min_gap_ns: i64,
     /// Neighbours of the target's normal fits.
@@ -56,7 +51,6 @@ impl Default for RefineConfig {
             solver: SolverConfig::default(),
             overlap_voxel_m: 0.25,
             min_overlap: 0.2,
-            max_candidates_per_submap: 8,
             loop_min_gap_ns: 20_000_000_000,
             normal_neighbours: 20,
             planarity: 0.1,
@@ -124,16 +118,11 @@ pub fn refine_trajectory(
     let mut records = Vec::new();
     let mut edge_of_record = Vec::new();
     for j in 0..submaps.len() {
-        let mut earlier: Vec<(usize, f64)> = (0..j)
-            .map(|i| (i, overlap(&voxels[i], &voxels[j])))
-            .filter(|&(_, overlap)| overlap >= config.min_overlap)
-            .collect();
-        // The largest overlaps first (ties: the nearer in time), at most the bound,
-        // then registered in time order.
-        earlier.sort_by(|a, b| b.1.total_cmp(&a.1).then(b.0.cmp(&a.0)));
-        earlier.truncate(config.max_candidates_per_submap);
-        earlier.sort_by_key(|&(i, _)| i);
-        for (i, overlap) in earlier {
+        for i in 0..j {
+            let overlap = overlap(&voxels[i], &voxels[j]);
+            if overlap < config.min_overlap {
+                continue;
+            }
             let initial = submaps[i]
                 .world_from_anchor
                 .between(&submaps[j].world_from_anchor);
