@@ -315,23 +315,16 @@ pub fn map_recording(
         robot.drive = odometry.drive(&robot.drive);
     }
     let fusion = settings.fusion;
+    // One configuration for the refinement and the assembly: the refined poses keep
+    // the estimator's conventions (mount, attitude).
+    let config = mapper_config(&robot, settings, start);
     let refined = if settings.refine {
-        let config = mapper_config(&robot, settings, start);
         Some(refine::refine(recording, &robot, config)?)
     } else {
         None
     };
     // A declined refinement maps as `--no-refine` does.
-    let refined_poses = refined.as_ref().and_then(|r| r.poses.clone());
-    let config = mapper_config(
-        &robot,
-        &MapSettings {
-            refine: refined_poses.is_some(),
-            ..*settings
-        },
-        start,
-    );
-    let mut mapper = match refined_poses {
+    let mut mapper = match refined.as_ref().and_then(|r| r.poses.clone()) {
         Some(poses) => Mapper::with_poses(&robot, config, poses),
         None => Mapper::new(&robot, config),
     };

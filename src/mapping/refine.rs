@@ -231,27 +231,24 @@ pub(super) fn refine(
                 Err(skipped) => (start_poses.clone(), PlaneFitOutcome::Skipped(skipped)),
             };
         let refined = consistency_of(&poses, &move_points(start_points, start_poses, &poses));
-        let declined = match &outcome {
-            PlaneFitOutcome::Skipped(why) => Some(format!("the plane fit was skipped ({why:?})")),
-            PlaneFitOutcome::Fitted(_) => decline_reason(refined, ekf_consistency),
-        };
+        // A skipped fit leaves its start, which is kept or declined as any candidate.
+        let declined = decline_reason(refined, ekf_consistency);
         (start, poses, outcome, refined, declined)
     };
-    let first_attempt = attempt(starts[0]);
-    let (first_declined, (start, poses, plane_fit, refined_consistency, declined)) =
-        match first_attempt.4.clone() {
-            None => (None, first_attempt),
-            Some(why) => (Some(why), attempt(starts[1])),
-        };
-    drop(points);
-    // A skipped fit from the registered start still leaves the graph's correction,
-    // kept when it is at least as consistent as the estimator's.
-    let declined = match (&plane_fit, declined) {
-        (PlaneFitOutcome::Skipped(_), Some(_)) => {
-            decline_reason(refined_consistency, ekf_consistency)
-        }
-        (_, declined) => declined,
+    let (start, poses, plane_fit, refined_consistency, declined) = attempt(starts[0]);
+    // The second start when the first fit was skipped or declined.
+    let retry = match &plane_fit {
+        PlaneFitOutcome::Skipped(why) => Some(format!("the plane fit was skipped ({why:?})")),
+        PlaneFitOutcome::Fitted(_) => declined.clone(),
     };
+    let (first_declined, (start, poses, plane_fit, refined_consistency, declined)) = match retry {
+        None => (
+            None,
+            (start, poses, plane_fit, refined_consistency, declined),
+        ),
+        Some(why) => (Some(why), attempt(starts[1])),
+    };
+    drop(points);
     let consistency = Consistency {
         ekf: ekf_consistency,
         refined: refined_consistency,
