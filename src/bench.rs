@@ -297,8 +297,11 @@ fn map_measured(
     if let Some(refine) = &summary.refine {
         writeln!(
             out,
-            "  refinement: {:.2} s{}",
+            "  refinement: {:.2} s, {} submaps, {} registrations ({} accepted){}",
             refine.time_s,
+            refine.report.submaps,
+            refine.report.candidates,
+            refine.report.accepted + refine.report.accepted_partial,
             refine
                 .declined
                 .as_ref()

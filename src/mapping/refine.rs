@@ -21,7 +21,7 @@ use scantwin_core::robot::RobotDescription;
 use scantwin_core::trajectory::{StampedPoint, StampedPose, TrajectoryError, trajectory_error};
 use serde::Serialize;
 
-use super::stream;
+use super::stream::{EvenSample, stream};
 use crate::score;
 
 /// What the refinement did (`MAP.json`'s `refine` section).
@@ -167,12 +167,13 @@ pub(super) fn refine(
     let started = std::time::Instant::now();
     let mut first = Mapper::new(robot, config);
     first.record_for_smoothing();
-    let mut points: Vec<StampedPoint> = Vec::new();
-    let mut collect = |point: CloudPoint| points.push(point.stamped());
+    let mut sample = EvenSample::new(REFINE_MAX_POINTS);
+    let mut collect = |point: CloudPoint| sample.push(point.stamped());
     stream(recording, &mut first, &mut collect, "mapping (1/2)")?;
     let before = first.finish(&mut collect);
+    let points = sample.points;
+    let mut smoothed = first.take_smoothed_poses();
     let filtered = first.estimated_poses();
-    let mut smoothed = first.smoothed_poses();
     smoothed.dedup_by_key(|p| p.stamp_ns);
     let base = if smoothed.is_empty() {
         filtered.to_vec()
@@ -204,7 +205,10 @@ pub(super) fn refine(
     };
     // The plane stages use an even sample of the beams; the rest are not needed again.
     let step = points.len().div_ceil(fit_config.max_beams.max(1)).max(1);
-    let points: Vec<StampedPoint> = points.iter().step_by(step).copied().collect();
+    let points: Vec<StampedPoint> = {
+        let all = points;
+        all.iter().step_by(step).copied().collect()
+    };
     let consistency_of = |poses: &[StampedPose], points: &[StampedPoint]| {
         plane_consistency(poses, points, &config.mount, &fit_config)
     };
@@ -289,6 +293,12 @@ fn decline_reason(refined: Option<f64>, ekf: Option<f64>) -> Option<String> {
         _ => None,
     }
 }
+
+/// Most points the refinement keeps of the first pass (an even subsample, 128 MB): a
+/// room-sized drive of a few minutes keeps every point; an hour's 18 M keep one in
+/// eight, still hundreds in each 0.1 m voxel of a submap, so memory stays bounded
+/// however long the recording.
+const REFINE_MAX_POINTS: usize = 4_000_000;
 
 /// RMS of the base's tilt from its resting attitude under which a floor counts as level
 /// and the refinement works on planar poses, rad: seven times the filtered attitude's

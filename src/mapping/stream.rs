@@ -57,20 +57,20 @@ pub(crate) fn stream(
     })
 }
 
-/// An even subsample of a stream of unknown length, at most `capacity` points: every
-/// `stride`-th point is kept, and when the buffer would overflow every other kept point
-/// is dropped and the stride doubles. Up to `capacity` points it holds them all; memory
+/// An even subsample of a stream of unknown length, at most `capacity` items: every
+/// `stride`-th item is kept, and when the buffer would overflow every other kept item
+/// is dropped and the stride doubles. Up to `capacity` items it holds them all; memory
 /// stays bounded however long the recording (an hour is 18 M points).
-pub(super) struct EvenSample {
+pub(super) struct EvenSample<T> {
     capacity: usize,
     stride: usize,
     seen: usize,
     /// The next multiple of `stride` to keep (no division per point).
     next_kept: usize,
-    pub points: Vec<[f64; 3]>,
+    pub points: Vec<T>,
 }
 
-impl EvenSample {
+impl<T> EvenSample<T> {
     pub fn new(capacity: usize) -> Self {
         Self {
             capacity: capacity.max(1),
@@ -83,7 +83,7 @@ impl EvenSample {
         }
     }
 
-    pub fn push(&mut self, point: [f64; 3]) {
+    pub fn push(&mut self, point: T) {
         if self.seen == self.next_kept {
             if self.points.len() == self.capacity {
                 let mut index = 0;
@@ -107,7 +107,7 @@ impl EvenSample {
 
 pub(super) fn emit(
     cloud: &mut CloudWriter,
-    positions: &mut EvenSample,
+    positions: &mut EvenSample<[f64; 3]>,
     point: &CloudPoint,
     error: &mut Option<anyhow::Error>,
 ) {

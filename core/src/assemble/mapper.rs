@@ -116,16 +116,16 @@ impl Mapper {
         }
     }
 
-    /// Records what a smoothing pass needs, for [`Mapper::smoothed_poses`].
+    /// Records what a smoothing pass needs, for [`Mapper::take_smoothed_poses`].
     pub fn record_for_smoothing(&mut self) {
         self.ekf.record_for_smoothing();
     }
 
     /// The estimator's poses smoothed with the whole recording (after
     /// [`Mapper::finish`]; empty unless [`Mapper::record_for_smoothing`] was called
-    /// first).
-    pub fn smoothed_poses(&self) -> Vec<StampedPose> {
-        self.ekf.smoothed_poses()
+    /// first). Recording stops and its memory is freed.
+    pub fn take_smoothed_poses(&mut self) -> Vec<StampedPose> {
+        self.ekf.take_smoothed_poses()
     }
 
     /// The trajectory window held now.

@@ -161,16 +161,16 @@ impl Ekf {
     }
 
     /// Records what a Rauch–Tung–Striebel pass needs from here on (memory grows with
-    /// the drive: ≈ 1.3 kB per prediction), for [`Ekf::smoothed_poses`].
+    /// the drive: ≈ 0.95 kB per prediction), for [`Ekf::take_smoothed_poses`].
     pub fn record_for_smoothing(&mut self) {
         self.smoother.get_or_insert_with(SmootherLog::default);
     }
 
     /// Every pose emitted since [`Ekf::record_for_smoothing`], smoothed with all the
     /// readings so far (same stamps and roll/pitch, revised (X, Y, θ) and covariance);
-    /// empty when not recording.
-    pub fn smoothed_poses(&self) -> Vec<StampedPose> {
-        match (&self.smoother, &self.state) {
+    /// empty when not recording. Recording stops and its memory is freed.
+    pub fn take_smoothed_poses(&mut self) -> Vec<StampedPose> {
+        match (self.smoother.take(), &self.state) {
             (Some(log), Some(state)) => log.smooth((&state.x, &state.p)),
             _ => Vec::new(),
         }

@@ -2,24 +2,58 @@
 //! what the filter learnt after it (the odometry scale found in a turn, above all).
 
 use super::motion_model::{OFFSET, THETA, X, Y};
-use super::{StateMatrix, StateVector};
+use super::{STATE_DIM, StateMatrix, StateVector};
 use crate::frames::wrap_angle;
 use crate::trajectory::StampedPose;
 
 /// One prediction: the filtered state it started from, its Jacobian, and the predicted
-/// state it produced.
+/// state it produced (the covariances as upper triangles).
 #[derive(Debug, Clone, Copy)]
 struct Step {
     filtered_x: StateVector,
-    filtered_p: StateMatrix,
+    filtered_p: Packed,
     f: StateMatrix,
     predicted_x: StateVector,
-    predicted_p: StateMatrix,
+    predicted_p: Packed,
+}
+
+/// Entries of a symmetric state matrix's upper triangle.
+const PACKED: usize = STATE_DIM * (STATE_DIM + 1) / 2;
+
+/// A symmetric state matrix by its upper triangle, row by row.
+#[derive(Debug, Clone, Copy)]
+struct Packed([f64; PACKED]);
+
+impl Packed {
+    fn of(m: &StateMatrix) -> Self {
+        let mut out = [0.0; PACKED];
+        let mut k = 0;
+        for r in 0..STATE_DIM {
+            for c in r..STATE_DIM {
+                out[k] = m[(r, c)];
+                k += 1;
+            }
+        }
+        Self(out)
+    }
+
+    fn unpack(&self) -> StateMatrix {
+        let mut m = StateMatrix::zeros();
+        let mut k = 0;
+        for r in 0..STATE_DIM {
+            for c in r..STATE_DIM {
+                m[(r, c)] = self.0[k];
+                m[(c, r)] = self.0[k];
+                k += 1;
+            }
+        }
+        m
+    }
 }
 
 /// What the filter records for [`SmootherLog::smooth`]: each prediction and each
-/// emitted pose with the number of predictions before it (≈ 1.3 kB per prediction:
-/// ~30 MB for the two-minute lab loop, so it is off unless asked for).
+/// emitted pose with the number of predictions before it (≈ 0.95 kB per prediction:
+/// ~20 MB for the two-minute lab loop, so it is off unless asked for).
 #[derive(Debug, Clone, Default)]
 pub(crate) struct SmootherLog {
     steps: Vec<Step>,
@@ -35,10 +69,10 @@ impl SmootherLog {
     ) {
         self.steps.push(Step {
             filtered_x: *filtered.0,
-            filtered_p: *filtered.1,
+            filtered_p: Packed::of(filtered.1),
             f: *f,
             predicted_x: *predicted.0,
-            predicted_p: *predicted.1,
+            predicted_p: Packed::of(predicted.1),
         });
     }
 
@@ -51,37 +85,42 @@ impl SmootherLog {
     /// `C_k = P_k Fᵀ_{k+1} P⁻_{k+1}⁻¹`, `x̃_k = x_k + C_k (x̃_{k+1} − x⁻_{k+1})`,
     /// `P̃_k = P_k + C_k (P̃_{k+1} − P⁻_{k+1}) C_kᵀ`, angle differences wrapped.
     pub(crate) fn smooth(&self, last: (&StateVector, &StateMatrix)) -> Vec<StampedPose> {
-        let n = self.steps.len();
-        // smoothed[k]: the state before prediction k (k = n: the final state).
-        let mut smoothed: Vec<(StateVector, StateMatrix)> = vec![(*last.0, *last.1); n + 1];
-        for k in (0..n).rev() {
+        // Backwards from the final state, one smoothed state at a time (the state before
+        // prediction k), each emitted pose read off as its step is reached.
+        let mut out: Vec<StampedPose> = Vec::with_capacity(self.emitted.len());
+        let mut emitted = self.emitted.iter().rev().peekable();
+        let (mut x, mut p) = (*last.0, *last.1);
+        let mut k = self.steps.len();
+        loop {
+            while let Some((_, pose)) = emitted.next_if(|(at, _)| *at == k) {
+                let mut pose = *pose;
+                pose.pose.x_m = x[X];
+                pose.pose.y_m = x[Y];
+                pose.pose.yaw_rad = x[THETA];
+                pose.covariance = p.fixed_view::<3, 3>(0, 0).into_owned();
+                out.push(pose);
+            }
+            if k == 0 {
+                break;
+            }
+            k -= 1;
             let step = &self.steps[k];
-            let Some(inverse) = masked_inverse(&step.predicted_p) else {
-                smoothed[k] = (step.filtered_x, step.filtered_p);
+            let (filtered_p, predicted_p) = (step.filtered_p.unpack(), step.predicted_p.unpack());
+            let Some(inverse) = masked_inverse(&predicted_p) else {
+                (x, p) = (step.filtered_x, filtered_p);
                 continue;
             };
-            let gain = step.filtered_p * step.f.transpose() * inverse;
-            let (next_x, next_p) = smoothed[k + 1];
-            let mut dx = next_x - step.predicted_x;
+            let gain = filtered_p * step.f.transpose() * inverse;
+            let mut dx = x - step.predicted_x;
             dx[THETA] = wrap_angle(dx[THETA]);
             dx[OFFSET] = wrap_angle(dx[OFFSET]);
-            let mut x = step.filtered_x + gain * dx;
-            x[THETA] = wrap_angle(x[THETA]);
-            let p = step.filtered_p + gain * (next_p - step.predicted_p) * gain.transpose();
-            smoothed[k] = (x, 0.5 * (p + p.transpose()));
+            let mut smoothed_x = step.filtered_x + gain * dx;
+            smoothed_x[THETA] = wrap_angle(smoothed_x[THETA]);
+            let smoothed_p = filtered_p + gain * (p - predicted_p) * gain.transpose();
+            (x, p) = (smoothed_x, 0.5 * (smoothed_p + smoothed_p.transpose()));
         }
-        self.emitted
-            .iter()
-            .map(|(k, pose)| {
-                let (x, p) = &smoothed[*k];
-                let mut out = *pose;
-                out.pose.x_m = x[X];
-                out.pose.y_m = x[Y];
-                out.pose.yaw_rad = x[THETA];
-                out.covariance = p.fixed_view::<3, 3>(0, 0).into_owned();
-                out
-            })
-            .collect()
+        out.reverse();
+        out
     }
 }
 

@@ -12,6 +12,9 @@ use crate::lsq::truncated_step;
 pub struct IcpConfig {
     /// Largest number of Gauss–Newton iterations.
     pub max_iterations: usize,
+    /// Iterations over which the correspondence gate shrinks from the initial to the
+    /// final distance.
+    pub gate_iterations: usize,
     /// Correspondence distance gate of the first iteration, m.
     pub initial_max_distance_m: f64,
     /// Correspondence distance gate the gate shrinks to, m.
@@ -31,21 +34,26 @@ pub struct IcpConfig {
     pub min_inlier_fraction: f64,
     /// Largest RMS of the inlier residuals, m.
     pub max_rms_m: f64,
+    /// Most source points registered: a larger submap is registered by an even
+    /// subsample (its points are in time order, so every part of it is kept).
+    pub max_source_points: usize,
 }
 
 impl Default for IcpConfig {
     fn default() -> Self {
         Self {
             max_iterations: 40,
+            gate_iterations: 8,
             initial_max_distance_m: 0.5,
             final_max_distance_m: 0.15,
             huber_m: 0.03,
-            convergence_m: 1e-5,
+            convergence_m: 1e-4,
             lever_m: 1.0,
             min_constraint: 0.01,
             min_inliers: 100,
             min_inlier_fraction: 0.1,
             max_rms_m: 0.03,
+            max_source_points: 1000,
         }
     }
 }
@@ -106,9 +114,10 @@ const INDEPENDENT_RESIDUALS: f64 = 5.0;
 /// Registers `source` (points in the source frame) onto `target` (points and normals in
 /// the target frame) from `initial` = `target_from_source`, in (x, y, θ) about z.
 ///
-/// Each iteration pairs every transformed source point with the nearest target point
+/// Each iteration pairs every transformed source point (an even subsample of at most
+/// [`IcpConfig::max_source_points`]) with the nearest target point
 /// within the gate (shrinking linearly from the initial to the final distance over
-/// the first half of the iterations) and minimises the Huber-weighted
+/// [`IcpConfig::gate_iterations`]) and minimises the Huber-weighted
 /// `Σ (n · (R p + t − q))²`. Steps are taken only along the directions the geometry
 /// constrains (eigenvalues of the per-point Hessian above
 /// [`IcpConfig::min_constraint`]), so a corridor does not slide the estimate
@@ -119,12 +128,23 @@ pub fn register_planar(
     initial: Pose2,
     config: &IcpConfig,
 ) -> Registration {
+    let stride = source
+        .len()
+        .div_ceil(config.max_source_points.max(1))
+        .max(1);
+    let sampled: Vec<[f64; 3]>;
+    let source = if stride > 1 {
+        sampled = source.iter().step_by(stride).copied().collect();
+        &sampled[..]
+    } else {
+        source
+    };
     let mut estimate = initial;
     let mut iterations = 0;
     let mut last = Accumulated::default();
     for iteration in 0..config.max_iterations {
         iterations = iteration + 1;
-        let progress = (iteration as f64 / (0.5 * config.max_iterations as f64)).min(1.0);
+        let progress = (iteration as f64 / config.gate_iterations.max(1) as f64).min(1.0);
         let gate = config.initial_max_distance_m
             + (config.final_max_distance_m - config.initial_max_distance_m) * progress;
         let acc = accumulate(source, target, &estimate, gate, config.huber_m);

@@ -46,8 +46,14 @@ use crate::trajectory::{StampedPoint, StampedPose, Trajectory};
 /// Settings of [`fit_to_planes`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlaneFitConfig {
-    /// Heading and scale knots this far apart, s.
+    /// Heading and scale knots this far apart, s...
     pub knot_s: f64,
+    /// ...or, on a drive longer than `max_knots` spacings, evenly spaced `max_knots`:
+    /// every beam's row of the normal equations is dense in the knots before it (the
+    /// path integrates the heading), so the fit costs the square of the knots per beam.
+    /// A long drive's loop closures (the pose graph before this stage) hold its heading
+    /// between the wider knots.
+    pub max_knots: usize,
     /// Beams used in the fit (an even subsample of the cloud).
     pub max_beams: usize,
     /// Points the RANSAC segmentation runs on.
@@ -109,6 +115,7 @@ impl Default for PlaneFitConfig {
     fn default() -> Self {
         Self {
             knot_s: 4.0,
+            max_knots: 64,
             max_beams: 150_000,
             ransac_points: 30_000,
             ransac_hypotheses: 300,
@@ -352,8 +359,15 @@ pub fn fit_to_planes(
     };
     // One basis over the input trajectory and one correction `q` that every round
     // refines, so the priors hold the total correction, not each round's increment.
-    let basis = TrajectoryBasis::with_path(&beams, config.knot_s, false)
-        .ok_or(PlaneFitSkipped::TooShort)?;
+    let (t0, t1) = beams.iter().fold((i64::MAX, i64::MIN), |(lo, hi), b| {
+        (lo.min(b.stamp_ns), hi.max(b.stamp_ns))
+    });
+    let span_s = t1.saturating_sub(t0) as f64 * 1e-9;
+    let spacing_s = config
+        .knot_s
+        .max(span_s / config.max_knots.saturating_sub(2).max(1) as f64);
+    let basis =
+        TrajectoryBasis::with_path(&beams, spacing_s, false).ok_or(PlaneFitSkipped::TooShort)?;
     let scale_indices = basis.scale_indices();
     let mut q = vec![0.0; basis.parameters()];
     let mut previous: Vec<(Vector2<f64>, f64)> = (fit_beams..beams.len())

@@ -1,6 +1,6 @@
 //! The refinement: submaps, registration candidates, checks, pose graph, correction.
 
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
@@ -25,6 +25,9 @@ pub struct RefineConfig {
     pub overlap_voxel_m: f64,
     /// Smallest shared fraction of coarse voxels for a registration candidate.
     pub min_overlap: f64,
+    /// Most registrations on average per submap: beyond it each submap keeps only the
+    /// earlier submaps it overlaps most (see `candidates`).
+    pub registrations_per_submap: usize,
     /// Candidates whose anchors are further apart in time are loop closures, ns.
     pub loop_min_gap_ns: i64,
     /// Neighbours of the target's normal fits.
@@ -51,6 +54,7 @@ impl Default for RefineConfig {
             solver: SolverConfig::default(),
             overlap_voxel_m: 0.25,
             min_overlap: 0.2,
+            registrations_per_submap: 6,
             loop_min_gap_ns: 20_000_000_000,
             normal_neighbours: 20,
             planarity: 0.1,
@@ -85,6 +89,7 @@ pub fn refine_trajectory(
     config: &RefineConfig,
 ) -> RefineOutcome {
     let submaps = build_submaps(poses, points, &config.submap);
+    let travel = Travel::of(poses);
     let mut graph = PoseGraph {
         nodes: submaps.iter().map(|s| s.world_from_anchor).collect(),
         edges: Vec::new(),
@@ -95,45 +100,40 @@ pub fn refine_trajectory(
             from: k - 1,
             to: k,
             measurement: a.world_from_anchor.between(&b.world_from_anchor),
-            information: invert(&relative_covariance(poses, a, b, config)),
+            information: invert(&covariance_with_travel(
+                a,
+                b,
+                travel.between(a.anchor_pose, b.anchor_pose),
+                config,
+            )),
             kind: EdgeKind::Odometry,
         });
     }
     let odometry_edges = graph.edges.len();
 
-    let targets: Vec<PlaneCloud> = submaps
-        .iter()
-        .map(|s| {
-            PlaneCloud::new(
-                s.points_in_anchor.clone(),
-                config.normal_neighbours,
-                config.planarity,
-            )
-        })
-        .collect();
-    let voxels: Vec<HashSet<(i64, i64, i64)>> = submaps
-        .iter()
-        .map(|s| coarse_voxels(s, config.overlap_voxel_m))
-        .collect();
-    let mut records = Vec::new();
+    let targets: Vec<PlaneCloud> = parallel_map(&submaps, |s| {
+        PlaneCloud::new(
+            s.points_in_anchor.clone(),
+            config.normal_neighbours,
+            config.planarity,
+        )
+    });
+    let voxels = Voxels::of(&submaps, config.overlap_voxel_m);
+    let candidates = candidates(&voxels, config);
+    let evaluated = parallel_map(&candidates, |&(i, j, overlap)| {
+        let initial = submaps[i]
+            .world_from_anchor
+            .between(&submaps[j].world_from_anchor);
+        evaluate(&travel, &submaps, &targets, i, j, initial, overlap, config)
+    });
+    let mut records = Vec::with_capacity(evaluated.len());
     let mut edge_of_record = Vec::new();
-    for j in 0..submaps.len() {
-        for i in 0..j {
-            let overlap = overlap(&voxels[i], &voxels[j]);
-            if overlap < config.min_overlap {
-                continue;
-            }
-            let initial = submaps[i]
-                .world_from_anchor
-                .between(&submaps[j].world_from_anchor);
-            let (record, edge) =
-                evaluate_candidate(poses, &submaps, &targets, i, j, initial, overlap, config);
-            if let Some(edge) = edge {
-                edge_of_record.push((records.len(), graph.edges.len()));
-                graph.edges.push(edge);
-            }
-            records.push(record);
+    for (record, edge) in evaluated {
+        if let Some(edge) = edge {
+            edge_of_record.push((records.len(), graph.edges.len()));
+            graph.edges.push(edge);
         }
+        records.push(record);
     }
 
     let mut solver = graph.optimize(&config.solver);
@@ -204,6 +204,29 @@ pub fn evaluate_candidate(
     overlap: f64,
     config: &RefineConfig,
 ) -> (ConstraintRecord, Option<Edge>) {
+    evaluate(
+        &Travel::of(poses),
+        submaps,
+        targets,
+        i,
+        j,
+        initial,
+        overlap,
+        config,
+    )
+}
+
+/// [`evaluate_candidate`] with the trajectory's travel precomputed.
+fn evaluate(
+    travel: &Travel,
+    submaps: &[Submap],
+    targets: &[PlaneCloud],
+    i: usize,
+    j: usize,
+    initial: Pose2,
+    overlap: f64,
+    config: &RefineConfig,
+) -> (ConstraintRecord, Option<Edge>) {
     let registration = register_planar(
         &submaps[j].points_in_anchor,
         &targets[i],
@@ -214,7 +237,8 @@ pub fn evaluate_candidate(
         .world_from_anchor
         .between(&submaps[j].world_from_anchor);
     let change = estimated.between(&registration.target_from_source);
-    let covariance = relative_covariance(poses, &submaps[i], &submaps[j], config);
+    let travel_m = travel.between(submaps[i].anchor_pose, submaps[j].anchor_pose);
+    let covariance = covariance_with_travel(&submaps[i], &submaps[j], travel_m, config);
     let d = Vector3::new(change.x_m, change.y_m, change.yaw_rad);
     let odometry_chi2 = (d.transpose() * invert(&covariance) * d)[(0, 0)];
     let gap_ns = submaps[j].anchor_stamp_ns - submaps[i].anchor_stamp_ns;
@@ -269,10 +293,47 @@ pub fn relative_covariance(
     } else {
         (b, a)
     };
-    let travel_m: f64 = poses[first.anchor_pose..=last.anchor_pose.min(poses.len() - 1)]
-        .windows(2)
-        .map(|w| (w[1].pose.x_m - w[0].pose.x_m).hypot(w[1].pose.y_m - w[0].pose.y_m))
-        .sum();
+    let travel_m = Travel::of(poses).between(first.anchor_pose, last.anchor_pose);
+    covariance_with_travel(a, b, travel_m, config)
+}
+
+/// The distance travelled along a trajectory up to each pose, m: the travel between
+/// two anchors in constant time.
+struct Travel(Vec<f64>);
+
+impl Travel {
+    fn of(poses: &[StampedPose]) -> Self {
+        let mut sum = 0.0;
+        let mut cumulative = Vec::with_capacity(poses.len());
+        for (k, p) in poses.iter().enumerate() {
+            if k > 0 {
+                let q = &poses[k - 1].pose;
+                sum += (p.pose.x_m - q.x_m).hypot(p.pose.y_m - q.y_m);
+            }
+            cumulative.push(sum);
+        }
+        Self(cumulative)
+    }
+
+    /// Travel between poses `a` and `b` (either order; indices past the end are the end).
+    fn between(&self, a: usize, b: usize) -> f64 {
+        let at = |k: usize| self.0.get(k).or(self.0.last()).copied().unwrap_or(0.0);
+        (at(b) - at(a)).abs()
+    }
+}
+
+/// [`relative_covariance`] with the travel between the anchors given.
+fn covariance_with_travel(
+    a: &Submap,
+    b: &Submap,
+    travel_m: f64,
+    config: &RefineConfig,
+) -> Matrix3<f64> {
+    let (first, last) = if a.anchor_pose <= b.anchor_pose {
+        (a, b)
+    } else {
+        (b, a)
+    };
     let (sin, cos) = a.world_from_anchor.yaw_rad.sin_cos();
     let rotation = Matrix3::new(cos, -sin, 0.0, sin, cos, 0.0, 0.0, 0.0, 1.0);
     let growth =
@@ -300,28 +361,151 @@ fn invert(covariance: &Matrix3<f64>) -> Matrix3<f64> {
         .unwrap_or_else(Matrix3::zeros)
 }
 
-fn coarse_voxels(submap: &Submap, voxel_m: f64) -> HashSet<(i64, i64, i64)> {
-    let inv = 1.0 / voxel_m;
-    submap
-        .points_in_anchor
-        .iter()
-        .map(|p| {
-            let w = submap.world_from_anchor.transform_point(p);
-            (
-                (w[0] * inv).floor() as i64,
-                (w[1] * inv).floor() as i64,
-                (w[2] * inv).floor() as i64,
-            )
-        })
-        .collect()
+/// Each submap's occupied coarse voxels (world frame): a bit set over the voxels any
+/// submap occupies, so the overlap of two submaps is a count of the bits they share.
+struct Voxels {
+    /// One bit set per submap, `words` words each.
+    bits: Vec<u64>,
+    words: usize,
+    /// Occupied voxels of each submap.
+    counts: Vec<u32>,
 }
 
-fn overlap(a: &HashSet<(i64, i64, i64)>, b: &HashSet<(i64, i64, i64)>) -> f64 {
-    let (small, large) = if a.len() <= b.len() { (a, b) } else { (b, a) };
-    if small.is_empty() {
-        return 0.0;
+impl Voxels {
+    fn of(submaps: &[Submap], voxel_m: f64) -> Self {
+        let inv = 1.0 / voxel_m;
+        let mut index: HashMap<(i64, i64, i64), usize> = HashMap::new();
+        let occupied: Vec<Vec<usize>> = submaps
+            .iter()
+            .map(|submap| {
+                let mut ids: Vec<usize> = submap
+                    .points_in_anchor
+                    .iter()
+                    .map(|p| {
+                        let w = submap.world_from_anchor.transform_point(p);
+                        let key = (
+                            (w[0] * inv).floor() as i64,
+                            (w[1] * inv).floor() as i64,
+                            (w[2] * inv).floor() as i64,
+                        );
+                        let next = index.len();
+                        *index.entry(key).or_insert(next)
+                    })
+                    .collect();
+                ids.sort_unstable();
+                ids.dedup();
+                ids
+            })
+            .collect();
+        let words = index.len().div_ceil(64).max(1);
+        let mut bits = vec![0_u64; words * submaps.len()];
+        for (k, ids) in occupied.iter().enumerate() {
+            for &id in ids {
+                bits[k * words + id / 64] |= 1 << (id % 64);
+            }
+        }
+        let counts = occupied.iter().map(|ids| ids.len() as u32).collect();
+        Self {
+            bits,
+            words,
+            counts,
+        }
     }
-    small.iter().filter(|v| large.contains(v)).count() as f64 / small.len() as f64
+
+    fn len(&self) -> usize {
+        self.counts.len()
+    }
+
+    /// The fraction of the smaller of submaps `i` and `j`'s voxels the other also holds.
+    fn overlap(&self, i: usize, j: usize) -> f64 {
+        let small = self.counts[i].min(self.counts[j]);
+        if small == 0 {
+            return 0.0;
+        }
+        let (a, b) = (
+            &self.bits[i * self.words..(i + 1) * self.words],
+            &self.bits[j * self.words..(j + 1) * self.words],
+        );
+        let shared: u32 = a.iter().zip(b).map(|(x, y)| (x & y).count_ones()).sum();
+        f64::from(shared) / f64::from(small)
+    }
+}
+
+/// The registration candidates `(i, j, overlap)`, `i < j`, in the order `(j, i)`: the
+/// pairs whose coarse voxels overlap by `min_overlap`, at most `K` for each `j` (the
+/// earlier submaps it overlaps most), with `K` the largest that keeps the total within
+/// `registrations_per_submap` times the submaps. A room-sized drive registers every
+/// overlapping pair; a drive that revisits one place for an hour registers in proportion
+/// to its length, not its square.
+fn candidates(voxels: &Voxels, config: &RefineConfig) -> Vec<(usize, usize, f64)> {
+    let mut per_j: Vec<Vec<(usize, usize, f64)>> = (0..voxels.len())
+        .map(|j| {
+            let mut of_j: Vec<(usize, usize, f64)> = (0..j)
+                .map(|i| (i, j, voxels.overlap(i, j)))
+                .filter(|&(_, _, overlap)| overlap >= config.min_overlap)
+                .collect();
+            of_j.sort_by(|a, b| b.2.total_cmp(&a.2).then(a.0.cmp(&b.0)));
+            of_j
+        })
+        .collect();
+    let budget = config.registrations_per_submap * voxels.len();
+    let total = |k: usize| per_j.iter().map(|c| c.len().min(k)).sum::<usize>();
+    let longest = per_j.iter().map(Vec::len).max().unwrap_or(0);
+    // The largest per-submap bound within the budget (the totals grow with it).
+    let (mut low, mut high) = (0, longest);
+    while low < high {
+        let mid = (low + high).div_ceil(2);
+        if total(mid) <= budget {
+            low = mid;
+        } else {
+            high = mid - 1;
+        }
+    }
+    let bound = low.max(1);
+    let mut out = Vec::new();
+    for of_j in &mut per_j {
+        of_j.truncate(bound);
+        of_j.sort_by_key(|c| c.0);
+        out.extend_from_slice(of_j);
+    }
+    out
+}
+
+/// `f` of every item, in the items' order, on the machine's cores: the items are taken
+/// one at a time from a shared counter, so the result is the same whatever the number of
+/// threads.
+fn parallel_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(items.len());
+    if threads <= 1 {
+        return items.iter().map(&f).collect();
+    }
+    let next = AtomicUsize::new(0);
+    let work = || {
+        let mut done = Vec::new();
+        loop {
+            let k = next.fetch_add(1, Ordering::Relaxed);
+            let Some(item) = items.get(k) else { break };
+            done.push((k, f(item)));
+        }
+        done
+    };
+    let mut done: Vec<(usize, R)> = std::thread::scope(|scope| {
+        let others: Vec<_> = (1..threads).map(|_| scope.spawn(work)).collect();
+        let mut done = work();
+        for other in others {
+            done.extend(
+                other
+                    .join()
+                    .unwrap_or_else(|e| std::panic::resume_unwind(e)),
+            );
+        }
+        done
+    });
+    done.sort_unstable_by_key(|&(k, _)| k);
+    done.into_iter().map(|(_, r)| r).collect()
 }
 
 fn summarise(
