@@ -34,8 +34,9 @@ pub struct IcpConfig {
     pub min_inlier_fraction: f64,
     /// Largest RMS of the inlier residuals, m.
     pub max_rms_m: f64,
-    /// Most source points registered: a larger submap is registered by an even
-    /// subsample (its points are in time order, so every part of it is kept).
+    /// Most source points registered (all by default): a larger submap is registered
+    /// by an even subsample (its points are in time order, so every part of it is
+    /// kept).
     pub max_source_points: usize,
 }
 
@@ -43,17 +44,17 @@ impl Default for IcpConfig {
     fn default() -> Self {
         Self {
             max_iterations: 40,
-            gate_iterations: 8,
+            gate_iterations: 20,
             initial_max_distance_m: 0.5,
             final_max_distance_m: 0.15,
             huber_m: 0.03,
-            convergence_m: 1e-4,
+            convergence_m: 1e-5,
             lever_m: 1.0,
             min_constraint: 0.01,
             min_inliers: 100,
             min_inlier_fraction: 0.1,
             max_rms_m: 0.03,
-            max_source_points: 1000,
+            max_source_points: usize::MAX,
         }
     }
 }
@@ -114,7 +115,7 @@ const INDEPENDENT_RESIDUALS: f64 = 5.0;
 /// Registers `source` (points in the source frame) onto `target` (points and normals in
 /// the target frame) from `initial` = `target_from_source`, in (x, y, θ) about z.
 ///
-/// Each iteration pairs every transformed source point (an even subsample of at most
+/// Each iteration pairs every transformed source point (or an even subsample of
 /// [`IcpConfig::max_source_points`]) with the nearest target point
 /// within the gate (shrinking linearly from the initial to the final distance over
 /// [`IcpConfig::gate_iterations`]) and minimises the Huber-weighted

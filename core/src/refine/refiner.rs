@@ -28,6 +28,11 @@ pub struct RefineConfig {
     /// Most registrations on average per submap: beyond it each submap keeps only the
     /// earlier submaps it overlaps most (see `candidates`).
     pub registrations_per_submap: usize,
+    /// Most source points over all registrations: a drive with more registrations than
+    /// this allows at [`IcpConfig::max_source_points`] each registers every pair on
+    /// fewer points (never under 1000), its many registrations of
+    /// each place averaging them.
+    pub source_points_budget: usize,
     /// Candidates whose anchors are further apart in time are loop closures, ns.
     pub loop_min_gap_ns: i64,
     /// Neighbours of the target's normal fits.
@@ -46,6 +51,11 @@ pub struct RefineConfig {
     pub floor_yaw_rad: f64,
 }
 
+/// Fewest source points a registration is given however many there are (see
+/// [`RefineConfig::source_points_budget`]): enough for the ICP estimate's σ to stay well
+/// under the lidar's range noise.
+const MIN_SOURCE_POINTS: usize = 1000;
+
 impl Default for RefineConfig {
     fn default() -> Self {
         Self {
@@ -55,6 +65,7 @@ impl Default for RefineConfig {
             overlap_voxel_m: 0.25,
             min_overlap: 0.2,
             registrations_per_submap: 6,
+            source_points_budget: 5_000_000,
             loop_min_gap_ns: 20_000_000_000,
             normal_neighbours: 20,
             planarity: 0.1,
@@ -119,7 +130,17 @@ pub fn refine_trajectory(
         )
     });
     let voxels = Voxels::of(&submaps, config.overlap_voxel_m);
-    let candidates = candidates(&voxels, config);
+    let candidates = candidates(submaps.len(), |i, j| voxels.overlap(i, j), config);
+    let per_registration = (config.source_points_budget / candidates.len().max(1))
+        .max(MIN_SOURCE_POINTS)
+        .min(config.icp.max_source_points);
+    let config = &RefineConfig {
+        icp: IcpConfig {
+            max_source_points: per_registration,
+            ..config.icp
+        },
+        ..*config
+    };
     let evaluated = parallel_map(&candidates, |&(i, j, overlap)| {
         let initial = submaps[i]
             .world_from_anchor
@@ -412,10 +433,6 @@ impl Voxels {
         }
     }
 
-    fn len(&self) -> usize {
-        self.counts.len()
-    }
-
     /// The fraction of the smaller of submaps `i` and `j`'s voxels the other also holds.
     fn overlap(&self, i: usize, j: usize) -> f64 {
         let small = self.counts[i].min(self.counts[j]);
@@ -437,18 +454,22 @@ impl Voxels {
 /// `registrations_per_submap` times the submaps. A room-sized drive registers every
 /// overlapping pair; a drive that revisits one place for an hour registers in proportion
 /// to its length, not its square.
-fn candidates(voxels: &Voxels, config: &RefineConfig) -> Vec<(usize, usize, f64)> {
-    let mut per_j: Vec<Vec<(usize, usize, f64)>> = (0..voxels.len())
+fn candidates(
+    submaps: usize,
+    overlap: impl Fn(usize, usize) -> f64,
+    config: &RefineConfig,
+) -> Vec<(usize, usize, f64)> {
+    let mut per_j: Vec<Vec<(usize, usize, f64)>> = (0..submaps)
         .map(|j| {
             let mut of_j: Vec<(usize, usize, f64)> = (0..j)
-                .map(|i| (i, j, voxels.overlap(i, j)))
+                .map(|i| (i, j, overlap(i, j)))
                 .filter(|&(_, _, overlap)| overlap >= config.min_overlap)
                 .collect();
             of_j.sort_by(|a, b| b.2.total_cmp(&a.2).then(a.0.cmp(&b.0)));
             of_j
         })
         .collect();
-    let budget = config.registrations_per_submap * voxels.len();
+    let budget = config.registrations_per_submap * submaps;
     let total = |k: usize| per_j.iter().map(|c| c.len().min(k)).sum::<usize>();
     let longest = per_j.iter().map(Vec::len).max().unwrap_or(0);
     // The largest per-submap bound within the budget (the totals grow with it).
@@ -561,5 +582,44 @@ fn summarise(
         correction_max_m: max_m,
         correction_max_yaw_rad: max_yaw,
         constraints,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A short drive keeps every overlapping pair; a long one that overlaps itself
+    /// everywhere keeps the budget, each submap its best-overlapping earlier ones.
+    #[test]
+    fn candidates_keep_every_pair_of_a_short_drive_and_the_budget_of_a_long_one() {
+        let config = RefineConfig::default();
+        // Every pair overlaps, the nearer in time the more.
+        let closeness = |i: usize, j: usize| 1.0 - (j - i) as f64 / 1000.0;
+        let short = candidates(6, closeness, &config);
+        assert_eq!(short.len(), 6 * 5 / 2);
+        // Pairs too far apart to overlap are never candidates.
+        let apart = candidates(6, |i, j| if j - i > 2 { 0.0 } else { 0.5 }, &config);
+        assert!(apart.iter().all(|&(i, j, _)| j - i <= 2));
+        assert_eq!(apart.len(), 5 + 4);
+
+        let n = 400;
+        let long = candidates(n, closeness, &config);
+        assert!(long.len() <= config.registrations_per_submap * n);
+        assert!(long.len() > (config.registrations_per_submap - 1) * n);
+        for j in 0..n {
+            let of_j: Vec<usize> = long.iter().filter(|c| c.1 == j).map(|c| c.0).collect();
+            // The nearest earlier submaps (the largest overlaps), in index order.
+            let kept = of_j.len();
+            assert_eq!(of_j, (j - kept..j).collect::<Vec<_>>(), "submap {j}");
+        }
+    }
+
+    #[test]
+    fn parallel_map_keeps_the_items_order() {
+        let items: Vec<u64> = (0..1000).collect();
+        let squares = parallel_map(&items, |x| x * x);
+        assert_eq!(squares, items.iter().map(|x| x * x).collect::<Vec<_>>());
+        assert!(parallel_map(&[] as &[u64], |x| *x).is_empty());
     }
 }
