@@ -1,7 +1,7 @@
 //! Throughput of the simulator on this machine (`scantwin bench sim`, `scantwin bench
 //! rays`).
 //!
-//! Two figures: lidar rays per wall second through the lidar's parry scene, for push-
+//! Two figures: lidar rays per wall second through the lidar's scene, for push-
 //! broom rays (a vertical fan swept along a line, as the robot makes them) in a scene's
 //! own geometry and in a room holding a ≥ 200k-triangle sphere mesh; and the real-time
 //! factor of a whole simulation (sim seconds per wall second, one thread). This is the
@@ -203,7 +203,7 @@ pub fn bench(scene: &Scene, rays: usize, sim_seconds: f64) -> Result<BenchReport
 
 /// A 10 × 6 × 3 m room and a sphere mesh of at least `triangles` triangles (radius 1 m,
 /// at (0, 0, 1.2)).
-fn sphere_room(triangles: usize) -> (Solid, Solid) {
+pub(crate) fn sphere_room(triangles: usize) -> (Solid, Solid) {
     // A UV sphere with n rings and 2n segments has 4n(n − 1) triangles.
     let mut n = 4;
     while 4 * n * (n - 1) < triangles {

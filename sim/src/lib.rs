@@ -14,8 +14,8 @@
 //!                    │       │   (odometry + IMU heading, plan legs)        controller.rs
 //!                    │       │ TruthPose per step (interpolated per beam / sample)
 //!                    │       ├──▶ Imu ──ImuSample                            imu.rs
-//!                    └──▶ LidarScene (parry) ◀── Lidar ──LidarScan + BeamHits lidar.rs
-//!                                                                            raycast.rs
+//!                    └──▶ LidarScene (parry shapes, ◀── Lidar ──LidarScan + BeamHits
+//!                          mesh BVHs)      raycast.rs, bvh.rs                lidar.rs
 //!            all of it ──▶ Message (core) ──▶ the caller's sink (e.g. RecordingWriter)
 //! ```
 //!
@@ -28,6 +28,7 @@
 //! Physics types never leave this crate (`convert.rs` is the only bridge).
 
 mod bench;
+mod bvh;
 mod config;
 mod controller;
 mod convert;

@@ -1,18 +1,26 @@
-//! The lidar's view of the scene: a dedicated static parry scene, cast ray by ray, each
-//! ray of a fan after the part its predecessor hit.
+//! The lidar's view of the scene: a dedicated static scene, cast ray by ray, each ray
+//! of a fan after the part its predecessor hit.
 //!
 //! The scene is static, so the lidar does not go through rapier's query pipeline (which
-//! would also see the robot itself): the room is one `Cuboid` cast from inside (its exit
-//! face found directly from the direction's signs, [`room_exit`]), the boxes one
-//! `Compound` of cuboids (its BVH finds the box, the hit's `subshape` names it), each
-//! mesh its own `TriMesh`. Measured on this machine, this layout casts at ~2.5× the
+//! would also see the robot itself): the room is one parry `Cuboid` cast from inside
+//! (its exit face found directly from the direction's signs, [`room_exit`]), the boxes
+//! one parry `Compound` of cuboids (its BVH finds the box, the hit's `subshape` names
+//! it), each mesh a [`MeshBvh`] built once over its parry `TriMesh`'s triangles (a
+//! 4-wide SAH tree with SIMD box and triangle tests, parry's triangle test bit for bit;
+//! see `bvh.rs`). Measured on this machine, the room-and-boxes layout casts at ~2.5× the
 //! speed of casting triangles for the planar surfaces. A fan's neighbouring beams
-//! mostly hit the same part, so the part the previous beam hit is cast first and its
-//! distance bounds the BVH searches ([`LidarScene::cast`]); the BVHs are searched
-//! without normals (parry's inverse-direction node test) and the one part hit gives the
-//! normal. Measured (lab scene, push-broom fans, CPU time of 5 M casts with the fan
-//! generation): 0.49 s → 0.42 s. Casting is `f32` (parry); callers compute the hit
-//! point in `f64` from origin + dir · toi.
+//! mostly hit the same room or box, so the part the previous beam hit is cast first and
+//! its distance bounds the BVH searches ([`LidarScene::cast`]); the BVHs are searched
+//! without normals and the one part hit gives the normal. Measured (lab scene,
+//! push-broom fans, CPU time of 5 M casts with the fan generation): 0.49 s → 0.42 s. A
+//! mesh triangle is not tried first: neighbouring beams mostly hit different triangles
+//! of a fine mesh, and trying the previous one first measured slower than the mesh
+//! BVH's nearest-first search alone. Against a 398 172-triangle room-and-sphere mesh on
+//! one thread, side by side with Open3D's Embree on the same rays (three interleaved
+//! rounds, `scripts/bench-rays.sh`'s mesh and rays), parry's `TriMesh` cast 0.31–0.40×
+//! Embree's rays per second for random rays and 0.63–0.76× for scan fans, the mesh BVH
+//! 0.80–0.84× and 0.96–1.08×. Casting is `f32`; callers compute the hit point in `f64`
+//! from origin + dir · toi.
 
 use nalgebra::Vector3;
 use parry3d::math::{Pose, Vector};
@@ -21,6 +29,7 @@ use parry3d::shape::{CompositeShapeRef, Compound, Cuboid, SharedShape, TriMesh};
 use scantwin_scenes::{Shape, Solid};
 
 use crate::SimError;
+use crate::bvh::MeshBvh;
 use crate::convert::{array_to_physics, pose_to_physics, vector_from_physics, vector_to_physics};
 
 /// A ray's first hit.
@@ -51,7 +60,7 @@ pub(crate) enum Part {
 pub(crate) struct LidarScene {
     rooms: Vec<(Pose, Cuboid, f64)>,
     boxes: Option<(Compound, Vec<f64>)>,
-    meshes: Vec<(TriMesh, f64)>,
+    meshes: Vec<(MeshBvh, f64)>,
 }
 
 impl std::fmt::Debug for LidarScene {
@@ -111,7 +120,15 @@ impl LidarScene {
                             message: format!("cannot build a triangle mesh: {e:?}"),
                         }
                     })?;
-                    meshes.push((mesh, solid.reflectivity));
+                    let bvh = MeshBvh::new(&mesh).ok_or_else(|| SimError::InvalidSolid {
+                        solid: solid.name.clone(),
+                        message: format!(
+                            "{} triangles: at most {} can be ray cast",
+                            triangles.len(),
+                            crate::bvh::MAX_TRIANGLES - 1
+                        ),
+                    })?;
+                    meshes.push((bvh, solid.reflectivity));
                 }
             }
         }
@@ -127,11 +144,11 @@ impl LidarScene {
     /// `max_distance_m`.
     ///
     /// `hint` is the part the previous ray of a fan hit (`None` for a lone ray): it is
-    /// tried first, and its distance bounds every other search, so the boxes' and the
-    /// meshes' BVHs are entered only where something nearer could be. The result is
-    /// the nearest hit whatever the hint (a hint only decides between parts hit at
-    /// exactly the same distance). The BVHs are traversed without normals (parry's
-    /// inverse-direction node test); the one part hit gives the normal afterwards.
+    /// tried first (unless it is a mesh's triangle), and its distance bounds every
+    /// other search, so the boxes' and the meshes' BVHs are entered only where
+    /// something nearer could be. The result is the nearest hit whatever the hint (a
+    /// hint only decides between parts hit at exactly the same distance). The BVHs are
+    /// traversed without normals; the one part hit gives the normal afterwards.
     pub(crate) fn cast(
         &self,
         origin: &Vector3<f64>,
@@ -142,7 +159,10 @@ impl LidarScene {
         let ray = Ray::new(vector_to_physics(origin), vector_to_physics(dir));
         let mut best: Best = None;
         let mut reach = max_distance_m as f32;
-        if let Some(part) = hint
+        // A mesh's triangle is not tried first: fan beams a few centimetres apart
+        // mostly hit different triangles of a fine mesh, and the BVH's nearest-first
+        // traversal reaches the one hit about as soon as the hint would bound it.
+        if let Some(part) = hint.filter(|p| !matches!(p, Part::Triangle(..)))
             && let Some((toi, normal)) = self.cast_part(part, &ray, reach)
         {
             reach = toi;
@@ -165,12 +185,9 @@ impl LidarScene {
             reach = toi;
             best = Some((toi, normal, Part::Box(i)));
         }
-        for (m, (mesh, _)) in self.meshes.iter().enumerate() {
-            if let Some((t, toi)) = CompositeShapeRef(mesh).cast_local_ray(&ray, reach, true)
-                && toi < reach
-            {
+        for (m, (bvh, _)) in self.meshes.iter().enumerate() {
+            if let Some((t, toi, normal)) = bvh.cast(ray.origin, ray.dir, reach) {
                 reach = toi;
-                let normal = mesh.triangle(t).scaled_normal();
                 best = Some((toi, normal, Part::Triangle(m, t)));
             }
         }
@@ -206,10 +223,9 @@ impl LidarScene {
                 Some((hit.time_of_impact, hit.normal))
             }
             Part::Triangle(m, t) => {
-                let mesh = &self.meshes.get(m)?.0;
-                let triangle = mesh.triangle(t);
-                let toi = triangle.cast_local_ray(ray, reach, true)?;
-                Some((toi, triangle.scaled_normal()))
+                let bvh = &self.meshes.get(m)?.0;
+                let toi = bvh.cast_triangle(t, ray.origin, ray.dir, reach)?;
+                Some((toi, bvh.scaled_normal(t)?))
             }
         }
     }
