@@ -921,6 +921,23 @@ mod tests {
     }
 
     #[test]
+    fn casts_agree_with_parry_on_a_tree_that_is_one_leaf() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let quad = TriMesh::new(
+            vec![
+                Vector::new(0.0, 0.0, 0.0),
+                Vector::new(1.0, 0.0, 0.0),
+                Vector::new(1.0, 1.0, 0.0),
+                Vector::new(0.0, 1.0, 0.5),
+            ],
+            vec![[0, 1, 2], [0, 2, 3]],
+        )
+        .unwrap();
+        let rays = rays(&quad, &mut rng, 5_000);
+        agree(&quad, &rays, 10.0);
+    }
+
+    #[test]
     fn casts_agree_with_parry_on_a_triangle_soup() {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let mesh = soup(&mut rng);
