@@ -16,11 +16,12 @@
 //! mesh triangle is not tried first: neighbouring beams mostly hit different triangles
 //! of a fine mesh, and trying the previous one first measured slower than the mesh
 //! BVH's nearest-first search alone. Against a 398 172-triangle room-and-sphere mesh on
-//! one thread, side by side with Open3D's Embree on the same rays (three interleaved
-//! rounds, `scripts/bench-rays.sh`'s mesh and rays), parry's `TriMesh` cast 0.31–0.40×
-//! Embree's rays per second for random rays and 0.63–0.76× for scan fans, the mesh BVH
-//! 0.80–0.84× and 0.96–1.08×. Casting is `f32`; callers compute the hit point in `f64`
-//! from origin + dir · toi.
+//! one thread, side by side with Open3D's Embree on the same rays (six interleaved
+//! rounds, `scripts/bench-rays.sh`'s mesh and rays, on a machine shared with other
+//! builds), parry's `TriMesh` cast 0.31–0.42× Embree's rays per second for random rays
+//! and 0.53–0.76× for scan fans, the mesh BVH 0.78–0.84× and 0.90–1.11×: random rays
+//! wait on memory (the tree and triangles, ~20 MB, do not fit the caches). Casting is
+//! `f32`; callers compute the hit point in `f64` from origin + dir · toi.
 
 use nalgebra::Vector3;
 use parry3d::math::{Pose, Vector};
