@@ -12,9 +12,6 @@ use crate::lsq::truncated_step;
 pub struct IcpConfig {
     /// Largest number of Gauss–Newton iterations.
     pub max_iterations: usize,
-    /// Iterations over which the correspondence gate shrinks from the initial to the
-    /// final distance.
-    pub gate_iterations: usize,
     /// Correspondence distance gate of the first iteration, m.
     pub initial_max_distance_m: f64,
     /// Correspondence distance gate the gate shrinks to, m.
@@ -44,7 +41,6 @@ impl Default for IcpConfig {
     fn default() -> Self {
         Self {
             max_iterations: 40,
-            gate_iterations: 20,
             initial_max_distance_m: 0.5,
             final_max_distance_m: 0.15,
             huber_m: 0.03,
@@ -118,7 +114,7 @@ const INDEPENDENT_RESIDUALS: f64 = 5.0;
 /// Each iteration pairs every transformed source point (or an even subsample of
 /// [`IcpConfig::max_source_points`]) with the nearest target point
 /// within the gate (shrinking linearly from the initial to the final distance over
-/// [`IcpConfig::gate_iterations`]) and minimises the Huber-weighted
+/// the first half of the iterations) and minimises the Huber-weighted
 /// `Σ (n · (R p + t − q))²`. Steps are taken only along the directions the geometry
 /// constrains (eigenvalues of the per-point Hessian above
 /// [`IcpConfig::min_constraint`]), so a corridor does not slide the estimate
@@ -145,7 +141,7 @@ pub fn register_planar(
     let mut last = Accumulated::default();
     for iteration in 0..config.max_iterations {
         iterations = iteration + 1;
-        let progress = (iteration as f64 / config.gate_iterations.max(1) as f64).min(1.0);
+        let progress = (iteration as f64 / (0.5 * config.max_iterations as f64)).min(1.0);
         let gate = config.initial_max_distance_m
             + (config.final_max_distance_m - config.initial_max_distance_m) * progress;
         let acc = accumulate(source, target, &estimate, gate, config.huber_m);
