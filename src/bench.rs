@@ -442,6 +442,7 @@ impl CircleDrive {
             range_max_m,
             ranges_m,
             intensities: Vec::new(),
+            ..Default::default()
         }
     }
 }

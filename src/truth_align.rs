@@ -6,9 +6,9 @@
 //!
 //! - **Scans by content.** A revolution reaches the host through the X4's wire, which
 //!   carries each range as a ¼ mm word; the emulator puts the word of every valid beam
-//!   and 0 for the others, and the host's scan has the simulated scan's beam grid. So a
-//!   recorded scan is a simulated one exactly when the two have the same grid and the
-//!   same words, beam for beam: the lidar data names its revolution, no clock needed.
+//!   and 0 for the others, and the host keeps every sample it receives. So a recorded
+//!   scan is a simulated one exactly when the two have the same words, sample for
+//!   sample: the lidar data names its revolution, no clock needed.
 //!   Range noise makes every simulated scan's words unique; when two are the same (a
 //!   still robot without noise), the one nearest the median clock offset of the unique
 //!   pairs is taken, and a pair off that offset by more than half a scan period is not
@@ -58,7 +58,8 @@ pub struct TruthAlignment {
     pub truth_poses: u64,
 }
 
-/// The key of a scan as the X4 carries it: its grid and every beam's ¼ mm word.
+/// The key of a scan as the X4 carries it: every sample's ¼ mm word, in order (the
+/// host keeps every sample of a revolution, so the two scans have the same samples).
 fn wire_key(scan: &LidarScan, simulated: bool) -> u64 {
     // FNV-1a, 64 bit: deterministic across runs and platforms.
     let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
@@ -69,8 +70,6 @@ fn wire_key(scan: &LidarScan, simulated: bool) -> u64 {
         }
     };
     eat(&(scan.len() as u64).to_le_bytes());
-    eat(&scan.angle_min_rad.to_bits().to_le_bytes());
-    eat(&scan.angle_increment_rad.to_bits().to_le_bytes());
     for (i, &r) in scan.ranges_m.iter().enumerate() {
         // The emulator sends the word of each valid beam, 0 for the rest; the host
         // turns 0 into NaN and any other word back into its range.

@@ -8,7 +8,7 @@ use scantwin_core::sensor::{LidarScan, Message};
 use scantwin_hw::port::{Device, Event, Transmit};
 use scantwin_hw::x4::{
     AngleCorrection, AssemblerConfig, EmulatorConfig, EncodeConfig, ScanConfig, X4Emulator, X4Host,
-    encode_scan,
+    encode_scan, wire_scan_angles_rad,
 };
 use scantwin_scenes::Scene;
 use scantwin_sim::{SimConfig, Simulation};
@@ -86,12 +86,23 @@ fn simulated_lab_scans_survive_the_x4_wire() {
         sent.len()
     );
     let mut max_range_m: f32 = 0.0;
+    let mut max_wire_angle_error: f64 = 0.0;
+    let encode = EncodeConfig {
+        scan: scan_config,
+        ..Default::default()
+    };
     for (a, b) in sent.iter().zip(&got) {
+        // Every sample, at the angle the wire gives it: the host moves none of them.
         assert_eq!(a.len(), b.len());
-        assert_eq!(
-            (a.angle_min_rad, a.angle_increment_rad),
-            (b.angle_min_rad, b.angle_increment_rad)
-        );
+        let wire = wire_scan_angles_rad(&encode_scan(a, &encode).unwrap(), &encode);
+        for (i, want) in wire.iter().enumerate() {
+            let e = (b.beam_angle_rad(i) - want + std::f64::consts::PI)
+                .rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
+            if a.is_valid(i) {
+                max_wire_angle_error = max_wire_angle_error.max(e.abs().to_degrees());
+            }
+        }
         for (ra, rb) in a.ranges_m.iter().zip(&b.ranges_m) {
             assert_eq!(ra.is_nan(), rb.is_nan());
             if !ra.is_nan() {
@@ -99,14 +110,16 @@ fn simulated_lab_scans_survive_the_x4_wire() {
             }
         }
     }
-    println!("max range difference {max_range_m} m");
+    println!(
+        "max range difference {max_range_m} m; max angle off the wire's {max_wire_angle_error:.2e}°"
+    );
     assert!(max_range_m <= 0.000_125);
+    assert!(
+        max_wire_angle_error <= 1.0 / 64.0,
+        "{max_wire_angle_error}°"
+    );
 
     // On the wire: how far each sample's decoded angle is from its beam.
-    let encode = EncodeConfig {
-        scan: scan_config,
-        ..Default::default()
-    };
     let bin_deg = 360.0 / scan_config.bins_per_rev as f64;
     let (mut worst_deg, mut within_64th, mut returns) = (0.0_f64, 0, 0);
     for scan in &sent {

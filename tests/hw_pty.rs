@@ -24,7 +24,9 @@ use scantwin::twin::{
 };
 use scantwin_core::recording::RecordingReader;
 use scantwin_core::sensor::{ImuSample, LidarScan, Message, Topic};
-use scantwin_hw::x4::{AngleCorrection, EncodeConfig, ScanConfig, encode_scan};
+use scantwin_hw::x4::{
+    AngleCorrection, EncodeConfig, ScanConfig, encode_scan, wire_scan_angles_rad,
+};
 use scantwin_scenes::Scene;
 use scantwin_sim::{SimConfig, Simulation};
 
@@ -191,8 +193,20 @@ fn emulated_lidar_and_imu_record_as_the_simulation_made_them() {
     for (k, scan) in recorded.iter().enumerate() {
         let sim = &simulated[first + k];
         assert_eq!(scan.len(), sim.len(), "revolution {k}");
-        assert_eq!(scan.angle_min_rad, sim.angle_min_rad);
-        assert_eq!(scan.angle_increment_rad, sim.angle_increment_rad);
+        let encode = EncodeConfig {
+            scan: ScanConfig::for_lidar_spec(&SimConfig::default().robot.lidar),
+            ..Default::default()
+        };
+        let wire = wire_scan_angles_rad(&encode_scan(sim, &encode).unwrap(), &encode);
+        for (i, want) in wire.iter().enumerate() {
+            let e = (scan.beam_angle_rad(i) - want + std::f64::consts::PI)
+                .rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
+            assert!(
+                !sim.is_valid(i) || e.abs().to_degrees() <= 1.0 / 64.0,
+                "revolution {k} sample {i}: {e} rad off the wire's angle"
+            );
+        }
         let (worst, mismatched) = compare(scan, sim);
         assert_eq!(mismatched, 0, "revolution {k}");
         max_range_m = max_range_m.max(worst);
@@ -710,11 +724,6 @@ fn a_pty_recording_maps_within_twice_the_cloud_error_of_the_simulations_own() {
     for (k, scan) in hw_scans.iter().enumerate() {
         let sim = sim_scans[first + k];
         assert_eq!(scan.len(), sim.len(), "revolution {k}");
-        assert_eq!(
-            (scan.angle_min_rad, scan.angle_increment_rad),
-            (sim.angle_min_rad, sim.angle_increment_rad),
-            "revolution {k}"
-        );
         let (worst, mismatched) = compare(scan, sim);
         assert_eq!(mismatched, 0, "revolution {k}");
         max_range_m = max_range_m.max(worst);
@@ -722,13 +731,28 @@ fn a_pty_recording_maps_within_twice_the_cloud_error_of_the_simulations_own() {
     assert!(max_range_m <= 0.000_125, "{max_range_m}");
 
     // The samples on the wire: the emulator's packets of these revolutions (its encoder
-    // is deterministic), decoded as the host decodes them.
+    // is deterministic), decoded as the host decodes them; the recorded samples are at
+    // exactly those angles.
     let robot = scantwin_core::robot::RobotDescription::default();
     let scan_config = ScanConfig::for_lidar_spec(&robot.lidar);
     let encode = EncodeConfig {
         scan: scan_config,
         ..Default::default()
     };
+    let mut worst_recorded_deg: f64 = 0.0;
+    for (k, scan) in hw_scans.iter().enumerate() {
+        let sim = sim_scans[first + k];
+        let wire = wire_scan_angles_rad(&encode_scan(sim, &encode).unwrap(), &encode);
+        for (i, want) in wire.iter().enumerate() {
+            let e = (scan.beam_angle_rad(i) - want + std::f64::consts::PI)
+                .rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
+            if sim.is_valid(i) {
+                worst_recorded_deg = worst_recorded_deg.max(e.abs().to_degrees());
+            }
+        }
+    }
+    assert!(worst_recorded_deg <= 1.0 / 64.0, "{worst_recorded_deg}°");
     let bin_deg = 360.0 / scan_config.bins_per_rev as f64;
     // Samples within 1/64°, 1/32°, 1/16°, 1/8° of their beam.
     let limits_deg = [1.0 / 64.0, 1.0 / 32.0, 1.0 / 16.0, 1.0 / 8.0];
@@ -753,7 +777,7 @@ fn a_pty_recording_maps_within_twice_the_cloud_error_of_the_simulations_own() {
     }
     let share = within.map(|n| format!("{:.1} %", 100.0 * n as f64 / returns as f64));
     println!(
-        "{} revolutions: beam angles equal to the simulation's, ranges within {:.4} mm; \
+        "{} revolutions: every sample at its wire angle (within {worst_recorded_deg:.1e}°), ranges within {:.4} mm; \
          on the wire, of {returns} samples, within 1/64°, 1/32°, 1/16°, 1/8° of their beam: \
          {}; worst {worst_deg:.4}° (a bin is {bin_deg:.4}°)",
         hw_scans.len(),
@@ -767,8 +791,7 @@ fn a_pty_recording_maps_within_twice_the_cloud_error_of_the_simulations_own() {
     // range; at 1/128° that needs packets of ~3 samples, more header bytes than 128000
     // baud leaves for 5 kHz of samples, so the emulator cuts at a tolerance doubled up to
     // a quarter of a bin until the revolution fits the wire. A real X4 measures at
-    // uniform uncorrected angles, which the line carries within 1/128°. Every sample
-    // still lands in its own bin, so the recorded scans' angles are the simulation's.
+    // uniform uncorrected angles, which the line carries within 1/128°.
     assert!(worst_deg <= 0.25 * bin_deg + 1e-9, "{worst_deg}°");
 
     // The clouds against truth. The simulation's recording also holds the seconds before

@@ -132,7 +132,26 @@ fn messages() -> Vec<Message> {
                 ),
             }));
         }
-        if tick % 14 == 13 {
+        if tick % 28 == 27 {
+            // A revolution as the X4 measures it: samples at their own angles and times.
+            let scan_stamp = stamp - 130 * MS;
+            let samples = (0..600).map(|i| {
+                let range = match i % 40 {
+                    0 => f32::NAN,
+                    1 => 0.05,
+                    _ => 0.2 + (i * 37 % 1000) as f32 * 0.007_3,
+                };
+                let angle = -3.1 + i as f32 * 0.010_47 + 0.004 * (i as f32 * 0.1).sin();
+                (angle, range, i as f32 * 2.000_3e-4)
+            });
+            out.push(Message::Scan(LidarScan::from_samples(
+                scan_stamp,
+                samples,
+                2e-4,
+                0.12,
+                (0.12, 10.0),
+            )));
+        } else if tick % 14 == 13 {
             let scan_stamp = stamp - 130 * MS;
             out.push(Message::Scan(LidarScan {
                 stamp_ns: scan_stamp,
@@ -151,6 +170,7 @@ fn messages() -> Vec<Message> {
                     })
                     .collect(),
                 intensities: vec![],
+                ..Default::default()
             }));
             out.push(Message::TruthHits(BeamHits {
                 stamp_ns: scan_stamp,
@@ -167,6 +187,69 @@ fn messages() -> Vec<Message> {
         }
     }
     out
+}
+
+/// A `/scan/points` message: every sample's six float32 fields as written.
+fn assert_points(got: &Value, scan: &LidarScan, what: &str) {
+    let msg = &got["msg"];
+    assert_eq!(got["schema"], "sensor_msgs/msg/PointCloud2", "{what}");
+    assert_eq!(stamp_ns(&msg["header"]["stamp"]), scan.stamp_ns, "{what}");
+    assert_eq!(msg["header"]["frame_id"], "laser", "{what}");
+    assert_eq!(msg["height"], 1, "{what}");
+    assert_eq!(msg["width"].as_u64(), Some(scan.len() as u64), "{what}");
+    assert_eq!(msg["is_bigendian"], false, "{what}");
+    let fields: Vec<(String, usize)> = msg["fields"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| {
+            assert_eq!(f["datatype"], 7, "{what}: FLOAT32");
+            assert_eq!(f["count"], 1, "{what}");
+            (
+                f["name"].as_str().unwrap().to_owned(),
+                f["offset"].as_u64().unwrap() as usize,
+            )
+        })
+        .collect();
+    let names: Vec<&str> = fields.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names, ["x", "y", "z", "range", "angle", "t"], "{what}");
+    let step = msg["point_step"].as_u64().unwrap() as usize;
+    let data: Vec<u8> = msg["data"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| b.as_u64().unwrap() as u8)
+        .collect();
+    assert_eq!(data.len(), step * scan.len(), "{what}: data");
+    for (i, point) in data.chunks_exact(step).enumerate() {
+        let field = |k: usize| {
+            let at = fields[k].1;
+            f32::from_le_bytes(point[at..at + 4].try_into().unwrap())
+        };
+        let range = if scan.is_valid(i) {
+            scan.ranges_m[i]
+        } else {
+            f32::NAN
+        };
+        let angle = scan.angles_rad[i];
+        let (sin, cos) = f64::from(angle).sin_cos();
+        let want = [
+            (f64::from(range) * cos) as f32,
+            (f64::from(range) * sin) as f32,
+            if range.is_nan() { f32::NAN } else { 0.0 },
+            range,
+            angle,
+            scan.time_offsets_s[i],
+        ];
+        for (k, w) in want.into_iter().enumerate() {
+            let g = field(k);
+            assert!(
+                g.to_bits() == w.to_bits() || g.is_nan() && w.is_nan(),
+                "{what}[{i}].{}: {g} != {w}",
+                fields[k].0
+            );
+        }
+    }
 }
 
 fn assert_same(got: &Value, want: &Message, what: &str) {
@@ -301,7 +384,7 @@ fn the_mcap_projects_python_reader_decodes_exactly_what_scantwin_wrote() {
     assert_eq!(counts, expected);
     assert_eq!(
         decoded["statistics"]["message_count"].as_u64(),
-        Some(messages.len() as u64)
+        Some(summary.total_messages())
     );
 
     let metadata = &decoded["metadata"];
@@ -313,19 +396,36 @@ fn the_mcap_projects_python_reader_decodes_exactly_what_scantwin_wrote() {
     assert_eq!(truth_back, truth());
 
     // Match each decoded message with the one written as (topic, index on the topic).
+    // A scan of samples at their own angles is also on `/scan/points`.
     let mut by_topic: BTreeMap<&str, Vec<&Message>> = BTreeMap::new();
     for message in &messages {
+        if let Message::Scan(scan) = message
+            && scan.has_sample_angles()
+        {
+            by_topic
+                .entry(Topic::ScanPoints.name())
+                .or_default()
+                .push(message);
+        }
         by_topic
             .entry(message.topic().name())
             .or_default()
             .push(message);
     }
+    let points = by_topic[Topic::ScanPoints.name()].len();
+    assert!(points >= 3);
     let decoded_messages = decoded["messages"].as_array().unwrap();
-    assert_eq!(decoded_messages.len(), messages.len());
+    assert_eq!(decoded_messages.len(), messages.len() + points);
     for got in decoded_messages {
         let topic = got["topic"].as_str().unwrap();
         let sequence = got["sequence"].as_u64().unwrap() as usize;
         let want = by_topic[topic][sequence];
-        assert_same(got, want, &format!("{topic} #{sequence}"));
+        let what = format!("{topic} #{sequence}");
+        match want {
+            Message::Scan(scan) if topic == Topic::ScanPoints.name() => {
+                assert_points(got, scan, &what);
+            }
+            _ => assert_same(got, want, &what),
+        }
     }
 }

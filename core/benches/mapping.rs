@@ -33,6 +33,7 @@ fn scans_and_trajectory() -> (Vec<LidarScan>, Trajectory) {
             range_max_m: 10.0,
             ranges_m: (0..714).map(|_| rng.random_range(0.5..8.0)).collect(),
             intensities: Vec::new(),
+            ..Default::default()
         })
         .collect();
     let mut trajectory = Trajectory::new();

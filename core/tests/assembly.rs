@@ -59,6 +59,7 @@ fn scan_of_room(stamp_ns: i64, mount: &LidarMount) -> (LidarScan, BeamHits) {
         range_max_m: 10.0,
         ranges_m: Vec::with_capacity(beams),
         intensities: Vec::new(),
+        ..Default::default()
     };
     let mut hits = BeamHits {
         stamp_ns,

@@ -78,6 +78,7 @@ impl Lidar {
             range_max_m: spec.range_max_m as f32,
             ranges_m: Vec::with_capacity(beams),
             intensities: Vec::new(),
+            ..Default::default()
         };
         let directions = (0..beams)
             .map(|i| template.beam_angle_rad(i).sin_cos())

@@ -34,21 +34,24 @@ pub struct AssemblerStats {
     pub invalid_beams: u64,
 }
 
-/// The scan angles' sines and cosines, cached for scans of the same layout.
+/// The scan angles' sines and cosines, cached for scans of the same grid (a scan of
+/// samples at their own angles has a table of its own).
 #[derive(Debug, Clone, Default)]
 struct AngleTable {
-    key: (u32, u32, usize),
+    key: Option<(u32, u32, usize)>,
     sin_cos: Vec<(f64, f64)>,
 }
 
 impl AngleTable {
     fn update(&mut self, scan: &LidarScan) {
-        let key = (
-            scan.angle_min_rad.to_bits(),
-            scan.angle_increment_rad.to_bits(),
-            scan.len(),
-        );
-        if key != self.key || self.sin_cos.len() != scan.len() {
+        let key = (!scan.has_sample_angles()).then(|| {
+            (
+                scan.angle_min_rad.to_bits(),
+                scan.angle_increment_rad.to_bits(),
+                scan.len(),
+            )
+        });
+        if key.is_none() || key != self.key || self.sin_cos.len() != scan.len() {
             self.key = key;
             self.sin_cos = (0..scan.len())
                 .map(|i| scan.beam_angle_rad(i).sin_cos())
@@ -377,6 +380,7 @@ mod tests {
             range_max_m: 10.0,
             ranges_m,
             intensities: Vec::new(),
+            ..Default::default()
         }
     }
 

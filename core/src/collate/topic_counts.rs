@@ -9,6 +9,8 @@ use crate::sensor::Topic;
 pub struct TopicCounts {
     /// `/scan`.
     pub scan: u64,
+    /// `/scan/points`.
+    pub scan_points: u64,
     /// `/imu`.
     pub imu: u64,
     /// `/joint_states`.
@@ -24,6 +26,7 @@ impl TopicCounts {
     pub fn get(&self, topic: Topic) -> u64 {
         match topic {
             Topic::Scan => self.scan,
+            Topic::ScanPoints => self.scan_points,
             Topic::Imu => self.imu,
             Topic::JointStates => self.joint_states,
             Topic::TruthPose => self.truth_pose,
@@ -35,6 +38,7 @@ impl TopicCounts {
     pub fn increment(&mut self, topic: Topic) {
         let count = match topic {
             Topic::Scan => &mut self.scan,
+            Topic::ScanPoints => &mut self.scan_points,
             Topic::Imu => &mut self.imu,
             Topic::JointStates => &mut self.joint_states,
             Topic::TruthPose => &mut self.truth_pose,

@@ -155,6 +155,12 @@ impl CdrWriter {
         }
     }
 
+    /// A `uint8[]` (or `byte[]`).
+    pub fn write_u8_seq(&mut self, values: &[u8]) {
+        self.write_len(values.len());
+        self.buf.extend_from_slice(values);
+    }
+
     /// A `float64[]`.
     pub fn write_f64_seq(&mut self, values: impl ExactSizeIterator<Item = f64>) {
         self.write_len(values.len());
@@ -316,6 +322,12 @@ impl<'a> CdrReader<'a> {
         let len = self.read_len(4)?;
         let (elements, _) = self.take_elements(4, len)?.as_chunks::<4>();
         Ok(elements.iter().map(|&b| f32::from_le_bytes(b)).collect())
+    }
+
+    /// A `uint8[]` (or `byte[]`), left in the message.
+    pub fn read_u8_seq(&mut self) -> Result<&'a [u8], CdrError> {
+        let len = self.read_len(1)?;
+        self.take(len)
     }
 
     /// A `float64[]`.

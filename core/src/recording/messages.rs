@@ -2,7 +2,8 @@
 //!
 //! | message | ROS 2 type | mapping |
 //! | --- | --- | --- |
-//! | [`LidarScan`] | `sensor_msgs/msg/LaserScan` | field for field (both `f32`) |
+//! | [`LidarScan`] | `sensor_msgs/msg/LaserScan` | field for field (both `f32`); a scan of samples at their own angles gives its grid summary |
+//! | [`LidarScan`] of samples at their own angles | `sensor_msgs/msg/PointCloud2` (`/scan/points`) | one point per sample (`points.rs`) |
 //! | [`ImuSample`] | `sensor_msgs/msg/Imu` | quaternion (x, y, z, w) taken as stored, not renormalised |
 //! | [`WheelState`] | `sensor_msgs/msg/JointState` | joints [`WheelState::JOINT_NAMES`]: position = angle, velocity = rate; `effort` empty |
 //! | [`TruthPose`] | `geometry_msgs/msg/PoseStamped` | `world_from_base` |
@@ -15,6 +16,7 @@
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 
 use super::cdr::{CdrError, CdrReader, CdrWriter};
+use super::points::{read_scan_points, write_scan_points};
 use super::schemas::frame_id;
 use crate::sensor::{ImuSample, LidarScan, Message, Topic, WheelState};
 use crate::truth::{BeamHits, TruthPose};
@@ -92,6 +94,22 @@ pub fn encode_message(message: &Message) -> Result<Vec<u8>, CdrError> {
     Ok(w.into_bytes())
 }
 
+/// Serialises a scan as the CDR bytes of the `sensor_msgs/msg/PointCloud2` of
+/// [`Topic::ScanPoints`] (encapsulation header included).
+pub fn encode_scan_points(scan: &LidarScan) -> Result<Vec<u8>, CdrError> {
+    let (sec, nanosec) = stamp_to_ros_time(scan.stamp_ns).ok_or(CdrError::StampOutOfRange {
+        stamp_ns: scan.stamp_ns,
+    })?;
+    let mut w = CdrWriter::with_capacity(128 + 24 * scan.len());
+    w.write_i32(sec);
+    w.write_u32(nanosec);
+    if let Some(frame) = frame_id(Topic::ScanPoints) {
+        w.write_string(frame);
+    }
+    write_scan_points(&mut w, scan);
+    Ok(w.into_bytes())
+}
+
 /// Deserialises the CDR bytes of a topic's ROS 2 type.
 pub fn decode_message(topic: Topic, cdr: &[u8]) -> Result<Message, CdrError> {
     let mut r = CdrReader::new(cdr)?;
@@ -118,8 +136,11 @@ pub fn decode_message(topic: Topic, cdr: &[u8]) -> Result<Message, CdrError> {
                 range_max_m: f[6],
                 ranges_m: r.read_f32_seq()?,
                 intensities: r.read_f32_seq()?,
+                angles_rad: Vec::new(),
+                time_offsets_s: Vec::new(),
             })
         }
+        Topic::ScanPoints => Message::Scan(read_scan_points(&mut r, stamp_ns)?),
         Topic::Imu => Message::Imu(Box::new(ImuSample {
             stamp_ns,
             orientation: read_quaternion(&mut r)?,
@@ -304,6 +325,7 @@ mod tests {
             range_max_m: 10.0,
             ranges_m: vec![1.0, f32::NAN, f32::INFINITY, 0.123_456_78, 9.999],
             intensities: vec![],
+            ..Default::default()
         };
         let Message::Scan(back) = round_trip(&Message::Scan(scan.clone())) else {
             panic!("not a scan")

@@ -11,6 +11,7 @@ pub mod cdr;
 mod error;
 mod messages;
 mod metadata;
+mod points;
 mod reader;
 pub mod ros;
 pub mod schemas;
@@ -18,8 +19,11 @@ mod writer;
 
 pub use cdr::CdrError;
 pub use error::RecordingError;
-pub use messages::{decode_message, encode_message, ros_time_to_stamp, stamp_to_ros_time};
+pub use messages::{
+    decode_message, encode_message, encode_scan_points, ros_time_to_stamp, stamp_to_ros_time,
+};
 pub use metadata::{JSON_KEY, ROBOT_METADATA, TRUTH_METADATA};
+pub use points::POINT_FIELDS;
 pub use reader::{RECORD_LENGTH_LIMIT, REORDER_WINDOW_NS, ReadStats, RecordingReader};
 pub use writer::{CHUNK_SIZE_BYTES, CHUNK_SPAN_NS, RecordingSummary, RecordingWriter};
 

@@ -129,6 +129,9 @@ enum End {
 enum Route {
     Topic(Topic),
     Skip(String),
+    /// `/scan` in a recording with `/scan/points`: the points are the scans, the
+    /// LaserScans only their grid summary.
+    Summary,
 }
 
 /// Everything but the byte source and the MCAP state machine (split so a record borrowed
@@ -157,6 +160,8 @@ struct State {
     /// count per message without a map look-up) until [`RecordingReader::stats`].
     stats: ReadStats,
     message_counts: TopicCounts,
+    /// Whether a `/scan/points` channel was met.
+    has_scan_points: bool,
     /// The zstd context for every chunk, made at the first.
     decompressor: Option<ZstdDecompressor>,
     /// The last chunk's decompressed bytes (the allocation is reused).
@@ -211,6 +216,7 @@ impl<R: Read> RecordingReader<R> {
                 end: None,
                 stats: ReadStats::default(),
                 message_counts: TopicCounts::default(),
+                has_scan_points: false,
                 decompressor: None,
                 chunk_buffer: Vec::new(),
             },
@@ -532,6 +538,20 @@ impl State {
                 }
             }
         };
+        // With `/scan/points` present, `/scan` (met before or after) is its summary.
+        let route = match route {
+            Route::Topic(Topic::ScanPoints) => {
+                for existing in self.channels.iter_mut().flatten() {
+                    if matches!(existing, Route::Topic(Topic::Scan)) {
+                        *existing = Route::Summary;
+                    }
+                }
+                self.has_scan_points = true;
+                Route::Topic(Topic::ScanPoints)
+            }
+            Route::Topic(Topic::Scan) if self.has_scan_points => Route::Summary,
+            route => route,
+        };
         if self.channels.len() <= id {
             self.channels.resize_with(id + 1, || None);
         }
@@ -551,6 +571,7 @@ impl State {
                 channel_id,
             }),
             Some(Route::Skip(topic)) => *self.stats.skipped.entry(topic.clone()).or_insert(0) += 1,
+            Some(Route::Summary) => {}
             Some(&Route::Topic(topic)) => match decode_message(topic, data) {
                 Ok(message) => {
                     self.pending

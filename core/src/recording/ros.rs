@@ -460,6 +460,7 @@ mod tests {
             range_max_m: 10.0,
             ranges_m: vec![1.0; ranges],
             intensities: vec![],
+            ..Default::default()
         }))
         .unwrap()
     }

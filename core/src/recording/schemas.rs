@@ -73,6 +73,35 @@ pub const LASER_SCAN: &str = concat!(
     time_def!(),
 );
 
+/// `sensor_msgs/msg/PointCloud2`.
+pub const POINT_CLOUD2: &str = concat!(
+    "std_msgs/Header header\n",
+    "uint32 height\n",
+    "uint32 width\n",
+    "sensor_msgs/PointField[] fields\n",
+    "bool is_bigendian\n",
+    "uint32 point_step\n",
+    "uint32 row_step\n",
+    "uint8[] data\n",
+    "bool is_dense\n",
+    header_def!(),
+    time_def!(),
+    separator!(),
+    "MSG: sensor_msgs/PointField\n",
+    "uint8 INT8 = 1\n",
+    "uint8 UINT8 = 2\n",
+    "uint8 INT16 = 3\n",
+    "uint8 UINT16 = 4\n",
+    "uint8 INT32 = 5\n",
+    "uint8 UINT32 = 6\n",
+    "uint8 FLOAT32 = 7\n",
+    "uint8 FLOAT64 = 8\n",
+    "string name\n",
+    "uint32 offset\n",
+    "uint8 datatype\n",
+    "uint32 count\n",
+);
+
 /// `sensor_msgs/msg/Imu`.
 pub const IMU: &str = concat!(
     "std_msgs/Header header\n",
@@ -135,6 +164,7 @@ pub const BEAM_HITS: &str = concat!(
 pub fn schema_text(topic: Topic) -> &'static str {
     match topic {
         Topic::Scan => LASER_SCAN,
+        Topic::ScanPoints => POINT_CLOUD2,
         Topic::Imu => IMU,
         Topic::JointStates => JOINT_STATE,
         Topic::TruthPose => POSE_STAMPED,
@@ -145,7 +175,7 @@ pub fn schema_text(topic: Topic) -> &'static str {
 /// The `frame_id` written in a topic's `std_msgs/Header` (`None`: the type has no header).
 pub fn frame_id(topic: Topic) -> Option<&'static str> {
     match topic {
-        Topic::Scan => Some("laser"),
+        Topic::Scan | Topic::ScanPoints => Some("laser"),
         Topic::Imu => Some("imu_link"),
         Topic::JointStates => Some("base_link"),
         // The pose of base_link expressed in the world frame.

@@ -61,6 +61,7 @@ fn scan(stamp_ns: i64, beams: usize) -> LidarScan {
             .map(|i| 0.5 + (i % 97) as f32 * 0.093_1)
             .collect(),
         intensities: vec![],
+        ..Default::default()
     }
 }
 
@@ -562,4 +563,95 @@ fn unknown_topics_are_skipped_and_counted_and_bad_channels_reported() {
     assert_eq!(reader.stats().skipped.get("/camera"), Some(&3));
     assert_eq!(reader.stats().skipped.get("/scan"), Some(&1));
     assert_eq!(reader.stats().total_skipped(), 4);
+}
+
+/// A revolution as a device measures it: uneven angles, a no-return sample, a range
+/// outside the limits, times off the grid.
+fn sample_scan(stamp_ns: i64) -> LidarScan {
+    let samples = (0..600).map(|i| {
+        let angle = -3.1 + i as f32 * 0.010_4 + 1e-4 * (i as f32 * 0.37).sin();
+        let range = match i % 7 {
+            0 => f32::NAN,
+            1 => 0.05,
+            _ => 0.3 + (i % 53) as f32 * 0.071_3,
+        };
+        (angle, range, i as f32 * 2.003e-4)
+    });
+    LidarScan::from_samples(stamp_ns, samples, 2e-4, 0.12, (0.12, 10.0))
+}
+
+#[test]
+fn a_scan_of_samples_reads_back_from_its_points_with_every_sample_as_written() {
+    let written: Vec<Message> = (0..5)
+        .flat_map(|k| {
+            let stamp = k * 120 * MS;
+            [
+                Message::Scan(sample_scan(stamp)),
+                Message::Wheels(wheels(stamp + MS)),
+            ]
+        })
+        .collect();
+    let (summary, bytes) = write_all(&written, false);
+    assert_eq!(summary.count(Topic::ScanPoints), 5);
+    assert_eq!(summary.count(Topic::Scan), 5);
+    let (reader, read) = read_all(&bytes);
+    let scans: Vec<&LidarScan> = read
+        .iter()
+        .filter_map(|m| match m {
+            Message::Scan(s) => Some(s),
+            _ => None,
+        })
+        .collect();
+    // One scan per revolution (the `/scan` summaries are not read twice).
+    assert_eq!(scans.len(), 5);
+    assert!(reader.stats().skipped.is_empty());
+    for (scan, original) in scans.iter().zip(written.iter().step_by(2)) {
+        let Message::Scan(original) = original else {
+            unreachable!()
+        };
+        assert_eq!(scan.stamp_ns, original.stamp_ns);
+        assert_eq!(scan.angles_rad, original.angles_rad);
+        assert_eq!(scan.time_offsets_s, original.time_offsets_s);
+        for i in 0..original.len() {
+            assert_eq!(scan.is_valid(i), original.is_valid(i), "sample {i}");
+            if original.is_valid(i) {
+                assert_eq!(scan.ranges_m[i], original.ranges_m[i]);
+            }
+            assert_eq!(scan.beam_stamp_ns(i), original.beam_stamp_ns(i));
+        }
+        assert!((scan.time_increment_s - 2.003e-4).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn a_point_cloud_without_a_field_or_with_a_mistyped_one_is_an_error_naming_it() {
+    let scan = sample_scan(0);
+    let good = encode_scan_points(&scan).unwrap();
+    assert!(matches!(
+        decode_message(Topic::ScanPoints, &good),
+        Ok(Message::Scan(s)) if s.len() == scan.len()
+    ));
+    // The field names are written in order after the header; rename `t` and retype
+    // `angle` in place.
+    let find =
+        |bytes: &[u8], name: &[u8]| bytes.windows(name.len()).position(|w| w == name).unwrap();
+    let mut renamed = good.clone();
+    let at = find(&renamed, b"t\0");
+    renamed[at] = b'q';
+    let err = decode_message(Topic::ScanPoints, &renamed).unwrap_err();
+    assert_eq!(err.to_string(), "PointCloud2 field `t` missing");
+    let mut retyped = good.clone();
+    // name "angle\0" (6 bytes, from a 4-aligned start) → 2 bytes of padding, offset, datatype.
+    let at = find(&retyped, b"angle\0") + 6 + 2 + 4;
+    assert_eq!(retyped[at], 7);
+    retyped[at] = 8;
+    let err = decode_message(Topic::ScanPoints, &retyped).unwrap_err();
+    assert!(
+        err.to_string().contains("field `angle` is datatype 8"),
+        "{err}"
+    );
+    // A cut message is an error too, never a panic.
+    for cut in [10, good.len() / 2, good.len() - 1] {
+        assert!(decode_message(Topic::ScanPoints, &good[..cut]).is_err());
+    }
 }

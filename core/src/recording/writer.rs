@@ -9,7 +9,7 @@ use mcap::records::MessageHeader;
 use mcap::{Compression, WriteOptions};
 
 use super::error::RecordingError;
-use super::messages::encode_message;
+use super::messages::{encode_message, encode_scan_points};
 use super::metadata::{ROBOT_METADATA, TRUTH_METADATA, to_record};
 use super::schemas::{MESSAGE_ENCODING, PROFILE, SCHEMA_ENCODING, schema_text};
 use crate::robot::RobotDescription;
@@ -218,7 +218,10 @@ impl<W: Write + Seek> RecordingWriter<W> {
         Ok(id)
     }
 
-    /// Appends one message.
+    /// Appends one message. A scan of samples at their own angles goes to
+    /// [`Topic::ScanPoints`] first, then its grid summary to [`Topic::Scan`]: the points'
+    /// channel is defined before any `/scan` message, so a streaming reader knows to
+    /// read the points before it meets a scan.
     pub fn write(&mut self, message: &Message) -> Result<(), RecordingError> {
         let topic = message.topic();
         let stamp_ns = message.stamp_ns();
@@ -229,11 +232,32 @@ impl<W: Write + Seek> RecordingWriter<W> {
                 stamp_ns,
             });
         };
+        if let Message::Scan(scan) = message
+            && scan.has_sample_angles()
+        {
+            let data = encode_scan_points(scan).map_err(|source| RecordingError::Encode {
+                path: self.path.clone(),
+                topic: Topic::ScanPoints,
+                source,
+            })?;
+            self.write_record(Topic::ScanPoints, stamp_ns, log_time, &data)?;
+        }
         let data = encode_message(message).map_err(|source| RecordingError::Encode {
             path: self.path.clone(),
             topic,
             source,
         })?;
+        self.write_record(topic, stamp_ns, log_time, &data)
+    }
+
+    /// Appends the CDR bytes of one message on `topic` (`log_time` is `stamp_ns`).
+    fn write_record(
+        &mut self,
+        topic: Topic,
+        stamp_ns: i64,
+        log_time: u64,
+        data: &[u8],
+    ) -> Result<(), RecordingError> {
         let channel_id = self.channel(topic)?;
 
         if let Some(start) = self.chunk_start_ns
@@ -250,7 +274,7 @@ impl<W: Write + Seek> RecordingWriter<W> {
             log_time,
             publish_time: log_time,
         };
-        let result = self.mcap()?.write_to_known_channel(&header, &data);
+        let result = self.mcap()?.write_to_known_channel(&header, data);
         result.map_err(|source| mcap_error(&self.path, source))?;
 
         *self.summary.message_counts.entry(topic).or_insert(0) += 1;

@@ -3,8 +3,17 @@
 use serde::{Deserialize, Serialize};
 
 /// One revolution of the lidar in the lidar frame's convention (`docs/model.md`): beam `i` has
-/// scan angle `angle_min + i·angle_increment` about L's +x (from +y toward +z) and was
-/// measured at `stamp_ns + i·time_increment`.
+/// a scan angle about L's +x (from +y toward +z) and a time of its own.
+///
+/// A scan on a grid (a simulated grid lidar, a `LaserScan` from a recording) leaves
+/// [`LidarScan::angles_rad`] and [`LidarScan::time_offsets_s`] empty: beam `i` has angle
+/// `angle_min + i·angle_increment` and was measured at `stamp_ns + i·time_increment`. A
+/// revolution kept as a device measured it (the X4: samples at the head's angle of the
+/// moment, corrected by their own range) holds every sample's angle and time offset in
+/// those two vectors, one per range, and the grid fields only summarise it (first and last
+/// angle, mean increment, sample period) for a `LaserScan` viewer. Every consumer takes
+/// angles and times through [`LidarScan::beam_angle_rad`] and
+/// [`LidarScan::beam_stamp_ns`], so both kinds place alike.
 ///
 /// The float fields are `f32` because the recording (ROS `LaserScan`) carries them so;
 /// keeping the same precision here makes a recording round trip exact, and every
@@ -31,6 +40,10 @@ pub struct LidarScan {
     pub ranges_m: Vec<f32>,
     /// Intensities (device units), empty when the device has none (the X4).
     pub intensities: Vec<f32>,
+    /// Each sample's own (corrected) scan angle, rad; empty for a scan on the grid.
+    pub angles_rad: Vec<f32>,
+    /// Each sample's time after `stamp_ns`, s; empty for a scan on the grid.
+    pub time_offsets_s: Vec<f32>,
 }
 
 impl LidarScan {
@@ -44,14 +57,72 @@ impl LidarScan {
         self.ranges_m.is_empty()
     }
 
+    /// Whether the scan holds every sample's own angle and time (else it is on the grid).
+    pub fn has_sample_angles(&self) -> bool {
+        !self.angles_rad.is_empty()
+    }
+
     /// Scan angle of beam `i`, rad.
     pub fn beam_angle_rad(&self, i: usize) -> f64 {
-        f64::from(self.angle_min_rad) + i as f64 * f64::from(self.angle_increment_rad)
+        match self.angles_rad.get(i) {
+            Some(&angle) => f64::from(angle),
+            None => f64::from(self.angle_min_rad) + i as f64 * f64::from(self.angle_increment_rad),
+        }
     }
 
     /// Time beam `i` was measured, ns.
     pub fn beam_stamp_ns(&self, i: usize) -> i64 {
-        self.stamp_ns + round_to_i64(i as f64 * f64::from(self.time_increment_s) * 1e9)
+        let offset_s = match self.time_offsets_s.get(i) {
+            Some(&t) => f64::from(t),
+            None => i as f64 * f64::from(self.time_increment_s),
+        };
+        self.stamp_ns + round_to_i64(offset_s * 1e9)
+    }
+
+    /// A scan of samples at their own angles and times: `samples` are
+    /// `(angle_rad, range_m, time_offset_s)` in the order measured (a range `NaN` for no
+    /// return). The grid fields summarise them: `angle_min`/`angle_max` the first and last
+    /// angle, `angle_increment` their mean step, `time_increment` the sample period and
+    /// `scan_time` the revolution's period, as a `LaserScan` viewer draws them.
+    pub fn from_samples(
+        stamp_ns: i64,
+        samples: impl IntoIterator<Item = (f32, f32, f32)>,
+        sample_period_s: f32,
+        scan_time_s: f32,
+        range_limits_m: (f32, f32),
+    ) -> Self {
+        let samples = samples.into_iter();
+        let capacity = samples.size_hint().0;
+        let mut scan = LidarScan {
+            stamp_ns,
+            time_increment_s: sample_period_s,
+            scan_time_s,
+            range_min_m: range_limits_m.0,
+            range_max_m: range_limits_m.1,
+            ranges_m: Vec::with_capacity(capacity),
+            angles_rad: Vec::with_capacity(capacity),
+            time_offsets_s: Vec::with_capacity(capacity),
+            ..Default::default()
+        };
+        for (angle, range, t) in samples {
+            scan.angles_rad.push(angle);
+            scan.ranges_m.push(range);
+            scan.time_offsets_s.push(t);
+        }
+        if let (Some(&first), Some(&last)) = (scan.angles_rad.first(), scan.angles_rad.last()) {
+            scan.angle_min_rad = first;
+            scan.angle_max_rad = last;
+            let steps = scan.angles_rad.len().saturating_sub(1).max(1);
+            scan.angle_increment_rad = ((f64::from(last) - f64::from(first)) / steps as f64) as f32;
+        }
+        scan
+    }
+
+    /// Whether the per-sample vectors, when present, hold one entry per range.
+    pub fn is_consistent(&self) -> bool {
+        let n = self.ranges_m.len();
+        (self.angles_rad.is_empty() || self.angles_rad.len() == n)
+            && (self.time_offsets_s.is_empty() || self.time_offsets_s.len() == n)
     }
 
     /// Whether beam `i` carries a valid return (finite and within the range limits).
@@ -116,6 +187,26 @@ mod tests {
         let valid: Vec<usize> = scan.valid_beams().map(|b| b.0).collect();
         assert_eq!(valid, vec![0, 4]);
         assert_eq!(scan.end_stamp_ns(), 1_000_800_000);
+    }
+
+    #[test]
+    fn samples_keep_their_own_angles_and_times() {
+        let samples = [
+            (0.5_f32, 1.0_f32, 0.0_f32),
+            (0.52, f32::NAN, 2.1e-4),
+            (0.55, 2.0, 4.0e-4),
+        ];
+        let scan = LidarScan::from_samples(7_000, samples, 2e-4, 0.12, (0.12, 10.0));
+        assert!(scan.has_sample_angles() && scan.is_consistent());
+        assert_eq!(scan.beam_angle_rad(1), f64::from(0.52_f32));
+        assert_eq!(scan.beam_stamp_ns(1), 7_000 + 210_000);
+        assert_eq!((scan.angle_min_rad, scan.angle_max_rad), (0.5, 0.55));
+        assert!((scan.angle_increment_rad - 0.025).abs() < 1e-7);
+        let valid: Vec<usize> = scan.valid_beams().map(|b| b.0).collect();
+        assert_eq!(valid, vec![0, 2]);
+        let mut broken = scan.clone();
+        broken.time_offsets_s.pop();
+        assert!(!broken.is_consistent());
     }
 
     #[test]

@@ -8,6 +8,9 @@ use crate::truth::{BeamHits, TruthPose};
 pub enum Topic {
     /// `/scan`, `sensor_msgs/msg/LaserScan`.
     Scan,
+    /// `/scan/points`, `sensor_msgs/msg/PointCloud2`: a scan of samples at their own
+    /// angles and times, kept as measured (its `/scan` is the grid summary for viewers).
+    ScanPoints,
     /// `/imu`, `sensor_msgs/msg/Imu`.
     Imu,
     /// `/joint_states`, `sensor_msgs/msg/JointState`.
@@ -20,8 +23,9 @@ pub enum Topic {
 
 impl Topic {
     /// Every topic, in a fixed order.
-    pub const ALL: [Topic; 5] = [
+    pub const ALL: [Topic; 6] = [
         Topic::Scan,
+        Topic::ScanPoints,
         Topic::Imu,
         Topic::JointStates,
         Topic::TruthPose,
@@ -32,6 +36,7 @@ impl Topic {
     pub fn name(self) -> &'static str {
         match self {
             Topic::Scan => "/scan",
+            Topic::ScanPoints => "/scan/points",
             Topic::Imu => "/imu",
             Topic::JointStates => "/joint_states",
             Topic::TruthPose => "/truth/pose",
@@ -43,6 +48,7 @@ impl Topic {
     pub fn schema_name(self) -> &'static str {
         match self {
             Topic::Scan => "sensor_msgs/msg/LaserScan",
+            Topic::ScanPoints => "sensor_msgs/msg/PointCloud2",
             Topic::Imu => "sensor_msgs/msg/Imu",
             Topic::JointStates => "sensor_msgs/msg/JointState",
             Topic::TruthPose => "geometry_msgs/msg/PoseStamped",
@@ -88,7 +94,8 @@ impl Message {
         }
     }
 
-    /// The topic the message travels on.
+    /// The topic the message travels on (a scan of samples at their own angles also
+    /// travels on [`Topic::ScanPoints`]).
     pub fn topic(&self) -> Topic {
         match self {
             Message::Scan(_) => Topic::Scan,

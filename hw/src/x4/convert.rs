@@ -7,28 +7,24 @@
 //! `θ = zero_offset_rad + s · φ`, with `s = −1` when φ grows clockwise seen from L's +x
 //! (an X4 whose top faces L's +x) and `s = +1` when it grows counter-clockwise.
 //!
-//! # Bins
-//! `LaserScan` needs uniformly spaced beams, but corrected sample angles are not
-//! uniform. Like the YDLidar ROS driver, the revolution is resampled onto a fixed grid
-//! of `bins_per_rev` bins of device angle (bin k centred on `k · 360°/N`), keeping per
-//! bin the sample nearest its centre, returns before non-returns. Bins run in
-//! measuring order (angle_increment = `s · 2π/N`), so that beam times increase with
-//! the index. The grid is indexed by the *unwrapped* corrected angle: a sample whose
-//! correction moves it before 0° at the start of a revolution, or past 360° at its end,
-//! gets a bin index below 0 or from N on, and the scan covers bins `k_first..=k_last`.
-//! The scan can therefore span a little more than 360° (a direction seen at both ends of
-//! the revolution appears twice, each time with its own correct time) instead of
-//! putting a beam measured at the start into a bin whose time says the end.
+//! # Samples as measured
+//! Every sample of the revolution becomes one sample of the scan, in the order measured,
+//! at its own corrected angle ([`LidarScan::angles_rad`]): nothing is binned or
+//! resampled, so no sample moves off the angle the wire and its range give it and none
+//! is dropped for sharing a bin (the YDLidar ROS driver's 0.5° bins move them by up to
+//! 0.25°). The angle is the *unwrapped* corrected one: a sample whose correction moves
+//! it before 0° at the start of a revolution, or past 360° at its end, keeps its place
+//! in time, so the scan can span a little more than 360°.
 //!
 //! # Time
 //! A sample's measuring time is estimated from its packet's receive time: the packet
 //! can only be sent once its last sample is measured, so
 //! `t = received − latency − wire_len · 10 / baud − (n − 1 − i) / sample_rate` for
-//! sample i of n. `LaserScan` times are linear in the beam index, so a least-squares
-//! line `t = a + b · k` is fitted over the kept samples: `stamp_ns` is its value at
-//! `k_first`, `time_increment` its slope and `scan_time = N · slope`.
-
-use std::f64::consts::TAU;
+//! sample i of n. The device samples on its own clock, so the samples' times are a line
+//! in their place on that clock (consecutive within a packet; across packets, the gap in
+//! the uncorrected angle over the along-packet spacing): a least-squares line
+//! `t = a + b · k`, refitted on the earliest arrivals, gives `stamp_ns` (its value at the
+//! first sample), each sample's offset `b · k`, and `time_increment = b`.
 
 use scantwin_core::sensor::LidarScan;
 
@@ -61,7 +57,9 @@ pub struct ScanConfig {
     pub sense: AngleSense,
     /// The scan angle θ of the device's 0°, rad.
     pub zero_offset_rad: f64,
-    /// Bins over 360° (720: 0.5°, the X4's resolution).
+    /// Bins over 360° (720: 0.5°, the X4's resolution): the angular resolution the
+    /// emulator's encoder may bend a sample's angle within (a quarter of a bin) when the
+    /// wire cannot carry it on a packet's line. The converter does not bin.
     pub bins_per_rev: usize,
     /// Shortest valid range, m.
     pub range_min_m: f32,
@@ -153,87 +151,114 @@ impl ScanConfig {
             .saturating_sub(before_ns.round() as i64)
     }
 
-    /// The revolution as a `LidarScan` (see the module docs). Bins with no sample, and
-    /// samples with no return, are `NaN`. An all-zero revolution
-    /// ([`Revolution::is_all_zero`]) gives a scan of `NaN`s.
+    /// The revolution as a `LidarScan` of its samples at their own angles and times
+    /// (see the module docs): samples with no return are `NaN`, and an all-zero
+    /// revolution ([`Revolution::is_all_zero`]) gives a scan of `NaN`s.
     pub fn to_lidar_scan(&self, rev: &Revolution) -> LidarScan {
-        let n_bins = self.bins_per_rev.max(1) as f64;
-        let bin_deg = 360.0 / n_bins;
         // One turn and a margin for the correction (under 8°): anything further out is
         // not one revolution (a lost ring start, or a corrupted stream).
-        let k_range = -(n_bins / 4.0)..(n_bins * 1.25);
-        // (bin, |offset from centre|, has return, sample index)
-        let mut best: Vec<(i64, f64, bool, usize)> = Vec::with_capacity(rev.samples.len());
-        for (i, s) in rev.samples.iter().enumerate() {
-            let k = (s.unwrapped_deg / bin_deg).round();
-            if !k_range.contains(&k) {
-                continue;
-            }
-            let off = (s.unwrapped_deg - k * bin_deg).abs();
-            best.push((k as i64, off, s.range_m > 0.0, i));
+        let kept: Vec<&super::RevolutionSample> = rev
+            .samples
+            .iter()
+            .filter(|s| (-90.0..450.0).contains(&s.unwrapped_deg))
+            .collect();
+        let limits = (self.range_min_m, self.range_max_m);
+        let period_ns = 1e9 / self.sample_rate_hz;
+        if kept.is_empty() {
+            return LidarScan::from_samples(
+                rev.first_received_ns,
+                std::iter::empty(),
+                (period_ns * 1e-9) as f32,
+                0.0,
+                limits,
+            );
         }
-        // Per bin: returns first, then nearest to the centre.
-        best.sort_by(|a, b| a.0.cmp(&b.0).then(b.2.cmp(&a.2)).then(a.1.total_cmp(&b.1)));
-        best.dedup_by_key(|e| e.0);
-        let (Some(first), Some(last)) = (best.first(), best.last()) else {
-            return LidarScan {
-                stamp_ns: rev.first_received_ns,
-                angle_increment_rad: (self.sense.sign() * TAU / n_bins) as f32,
-                range_min_m: self.range_min_m,
-                range_max_m: self.range_max_m,
-                ..Default::default()
-            };
-        };
-        let (k_first, k_last) = (first.0, last.0);
-        let len = (k_last - k_first + 1) as usize;
-
-        // Least-squares time line over the kept samples, t = a + b·(k − k_first), in ns
-        // from the first packet's stamp (absolute stamps would lose f64 precision).
+        let x = sample_clock(&kept);
+        // Least-squares time line over the samples, t = a + b·x, in ns from the first
+        // packet's stamp (absolute stamps would lose f64 precision).
         let t0 = rev.first_received_ns;
         let wire = |s: &super::RevolutionSample| rev.layout.packet_len(usize::from(s.packet_len));
-        let pts: Vec<(f64, f64)> = best
+        let pts: Vec<(f64, f64)> = kept
             .iter()
-            .map(|&(k, _, _, i)| {
-                let s = &rev.samples[i];
+            .zip(&x)
+            .map(|(s, &x)| {
                 let t =
                     self.sample_time_ns(s.received_ns, wire(s), s.index_in_packet, s.packet_len);
-                ((k - k_first) as f64, t.saturating_sub(t0) as f64)
+                (x, t.saturating_sub(t0) as f64)
             })
             .collect();
-        let (a, b) = fit_lower_line(&pts, 1e9 / self.sample_rate_hz);
-
-        let mut ranges_m = vec![f32::NAN; len];
-        let has_intensity = rev.layout != super::SampleLayout::Plain;
-        let mut intensities = if has_intensity {
-            vec![0.0; len]
-        } else {
-            Vec::new()
-        };
-        for &(k, _, has_return, i) in &best {
-            let j = (k - k_first) as usize;
-            let s = &rev.samples[i];
-            if has_return {
-                ranges_m[j] = s.range_m as f32;
-            }
-            if has_intensity {
-                intensities[j] = f32::from(s.intensity);
-            }
+        let (a, b) = fit_lower_line(&pts, period_ns);
+        let samples = kept.iter().zip(&x).map(|(s, &x)| {
+            let range = if s.range_m > 0.0 {
+                s.range_m as f32
+            } else {
+                f32::NAN
+            };
+            let angle = self.scan_angle_rad(s.unwrapped_deg) as f32;
+            ((angle, range, (b * x * 1e-9) as f32), s.intensity)
+        });
+        let (samples, intensities): (Vec<_>, Vec<u8>) = samples.unzip();
+        let turn = x.last().copied().unwrap_or(0.0) + 1.0;
+        let mut scan = LidarScan::from_samples(
+            t0.saturating_add(a.round() as i64),
+            samples,
+            (b * 1e-9) as f32,
+            (b * 1e-9 * turn) as f32,
+            limits,
+        );
+        if rev.layout != super::SampleLayout::Plain {
+            scan.intensities = intensities.into_iter().map(f32::from).collect();
         }
-        let increment = self.sense.sign() * TAU / n_bins;
-        let angle_min = self.zero_offset_rad + k_first as f64 * increment;
-        LidarScan {
-            stamp_ns: t0.saturating_add(a.round() as i64),
-            angle_min_rad: angle_min as f32,
-            angle_max_rad: (angle_min + (len - 1) as f64 * increment) as f32,
-            angle_increment_rad: increment as f32,
-            time_increment_s: (b * 1e-9) as f32,
-            scan_time_s: (b * 1e-9 * n_bins) as f32,
-            range_min_m: self.range_min_m,
-            range_max_m: self.range_max_m,
-            ranges_m,
-            intensities,
-        }
+        scan
     }
+}
+
+/// Each sample's place on the device's sample clock, in sample periods from the first:
+/// one period to the next sample, unless the uncorrected angle jumps by more than
+/// [`LOST_PACKET_SPACINGS`] along-packet spacings between two packets: then a packet was
+/// lost, and its samples' periods are left out rather than the next ones pulled early.
+/// (A smaller jump is not a lost packet: an encoder that bends a packet's line to the
+/// corrections of its ranges, as the emulator must for a scan on a grid, moves the
+/// uncorrected angles by up to the correction's span, 10.3° over the X4's ranges.)
+/// The jump between two packets' uncorrected angles, in along-packet spacings, beyond
+/// which samples were lost between them: above the correction's span (10.3°, 17 spacings
+/// of 0.6°), below a full packet of 40.
+const LOST_PACKET_SPACINGS: f64 = 24.0;
+
+fn sample_clock(samples: &[&super::RevolutionSample]) -> Vec<f64> {
+    let mut steps: Vec<f64> = samples
+        .windows(2)
+        .filter(|w| w[1].index_in_packet == w[0].index_in_packet + 1)
+        .map(|w| w[1].raw_unwrapped_deg - w[0].raw_unwrapped_deg)
+        .filter(|d| *d > 0.0)
+        .collect();
+    let spacing = if steps.is_empty() {
+        None
+    } else {
+        let mid = steps.len() / 2;
+        Some(*steps.select_nth_unstable_by(mid, f64::total_cmp).1)
+    };
+    let mut x = Vec::with_capacity(samples.len());
+    let mut at = 0.0;
+    for (i, s) in samples.iter().enumerate() {
+        if i > 0 {
+            let previous = samples[i - 1];
+            let same_packet = s.index_in_packet == previous.index_in_packet + 1;
+            let jump = match spacing {
+                Some(spacing) if !same_packet => {
+                    (s.raw_unwrapped_deg - previous.raw_unwrapped_deg) / spacing
+                }
+                _ => 1.0,
+            };
+            at += if jump > LOST_PACKET_SPACINGS {
+                jump.round()
+            } else {
+                1.0
+            };
+        }
+        x.push(at);
+    }
+    x
 }
 
 /// The time line of a revolution: a least-squares line, refitted (up to three times) on
@@ -339,21 +364,48 @@ mod tests {
     }
 
     #[test]
-    fn corrected_angles_land_in_their_bins_and_the_scan_spans_the_seam() {
-        // Far everywhere: every sample moves by about −7.3°.
-        let rev = revolution(|_| 3000.0, AngleCorrection::Triangulation);
+    fn every_sample_keeps_its_corrected_angle_and_the_scan_spans_the_seam() {
+        // Near on one side, far on the other: corrections from about −7.3° to +2°.
+        let range = |deg: f64| if deg < 180.0 { 3000.0 } else { 140.0 };
+        let rev = revolution(range, AngleCorrection::Triangulation);
+        let cfg = ScanConfig::default();
+        let scan = cfg.to_lidar_scan(&rev);
+        assert_eq!(scan.len(), rev.samples.len());
+        assert!(scan.has_sample_angles());
+        for (i, s) in rev.samples.iter().enumerate() {
+            let measured = cfg.scan_angle_rad(s.unwrapped_deg);
+            assert!(
+                (scan.beam_angle_rad(i) - measured).abs() < 1e-6,
+                "sample {i}"
+            );
+            // Sample k was measured at k · 200 µs, whatever its correction.
+            let t = scan.beam_stamp_ns(i) - scan.stamp_ns;
+            assert!((t - i as i64 * 200_000).abs() < 20, "sample {i}: {t}");
+        }
+        // The first sample, corrected to ≈ −7.3°, is before the device's 0°.
         let c = crate::x4::triangulation_correction_deg(3000.0);
+        assert!(c < -7.0);
+        assert!((f64::from(scan.angle_min_rad) - cfg.scan_angle_rad(c)).abs() < 1e-6);
+        assert!(scan.stamp_ns.abs() < 2, "{}", scan.stamp_ns);
+        assert_eq!(scan.valid_beams().count(), 720);
+    }
+
+    #[test]
+    fn a_lost_packet_leaves_a_gap_in_time_not_a_shift() {
+        let exact =
+            ScanConfig::default().to_lidar_scan(&revolution(|_| 2000.0, AngleCorrection::None));
+        let mut rev = revolution(|_| 2000.0, AngleCorrection::None);
+        // The second 80-sample packet (samples 81..161) never arrived.
+        rev.samples.drain(81..161);
         let scan = ScanConfig::default().to_lidar_scan(&rev);
-        let k_first = (c / 0.5).round() as i64;
-        assert_eq!(k_first, -15);
-        let angle_min = -(k_first as f64 * 0.5).to_radians();
-        assert!((f64::from(scan.angle_min_rad) - angle_min).abs() < 1e-6);
-        assert_eq!(scan.len(), 720);
-        // The first beam (≈ −7.5°) was measured first, at t ≈ 0.
-        assert!(scan.stamp_ns.abs() < 250_000, "{}", scan.stamp_ns);
-        // Each beam's angle is within half a bin of a corrected sample angle.
-        let valid = scan.valid_beams().count();
-        assert_eq!(valid, 720);
+        assert_eq!(scan.len(), 640);
+        for (i, k) in (0..81).chain(161..720).enumerate() {
+            assert!(
+                (scan.beam_stamp_ns(i) - exact.beam_stamp_ns(k)).abs() < 20,
+                "{k}"
+            );
+            assert_eq!(scan.beam_angle_rad(i), exact.beam_angle_rad(k));
+        }
     }
 
     #[test]
@@ -396,8 +448,8 @@ mod tests {
         let mut rev = revolution(|_| 2000.0, AngleCorrection::None);
         rev.samples[700].unwrapped_deg += 3600.0;
         let scan = ScanConfig::default().to_lidar_scan(&rev);
-        assert_eq!(scan.len(), 720);
-        assert!(scan.ranges_m[700].is_nan());
+        assert_eq!(scan.len(), 719);
+        assert!(scan.ranges_m.iter().all(|&r| r == 2.0));
     }
 
     #[test]

@@ -213,6 +213,22 @@ fn cut(
     Ok(out)
 }
 
+/// The scan angle, rad, each sample of `packets` decodes to on a host: its packet's line
+/// at the sample, plus the correction of its range as the wire carries it, through
+/// `config.scan`'s sense and zero offset (wrapped to one turn: compare angles modulo
+/// 2π). A host that keeps every sample as measured records exactly these angles.
+pub fn wire_scan_angles_rad(packets: &[TimedPacket], config: &EncodeConfig) -> Vec<f64> {
+    packets
+        .iter()
+        .flat_map(|p| {
+            (0..p.packet.len()).map(|i| {
+                let device_deg = p.packet.sample_angle_deg(i, config.correction);
+                config.scan.scan_angle_rad(device_deg)
+            })
+        })
+        .collect()
+}
+
 /// What the emulated X4 is and how it behaves.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EmulatorConfig {
@@ -415,6 +431,7 @@ mod tests {
             range_max_m: 10.0,
             ranges_m: (0..n).map(range).collect(),
             intensities: Vec::new(),
+            ..Default::default()
         }
     }
 
@@ -464,13 +481,24 @@ mod tests {
         assert_eq!(decoded.len(), 2);
         for (a, b) in scans.iter().zip(&decoded) {
             assert_eq!(a.len(), b.len());
-            assert_eq!(a.angle_min_rad, b.angle_min_rad);
-            assert_eq!(a.angle_increment_rad, b.angle_increment_rad);
             for i in 0..a.len() {
                 let (ra, rb) = (a.ranges_m[i], b.ranges_m[i]);
                 assert!(
                     ra.is_nan() && rb.is_nan() || (ra - rb).abs() <= 0.000_126,
                     "beam {i}: {ra} vs {rb}"
+                );
+                // Each sample at the angle the wire gives it: its beam's, within the
+                // encoder's 1/128° and the wire's 1/64° step.
+                let angle_error = (a.beam_angle_rad(i) - b.beam_angle_rad(i)).to_degrees();
+                assert!(
+                    !a.is_valid(i) || angle_error.abs() <= 1.0 / 64.0,
+                    "beam {i}: {angle_error}°"
+                );
+                assert!(
+                    (a.beam_stamp_ns(i) - b.beam_stamp_ns(i)).abs() < 1_000,
+                    "beam {i}: {} vs {}",
+                    a.beam_stamp_ns(i),
+                    b.beam_stamp_ns(i)
                 );
             }
             // Beam times: within 1 µs of the simulated ones (the fit over the packets).

@@ -16,6 +16,7 @@ mod revolution;
 pub use convert::{AngleSense, ScanConfig};
 pub use emulator::{
     EmulatorConfig, EmulatorCounters, EncodeConfig, TimedPacket, X4Emulator, encode_scan,
+    wire_scan_angles_rad,
 };
 pub use error::Error;
 pub use host::{X4Host, X4HostCounters};

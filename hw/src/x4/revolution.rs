@@ -37,6 +37,10 @@ pub struct RevolutionSample {
     /// (the first sample lies within ±180° of 0°), so it may pass 360° at the end or be
     /// slightly negative at the start.
     pub unwrapped_deg: f64,
+    /// The uncorrected angle as the packet's line gives it, unwrapped like
+    /// `unwrapped_deg` (`unwrapped_deg` less the sample's correction): it grows with the
+    /// head's turn, so it orders the samples in time.
+    pub raw_unwrapped_deg: f64,
     /// Range, m (0 for no return).
     pub range_m: f64,
     /// Intensity (device units; 0 for the X4).
@@ -150,6 +154,7 @@ impl RevolutionAssembler {
             rev.samples.push(RevolutionSample {
                 angle_deg,
                 unwrapped_deg,
+                raw_unwrapped_deg: unwrapped_deg - self.config.correction.correction_deg(range_mm),
                 range_m: range_mm / 1000.0,
                 intensity: packet.samples()[i].intensity,
                 flags: packet.flags(i),
