@@ -269,6 +269,8 @@ fn assert_same(got: &Value, want: &Message, what: &str) {
     );
     match want {
         Message::Scan(scan) => {
+            // A scan of samples at their own angles is on `/scan` as its grid.
+            let scan = &scan.to_grid(scantwin_core::recording::SUMMARY_BINS_PER_TURN);
             assert_eq!(stamp_ns(&msg["header"]["stamp"]), stamp, "{what}");
             assert_eq!(msg["header"]["frame_id"], "laser", "{what}");
             for (field, value) in [

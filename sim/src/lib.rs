@@ -46,6 +46,7 @@ mod simulation;
 mod slip;
 mod summary;
 mod world;
+mod x4_head;
 
 pub use bench::{BenchReport, RayBench, bench};
 pub use config::{ControllerConfig, EncoderNoise, ImuNoise, LidarNoise, SimConfig, SlipEvents};

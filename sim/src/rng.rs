@@ -19,6 +19,10 @@ pub(crate) enum Stream {
     EncoderScale = 5,
     /// Random wheel-slip bursts.
     SlipEvents = 6,
+    /// A device-sampled lidar's head rate and missed ring starts.
+    LidarHead = 7,
+    /// A device-sampled lidar's zero runs and edges.
+    LidarReturns = 8,
 }
 
 /// The generator of one stream for this seed.

@@ -162,6 +162,10 @@ impl Simulation {
             &true_mount,
             stream(config.seed, Stream::LidarRange),
             stream(config.seed, Stream::LidarDropout),
+            [
+                stream(config.seed, Stream::LidarHead),
+                stream(config.seed, Stream::LidarReturns),
+            ],
         );
         let imu = Imu::new(
             config.robot.imu,

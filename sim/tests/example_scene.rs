@@ -14,7 +14,8 @@ fn example_scene_produces_every_topic_in_order() {
     };
     let (messages, summary) = common::simulate(&scene, &config);
     assert!(!messages.is_empty());
-    for topic in Topic::ALL {
+    // `/scan/points` is a recording's second form of a scan, not a message's topic.
+    for topic in Topic::ALL.into_iter().filter(|&t| t != Topic::ScanPoints) {
         let stamps: Vec<i64> = common::of_topic(&messages, topic)
             .iter()
             .map(|m| m.stamp_ns())

@@ -49,6 +49,13 @@ pub(super) fn print_recorded(outcome: &RecordOutcome) {
             "  lidar: {} revolutions ({} all-zero), {} decode errors, health reply missing {}×, {} connections",
             c.revolutions, c.all_zero_revolutions, c.decode_errors, c.health_missing, c.connections
         );
+        let a = c.assembly;
+        if a.revolutions_dropped + a.revolutions_short + a.packets_backwards > 0 {
+            println!(
+                "  lidar input dropped: {} revolutions too long, {} too short (a ring start inside a turn), {} packets going backwards",
+                a.revolutions_dropped, a.revolutions_short, a.packets_backwards
+            );
+        }
     }
     if let Some(c) = devices.base {
         println!(

@@ -2,7 +2,7 @@
 //!
 //! | message | ROS 2 type | mapping |
 //! | --- | --- | --- |
-//! | [`LidarScan`] | `sensor_msgs/msg/LaserScan` | field for field (both `f32`); a scan of samples at their own angles gives its grid summary |
+//! | [`LidarScan`] | `sensor_msgs/msg/LaserScan` | field for field (both `f32`); a scan of samples at their own angles goes on a grid of 0.5° ([`LidarScan::to_grid`]) |
 //! | [`LidarScan`] of samples at their own angles | `sensor_msgs/msg/PointCloud2` (`/scan/points`) | one point per sample (`points.rs`) |
 //! | [`ImuSample`] | `sensor_msgs/msg/Imu` | quaternion (x, y, z, w) taken as stored, not renormalised |
 //! | [`WheelState`] | `sensor_msgs/msg/JointState` | joints [`WheelState::JOINT_NAMES`]: position = angle, velocity = rate; `effort` empty |
@@ -22,6 +22,10 @@ use crate::sensor::{ImuSample, LidarScan, Message, Topic, WheelState};
 use crate::truth::{BeamHits, TruthPose};
 
 const NS_PER_S: i64 = 1_000_000_000;
+
+/// Bins a turn of the `/scan` summary of a scan of samples at their own angles: 0.5°,
+/// the YDLidar ROS driver's grid for the X4.
+pub const SUMMARY_BINS_PER_TURN: usize = 720;
 
 /// `builtin_interfaces/Time` of a stamp, or `None` outside 0 ≤ sec ≤ 2³¹ − 1.
 pub fn stamp_to_ros_time(stamp_ns: i64) -> Option<(i32, u32)> {
@@ -52,6 +56,15 @@ pub fn encode_message(message: &Message) -> Result<Vec<u8>, CdrError> {
     }
     match message {
         Message::Scan(scan) => {
+            // A scan of samples at their own angles goes to `/scan` on the grid viewers
+            // expect (its samples as measured go to `/scan/points`).
+            let grid;
+            let scan = if scan.has_sample_angles() {
+                grid = scan.to_grid(SUMMARY_BINS_PER_TURN);
+                &grid
+            } else {
+                scan
+            };
             for value in [
                 scan.angle_min_rad,
                 scan.angle_max_rad,

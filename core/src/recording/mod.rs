@@ -20,7 +20,8 @@ mod writer;
 pub use cdr::CdrError;
 pub use error::RecordingError;
 pub use messages::{
-    decode_message, encode_message, encode_scan_points, ros_time_to_stamp, stamp_to_ros_time,
+    SUMMARY_BINS_PER_TURN, decode_message, encode_message, encode_scan_points, ros_time_to_stamp,
+    stamp_to_ros_time,
 };
 pub use metadata::{JSON_KEY, ROBOT_METADATA, TRUTH_METADATA};
 pub use points::POINT_FIELDS;

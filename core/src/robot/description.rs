@@ -5,13 +5,70 @@ use serde::{Deserialize, Serialize};
 use crate::frames::{LidarMount, MountAngles};
 use crate::odometry::DiffDrive;
 
-/// The 2D lidar (defaults: YDLIDAR X4).
+/// How the lidar samples a revolution.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LidarSampling {
+    /// As the X4 measures: samples at the sample rate at the head's angle of the moment
+    /// (the head turning at a rate that drifts and jitters about `scan_rate_hz`), each
+    /// sample's angle bent by the triangulation correction of its range, zero samples and
+    /// edges as the device gives them; a revolution ends at the ring start.
+    Device,
+    /// A fixed grid: `round(sample_rate / scan_rate)` beams a revolution at uniform
+    /// corrected angles, exactly `1 / scan_rate` apart.
+    #[default]
+    Grid,
+}
+
+impl LidarSampling {
+    /// The name in a robot description (`"device"`, `"grid"`).
+    pub fn name(self) -> &'static str {
+        match self {
+            LidarSampling::Device => "device",
+            LidarSampling::Grid => "grid",
+        }
+    }
+
+    /// The sampling of this name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        [LidarSampling::Device, LidarSampling::Grid]
+            .into_iter()
+            .find(|s| s.name() == name)
+    }
+}
+
+/// The 2D lidar (defaults: YDLIDAR X4 at its datasheet's 7 Hz; the device sampling's
+/// figures fitted to three real captures, `docs/lidar.md`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct LidarSpec {
+    /// How a revolution is sampled.
+    pub sampling: LidarSampling,
     /// Beams per second.
     pub sample_rate_hz: f64,
-    /// Revolutions per second.
+    /// Revolutions per second (with device sampling: the motor's set point).
     pub scan_rate_hz: f64,
+    /// Device sampling: σ of the head's rate from one revolution to the next, as a
+    /// fraction of the set point.
+    pub rate_jitter_fraction: f64,
+    /// Device sampling: σ of the head rate's slow drift (a random walk pulled back to the
+    /// set point over 10 s), as a fraction of the set point.
+    pub rate_drift_fraction: f64,
+    /// Device sampling: probability that a revolution's ring start is missed, so the
+    /// revolution runs on into the next turn.
+    pub missed_ring_start_fraction: f64,
+    /// Device sampling: fraction of samples without a return besides those the surfaces
+    /// give (too near, too far, dark, grazing), in runs.
+    pub zero_fraction: f64,
+    /// Device sampling: mean length of those runs of zero samples.
+    pub zero_run_length: f64,
+    /// Device sampling: a sample whose true range differs from the previous sample's by
+    /// more than this fraction straddles a depth edge: it has no return, or with
+    /// `mixed_pixel_fraction` a mixed range between the two surfaces.
+    pub edge_jump_fraction: f64,
+    /// Device sampling: of the samples straddling an edge, the fraction returned as a
+    /// mixed pixel rather than as no return.
+    pub mixed_pixel_fraction: f64,
     /// Shortest valid range, m.
     pub range_min_m: f64,
     /// Longest valid range, m.
@@ -25,8 +82,16 @@ pub struct LidarSpec {
 impl Default for LidarSpec {
     fn default() -> Self {
         Self {
+            sampling: LidarSampling::Grid,
             sample_rate_hz: 5000.0,
             scan_rate_hz: 7.0,
+            rate_jitter_fraction: 0.0013,
+            rate_drift_fraction: 0.002,
+            missed_ring_start_fraction: 0.0,
+            zero_fraction: 0.11,
+            zero_run_length: 2.2,
+            edge_jump_fraction: 0.07,
+            mixed_pixel_fraction: 0.0,
             range_min_m: 0.12,
             range_max_m: 10.0,
             range_sigma_fraction: 0.01,

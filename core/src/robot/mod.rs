@@ -2,4 +2,4 @@
 
 mod description;
 
-pub use description::{EncoderSpec, ImuMount, ImuSpec, LidarSpec, RobotDescription};
+pub use description::{EncoderSpec, ImuMount, ImuSpec, LidarSampling, LidarSpec, RobotDescription};

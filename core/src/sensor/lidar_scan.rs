@@ -118,6 +118,66 @@ impl LidarScan {
         scan
     }
 
+    /// The scan on a grid of `bins_per_turn` bins over a turn, as a `LaserScan` viewer
+    /// needs it and as the YDLidar ROS driver bins a revolution: bin `k` is centred on
+    /// `k · 2π / N` (in the sense the samples turn), holds the sample nearest its centre
+    /// (returns before none) or `NaN`, and the bins run from the first sample's to the
+    /// last's; `time_increment` spreads the samples' time span over the bins. A scan
+    /// already on a grid is returned as it is. The grid is a summary: it moves samples
+    /// by up to half a bin, and keeps one of two samples in a bin.
+    pub fn to_grid(&self, bins_per_turn: usize) -> LidarScan {
+        if !self.has_sample_angles() || !self.is_consistent() || self.is_empty() {
+            return self.clone();
+        }
+        let sense = if self.angle_max_rad >= self.angle_min_rad {
+            1.0
+        } else {
+            -1.0
+        };
+        let bin = sense * std::f64::consts::TAU / bins_per_turn.max(1) as f64;
+        let place = |i: usize| {
+            let at = self.beam_angle_rad(i) / bin;
+            let k = at.round();
+            (k as i64, (at - k).abs())
+        };
+        let (k_first, k_last) = (0..self.len())
+            .map(|i| place(i).0)
+            .fold((i64::MAX, i64::MIN), |(lo, hi), k| (lo.min(k), hi.max(k)));
+        let bins = (k_last - k_first + 1) as usize;
+        let mut ranges = vec![f32::NAN; bins];
+        let mut best = vec![(false, f64::INFINITY); bins];
+        for i in 0..self.len() {
+            let (k, off) = place(i);
+            let j = (k - k_first) as usize;
+            let candidate = (self.is_valid(i), off);
+            let better = candidate.0 && !best[j].0 || candidate.0 == best[j].0 && off < best[j].1;
+            if better {
+                best[j] = candidate;
+                ranges[j] = if candidate.0 {
+                    self.ranges_m[i]
+                } else {
+                    f32::NAN
+                };
+            }
+        }
+        let span_s = (self.end_stamp_ns() - self.stamp_ns) as f64 * 1e-9;
+        let angle_min = k_first as f64 * bin;
+        LidarScan {
+            stamp_ns: self.stamp_ns,
+            angle_min_rad: angle_min as f32,
+            angle_max_rad: (angle_min + (bins - 1) as f64 * bin) as f32,
+            angle_increment_rad: bin as f32,
+            time_increment_s: (span_s / bins.saturating_sub(1).max(1) as f64) as f32,
+            scan_time_s: self.scan_time_s,
+            range_min_m: self.range_min_m,
+            range_max_m: self.range_max_m,
+            ranges_m: ranges,
+            intensities: Vec::new(),
+            angles_rad: Vec::new(),
+            time_offsets_s: Vec::new(),
+        }
+    }
+
     /// Whether the per-sample vectors, when present, hold one entry per range.
     pub fn is_consistent(&self) -> bool {
         let n = self.ranges_m.len();
@@ -204,6 +264,13 @@ mod tests {
         assert!((scan.angle_increment_rad - 0.025).abs() < 1e-7);
         let valid: Vec<usize> = scan.valid_beams().map(|b| b.0).collect();
         assert_eq!(valid, vec![0, 2]);
+        // On a grid of 0.01 rad bins: each sample in the bin nearest it.
+        let grid = scan.to_grid(628);
+        assert!(!grid.has_sample_angles());
+        assert_eq!(grid.len(), 6);
+        assert_eq!(grid.ranges_m[0], 1.0);
+        assert_eq!(grid.ranges_m[5], 2.0);
+        assert!(grid.ranges_m[1..5].iter().all(|r| r.is_nan()));
         let mut broken = scan.clone();
         broken.time_offsets_s.pop();
         assert!(!broken.is_consistent());

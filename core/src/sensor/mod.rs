@@ -6,9 +6,11 @@
 mod imu_sample;
 mod lidar_scan;
 mod message;
+mod triangulation;
 mod wheel_state;
 
 pub use imu_sample::ImuSample;
 pub use lidar_scan::LidarScan;
 pub use message::{Message, Topic};
+pub use triangulation::triangulation_correction_rad;
 pub use wheel_state::WheelState;

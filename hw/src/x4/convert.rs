@@ -20,11 +20,13 @@
 //! A sample's measuring time is estimated from its packet's receive time: the packet
 //! can only be sent once its last sample is measured, so
 //! `t = received − latency − wire_len · 10 / baud − (n − 1 − i) / sample_rate` for
-//! sample i of n. The device samples on its own clock, so the samples' times are a line
-//! in their place on that clock (consecutive within a packet; across packets, the gap in
-//! the uncorrected angle over the along-packet spacing): a least-squares line
-//! `t = a + b · k`, refitted on the earliest arrivals, gives `stamp_ns` (its value at the
-//! first sample), each sample's offset `b · k`, and `time_increment = b`.
+//! sample i of n. The device samples on its own clock at the sample rate, so the samples'
+//! times are a line of that slope in their place `k` on the clock (consecutive within a
+//! packet; across packets, the gap in the uncorrected angle over the along-packet
+//! spacing): `t = a + k / sample_rate`, its offset `a` the mean over the samples not
+//! later than the line, refitted (delays only ever make a packet late). `stamp_ns` is `a`, each sample's offset `k /
+//! sample_rate`, and `time_increment = 1 / sample_rate`. Fitting the slope as well
+//! would let the arrival jitter of a loaded wire bend it (by 3 % through a pty).
 
 use scantwin_core::sensor::LidarScan;
 
@@ -187,7 +189,7 @@ impl ScanConfig {
                 (x, t.saturating_sub(t0) as f64)
             })
             .collect();
-        let (a, b) = fit_lower_line(&pts, period_ns);
+        let (a, b) = (lower_offset(&pts, period_ns), period_ns);
         let samples = kept.iter().zip(&x).map(|(s, &x)| {
             let range = if s.range_m > 0.0 {
                 s.range_m as f32
@@ -261,41 +263,29 @@ fn sample_clock(samples: &[&super::RevolutionSample]) -> Vec<f64> {
     x
 }
 
-/// The time line of a revolution: a least-squares line, refitted (up to three times) on
-/// the points not later than it, as long as at least half remain. Delivery delays (a
-/// loaded host, a USB adapter's latency timer) only ever make a packet late, so the
-/// earliest arrivals carry the timing; on exact times the first fit is kept.
-fn fit_lower_line(pts: &[(f64, f64)], default_slope: f64) -> (f64, f64) {
+/// The offset of a revolution's time line `t = a + period · x` of known slope: the mean
+/// residual, refitted (up to three times) on the samples not later than the line, as
+/// long as at least half remain. Delivery delays (a loaded host, a USB adapter's latency
+/// timer, a full wire) only ever make a packet late, so the earlier arrivals carry the
+/// timing; on exact times the first mean is kept.
+fn lower_offset(pts: &[(f64, f64)], period_ns: f64) -> f64 {
     /// Residuals within this are on the line (ns).
     const ON_LINE_NS: f64 = 1_000.0;
-    let (mut a, mut b) = fit_line(pts, default_slope);
+    let residuals: Vec<f64> = pts.iter().map(|&(x, t)| t - period_ns * x).collect();
+    let mean = |r: &[f64]| r.iter().sum::<f64>() / r.len().max(1) as f64;
+    let mut a = mean(&residuals);
     for _ in 0..3 {
-        let early: Vec<(f64, f64)> = pts
+        let early: Vec<f64> = residuals
             .iter()
             .copied()
-            .filter(|&(x, y)| y - (a + b * x) <= ON_LINE_NS)
+            .filter(|&r| r - a <= ON_LINE_NS)
             .collect();
-        if early.len() == pts.len() || 2 * early.len() < pts.len() {
+        if early.len() == residuals.len() || 2 * early.len() < residuals.len() {
             break;
         }
-        (a, b) = fit_line(&early, default_slope);
+        a = mean(&early);
     }
-    (a, b)
-}
-
-/// Least-squares line through `pts` (x, y): `(intercept, slope)`; with fewer than two
-/// distinct x the slope is `default_slope`.
-fn fit_line(pts: &[(f64, f64)], default_slope: f64) -> (f64, f64) {
-    let n = pts.len() as f64;
-    if pts.is_empty() {
-        return (0.0, default_slope);
-    }
-    let mx = pts.iter().map(|p| p.0).sum::<f64>() / n;
-    let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
-    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
-    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
-    let slope = if sxx > 0.0 { sxy / sxx } else { default_slope };
-    (my - slope * mx, slope)
+    a
 }
 
 #[cfg(test)]

@@ -55,6 +55,8 @@ pub struct EncodeConfig {
     /// angle that is tried first, degrees (1/128°: half the wire's step); doubled up to
     /// a quarter of a bin while the revolution does not fit the wire.
     pub angle_tolerance_deg: f64,
+    /// Most samples a packet holds (the X4 sends 40; the protocol allows 80).
+    pub max_packet_samples: u8,
 }
 
 impl Default for EncodeConfig {
@@ -63,6 +65,7 @@ impl Default for EncodeConfig {
             scan: ScanConfig::default(),
             correction: AngleCorrection::Triangulation,
             angle_tolerance_deg: 1.0 / 128.0,
+            max_packet_samples: 40,
         }
     }
 }
@@ -176,6 +179,11 @@ fn cut(
             span += 360.0;
         }
         let len = to - from;
+        // A packet's line only goes forward (a host drops one that goes back): where the
+        // corrections of a depth edge turn the uncorrected angles back, a packet ends.
+        if len > 0 && span > 180.0 {
+            return false;
+        }
         (from..=to).all(|k| {
             let at = if len == 0 {
                 first
@@ -191,7 +199,8 @@ fn cut(
         // The ring-start packet holds the first beam alone, as on the device.
         let mut to = from;
         if from > 0 {
-            let max_to = (from + usize::from(MAX_SAMPLES) - 1).min(n - 1);
+            let most = config.max_packet_samples.clamp(1, MAX_SAMPLES);
+            let max_to = (from + usize::from(most) - 1).min(n - 1);
             while to < max_to && fits(from, to + 1) {
                 to += 1;
             }

@@ -17,8 +17,8 @@ use std::collections::VecDeque;
 use scantwin_core::sensor::Message;
 
 use super::{
-    AssemblerConfig, Command, Decoder, Frame, HealthStatus, RevolutionAssembler, SampleLayout,
-    ScanConfig,
+    AssemblerConfig, AssemblerCounters, Command, Decoder, Frame, HealthStatus, RevolutionAssembler,
+    SampleLayout, ScanConfig,
 };
 use crate::port::{Device, Event, Transmit};
 
@@ -46,6 +46,9 @@ pub struct X4HostCounters {
     pub health_missing: u64,
     /// Decode errors (bad checksum, junk, …).
     pub decode_errors: u64,
+    /// The revolution assembler's counts over every connection: dropped revolutions
+    /// (too long, too short) and backwards packets.
+    pub assembly: AssemblerCounters,
 }
 
 /// The X4 host state machine.
@@ -91,7 +94,10 @@ impl X4Host {
 
     /// The counters so far.
     pub fn counters(&self) -> X4HostCounters {
-        self.counters
+        X4HostCounters {
+            assembly: self.counters.assembly.plus(self.assembler.counters()),
+            ..self.counters
+        }
     }
 
     fn send(&mut self, command: Command) {
@@ -171,7 +177,11 @@ impl Device for X4Host {
         self.counters.connections += 1;
         self.decoder.clear();
         // A revolution that straddles the loss is incomplete: start afresh.
-        self.assembler = RevolutionAssembler::new(self.assembler_config);
+        let old = std::mem::replace(
+            &mut self.assembler,
+            RevolutionAssembler::new(self.assembler_config),
+        );
+        self.counters.assembly = self.counters.assembly.plus(old.counters());
         self.errors_this_connection = 0;
         self.transmit.clear();
         self.transmit.push_back(Transmit::Dtr(true));

@@ -99,12 +99,7 @@ impl AngleCorrection {
 /// assert!((triangulation_correction_deg(1e9) + 7.9906).abs() < 1e-3);
 /// ```
 pub fn triangulation_correction_deg(range_mm: f64) -> f64 {
-    if range_mm == 0.0 {
-        return 0.0;
-    }
-    (21.8 * (155.3 - range_mm) / (155.3 * range_mm))
-        .atan()
-        .to_degrees()
+    scantwin_core::sensor::triangulation_correction_rad(range_mm).to_degrees()
 }
 
 /// The FSA/LSA word for an angle in degrees (wrapped into [0°, 360°), rounded to 1/64°,

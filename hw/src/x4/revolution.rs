@@ -15,15 +15,24 @@ pub struct AssemblerConfig {
     pub max_duration_ns: i64,
     /// A revolution with more samples than this is dropped (bounds memory).
     pub max_samples: usize,
+    /// A revolution with fewer samples than this is dropped: its ring start came
+    /// within the packets of a turn (a spurious ring-start flag), not at its end.
+    pub min_samples: usize,
+    /// A packet whose last angle is more than this far behind its first goes backwards
+    /// (the head only turns one way; a packet spans about 24°) and is dropped, degrees.
+    pub max_packet_span_deg: f64,
 }
 
 impl Default for AssemblerConfig {
-    /// The X4: triangulation correction, 2 s, 16384 samples.
+    /// The X4: triangulation correction, 2 s, 32 to 16384 samples, packets spanning
+    /// at most 180°.
     fn default() -> Self {
         Self {
             correction: AngleCorrection::Triangulation,
             max_duration_ns: 2_000_000_000,
             max_samples: 16_384,
+            min_samples: 32,
+            max_packet_span_deg: 180.0,
         }
     }
 }
@@ -88,6 +97,25 @@ pub struct AssemblerCounters {
     pub packets_before_sync: u64,
     /// Open revolutions dropped for exceeding the duration or sample limit.
     pub revolutions_dropped: u64,
+    /// Revolutions dropped for having fewer than the least samples (a ring start inside
+    /// a turn).
+    pub revolutions_short: u64,
+    /// Packets dropped because their angles go backwards.
+    pub packets_backwards: u64,
+}
+
+impl AssemblerCounters {
+    /// The sum of two counters (an assembler's and its predecessors' on the same port).
+    pub fn plus(self, other: Self) -> Self {
+        Self {
+            revolutions: self.revolutions + other.revolutions,
+            all_zero_revolutions: self.all_zero_revolutions + other.all_zero_revolutions,
+            packets_before_sync: self.packets_before_sync + other.packets_before_sync,
+            revolutions_dropped: self.revolutions_dropped + other.revolutions_dropped,
+            revolutions_short: self.revolutions_short + other.revolutions_short,
+            packets_backwards: self.packets_backwards + other.packets_backwards,
+        }
+    }
 }
 
 /// Turns a stream of scan packets into revolutions.
@@ -118,6 +146,13 @@ impl RevolutionAssembler {
     /// Adds a packet received at `received_ns` (its last byte); returns the revolution
     /// this packet closed, if it is a ring start.
     pub fn push(&mut self, received_ns: i64, packet: &ScanPacket) -> Option<Revolution> {
+        if packet.len() > 1 {
+            let span = (packet.last_angle_deg() - packet.first_angle_deg()).rem_euclid(360.0);
+            if span > self.config.max_packet_span_deg {
+                self.counters.packets_backwards += 1;
+                return None;
+            }
+        }
         let mut done = None;
         if packet.is_ring_start() {
             done = self.current.take();
@@ -169,6 +204,13 @@ impl RevolutionAssembler {
     }
 
     fn finish(&mut self, done: Option<Revolution>) -> Option<Revolution> {
+        if done
+            .as_ref()
+            .is_some_and(|rev| rev.samples.len() < self.config.min_samples)
+        {
+            self.counters.revolutions_short += 1;
+            return None;
+        }
         if let Some(rev) = &done {
             self.counters.revolutions += 1;
             if rev.is_all_zero() {
@@ -205,6 +247,7 @@ mod tests {
     fn revolutions_run_from_ring_start_to_ring_start() {
         let mut a = RevolutionAssembler::new(AssemblerConfig {
             correction: AngleCorrection::None,
+            min_samples: 1,
             ..Default::default()
         });
         assert!(a.push(0, &packet(0, 300.0, 310.0, 11, 1000.0)).is_none());
@@ -225,6 +268,32 @@ mod tests {
         assert_eq!(next.samples[0].unwrapped_deg, -0.5);
         assert!(next.is_all_zero());
         assert_eq!(a.counters().all_zero_revolutions, 1);
+    }
+
+    #[test]
+    fn backwards_packets_and_short_revolutions_are_dropped_and_counted() {
+        let mut a = RevolutionAssembler::new(AssemblerConfig {
+            correction: AngleCorrection::None,
+            ..Default::default()
+        });
+        a.push(0, &packet(1, 0.0, 0.0, 1, 1000.0));
+        a.push(1, &packet(0, 1.0, 100.0, 80, 1000.0));
+        // 100° back to 90°: not 350° forward.
+        assert!(a.push(2, &packet(0, 100.0, 90.0, 20, 1000.0)).is_none());
+        a.push(3, &packet(0, 101.0, 230.0, 80, 1000.0));
+        a.push(3, &packet(0, 231.0, 359.0, 80, 1000.0));
+        let rev = a.push(4, &packet(1, 359.5, 359.5, 1, 1000.0)).unwrap();
+        assert_eq!(rev.samples.len(), 241);
+        // A ring start a few samples later: the revolution it closes is too short.
+        a.push(5, &packet(0, 0.5, 5.0, 10, 1000.0));
+        assert!(a.push(6, &packet(1, 5.5, 5.5, 1, 1000.0)).is_none());
+        let c = a.counters();
+        assert_eq!(
+            (c.packets_backwards, c.revolutions_short, c.revolutions),
+            (1, 1, 1)
+        );
+        let sum = c.plus(c);
+        assert_eq!((sum.packets_backwards, sum.revolutions), (2, 2));
     }
 
     #[test]

@@ -22,7 +22,9 @@ use std::fmt;
 
 use scantwin_core::frames::{LidarMount, MountAngles};
 use scantwin_core::odometry::DiffDrive;
-use scantwin_core::robot::{EncoderSpec, ImuMount, ImuSpec, LidarSpec, RobotDescription};
+use scantwin_core::robot::{
+    EncoderSpec, ImuMount, ImuSpec, LidarSampling, LidarSpec, RobotDescription,
+};
 use thiserror::Error;
 
 pub use schema::Value;
@@ -340,8 +342,19 @@ impl RobotSpec {
                 self.vec3("lidar", "xyz_m"),
             ),
             lidar: LidarSpec {
+                sampling: match self.get("lidar", "sampling") {
+                    Some(Value::Text(name)) => LidarSampling::from_name(name).unwrap_or_default(),
+                    _ => LidarSampling::default(),
+                },
                 sample_rate_hz: l("sample_rate_hz"),
                 scan_rate_hz: l("scan_rate_hz"),
+                rate_jitter_fraction: l("rate_jitter_fraction"),
+                rate_drift_fraction: l("rate_drift_fraction"),
+                missed_ring_start_fraction: l("missed_ring_start_fraction"),
+                zero_fraction: l("zero_fraction"),
+                zero_run_length: l("zero_run_length"),
+                edge_jump_fraction: l("edge_jump_fraction"),
+                mixed_pixel_fraction: l("mixed_pixel_fraction"),
                 range_min_m: l("range_min_m"),
                 range_max_m: l("range_max_m"),
                 range_sigma_fraction: l("range_sigma_fraction"),
@@ -551,6 +564,31 @@ impl RobotSpec {
             return fail(
                 &[("lidar", "range_max_m"), ("lidar", "range_min_m")],
                 format!("expected lidar.range_max_m ({max} m) > lidar.range_min_m ({min} m)"),
+            );
+        }
+        for key in [
+            "rate_jitter_fraction",
+            "rate_drift_fraction",
+            "missed_ring_start_fraction",
+            "zero_fraction",
+            "mixed_pixel_fraction",
+        ] {
+            let value = self.number("lidar", key);
+            let most = if key.starts_with("rate_") { 0.1 } else { 1.0 };
+            if value > most || key == "zero_fraction" && value >= 1.0 {
+                return fail(
+                    &[("lidar", key)],
+                    format!("expected a fraction below {most}, got {value}"),
+                );
+            }
+        }
+        if self.number("lidar", "zero_run_length") < 1.0 {
+            return fail(
+                &[("lidar", "zero_run_length")],
+                format!(
+                    "expected at least 1 sample, got {}",
+                    self.number("lidar", "zero_run_length")
+                ),
             );
         }
         let (samples, scans) = (

@@ -73,6 +73,8 @@ const fn key(section: &'static str, key: &'static str, kind: Kind, unit: &'stati
 
 /// The lidar models known.
 pub(crate) const LIDAR_MODELS: &[&str] = &["x4"];
+/// The lidar's samplings ([`scantwin_core::robot::LidarSampling`]).
+pub(crate) const LIDAR_SAMPLINGS: &[&str] = &["device", "grid"];
 /// The IMU models known.
 pub(crate) const IMU_MODELS: &[&str] = &["hi219"];
 
@@ -102,8 +104,21 @@ pub(crate) const KEYS: &[KeySpec] = &[
     key("lidar", "model", Kind::Model(LIDAR_MODELS), ""),
     key("lidar", "xyz_m", Kind::Vec3, "m"),
     key("lidar", "mount_rad", Kind::Angles, "rad"),
+    key("lidar", "sampling", Kind::Model(LIDAR_SAMPLINGS), ""),
     key("lidar", "sample_rate_hz", Kind::Positive, "Hz"),
     key("lidar", "scan_rate_hz", Kind::Positive, "Hz"),
+    key("lidar", "rate_jitter_fraction", Kind::NonNegative, "1"),
+    key("lidar", "rate_drift_fraction", Kind::NonNegative, "1"),
+    key(
+        "lidar",
+        "missed_ring_start_fraction",
+        Kind::NonNegative,
+        "1",
+    ),
+    key("lidar", "zero_fraction", Kind::NonNegative, "1"),
+    key("lidar", "zero_run_length", Kind::Positive, "samples"),
+    key("lidar", "edge_jump_fraction", Kind::NonNegative, "1"),
+    key("lidar", "mixed_pixel_fraction", Kind::NonNegative, "1"),
     key("lidar", "range_min_m", Kind::NonNegative, "m"),
     key("lidar", "range_max_m", Kind::Positive, "m"),
     key("lidar", "range_sigma_fraction", Kind::NonNegative, "1"),
@@ -146,8 +161,16 @@ pub(crate) fn default_value(section: &str, key: &str) -> Option<Value> {
         ("lidar", "model") => Value::Text(LIDAR_MODELS[0].to_owned()),
         ("lidar", "xyz_m") => Value::Vec3(robot.lidar_mount.lever_arm_m),
         ("lidar", "mount_rad") => Value::Vec3(robot.lidar_mount.angles.to_array()),
+        ("lidar", "sampling") => Value::Text(robot.lidar.sampling.name().to_owned()),
         ("lidar", "sample_rate_hz") => n(robot.lidar.sample_rate_hz),
         ("lidar", "scan_rate_hz") => n(robot.lidar.scan_rate_hz),
+        ("lidar", "rate_jitter_fraction") => n(robot.lidar.rate_jitter_fraction),
+        ("lidar", "rate_drift_fraction") => n(robot.lidar.rate_drift_fraction),
+        ("lidar", "missed_ring_start_fraction") => n(robot.lidar.missed_ring_start_fraction),
+        ("lidar", "zero_fraction") => n(robot.lidar.zero_fraction),
+        ("lidar", "zero_run_length") => n(robot.lidar.zero_run_length),
+        ("lidar", "edge_jump_fraction") => n(robot.lidar.edge_jump_fraction),
+        ("lidar", "mixed_pixel_fraction") => n(robot.lidar.mixed_pixel_fraction),
         ("lidar", "range_min_m") => n(robot.lidar.range_min_m),
         ("lidar", "range_max_m") => n(robot.lidar.range_max_m),
         ("lidar", "range_sigma_fraction") => n(robot.lidar.range_sigma_fraction),
