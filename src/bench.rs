@@ -170,7 +170,10 @@ const ROOM_M: [f64; 3] = [10.33, 5.85, 2.35];
 /// per-beam assembly, PLY write and sync, density), first with the estimator's
 /// trajectory (`--no-refine`), then with the refinement (the default), and prints for
 /// each points/s (wall and per CPU-second), the CPU time and the peak resident memory
-/// of the mapping alone, and the refinement's wall-time ratio.
+/// of the mapping alone, and the refinement's wall-time ratio. Then the same drive with
+/// every revolution's samples at their own angles (as the X4 driver records them, on
+/// `/scan/points`) mapped with `--no-refine`, and its points per CPU-second against the
+/// grid's.
 pub fn mapping_bench(duration_s: f64, out: &mut dyn Write) -> anyhow::Result<()> {
     anyhow::ensure!(
         duration_s.is_finite() && duration_s > 0.0,
@@ -178,9 +181,61 @@ pub fn mapping_bench(duration_s: f64, out: &mut dyn Write) -> anyhow::Result<()>
     );
     let dir = tempfile::tempdir()?;
     let recording = dir.path().join("long.mcap");
+    write_drive(&recording, duration_s, false, out)?;
+    // The estimator's map (`map --no-refine`) and the default one (the refinement),
+    // side by side on the same recording, each with its own peak memory.
+    let mut walls = Vec::new();
+    let mut per_core = Vec::new();
+    for (label, refine) in [("--no-refine", false), ("default (refined)", true)] {
+        let settings = MapSettings {
+            fusion: Fusion::Ekf,
+            refine,
+            ..MapSettings::default()
+        };
+        let (wall_s, rate) = map_measured(&recording, &settings, dir.path(), label, out)?;
+        walls.push(wall_s);
+        per_core.push(rate);
+    }
+    writeln!(
+        out,
+        "refinement: {:.2}× the wall time of --no-refine",
+        walls[1] / walls[0]
+    )?;
+    let samples = dir.path().join("samples.mcap");
+    write_drive(&samples, duration_s, true, out)?;
+    let settings = MapSettings {
+        fusion: Fusion::Ekf,
+        refine: false,
+        ..MapSettings::default()
+    };
+    let (_, rate) = map_measured(
+        &samples,
+        &settings,
+        dir.path(),
+        "--no-refine, samples at their own angles",
+        out,
+    )?;
+    if let (Some(samples), Some(grid)) = (rate, per_core[0]) {
+        writeln!(
+            out,
+            "samples at their own angles: {:.2}× the points per CPU-second of the grid",
+            samples / grid
+        )?;
+    }
+    Ok(())
+}
+
+/// Writes the bench's drive of `duration_s` to `recording`: its scans on the grid, or
+/// (`sample_angles`) of samples at their own angles.
+fn write_drive(
+    recording: &std::path::Path,
+    duration_s: f64,
+    sample_angles: bool,
+    out: &mut dyn Write,
+) -> anyhow::Result<()> {
     let robot = RobotDescription::default();
     let drive = CircleDrive::new(&robot);
-    let mut writer = RecordingWriter::create(&recording, &robot, None)?;
+    let mut writer = RecordingWriter::create(recording, &robot, None)?;
     let mut noise = Noise(0x5eed_cafe);
     let scans = (duration_s * SCAN_HZ) as usize;
     let wheels = (duration_s * WHEEL_HZ) as usize;
@@ -203,52 +258,41 @@ pub fn mapping_bench(duration_s: f64, out: &mut dyn Write) -> anyhow::Result<()>
             )))?;
             next_imu += 1;
         } else if scan_t == Some(earliest) {
-            writer.write(&Message::Scan(drive.scan(earliest, &robot, &mut noise)))?;
+            let scan = drive.scan(earliest, &robot, &mut noise, sample_angles);
+            writer.write(&Message::Scan(scan))?;
             next_scan += 1;
         } else {
             break;
         }
     }
     writer.finish()?;
-    let bytes = std::fs::metadata(&recording)?.len();
+    let bytes = std::fs::metadata(recording)?.len();
     writeln!(
         out,
-        "recording: {duration_s:.0} s, {} scans, {:.1} M beams, {} IMU samples, {:.1} MB",
+        "recording{}: {duration_s:.0} s, {} scans, {:.1} M beams, {} IMU samples, {:.1} MB",
+        if sample_angles {
+            " (samples at their own angles)"
+        } else {
+            ""
+        },
         scans,
         (scans * BEAMS_PER_SCAN) as f64 / 1e6,
         imus,
         bytes as f64 / 1e6
-    )?;
-    // The estimator's map (`map --no-refine`) and the default one (the refinement),
-    // side by side on the same recording, each with its own peak memory.
-    let mut walls = Vec::new();
-    for (label, refine) in [("--no-refine", false), ("default (refined)", true)] {
-        let settings = MapSettings {
-            fusion: Fusion::Ekf,
-            refine,
-            ..MapSettings::default()
-        };
-        let wall_s = map_measured(&recording, &settings, dir.path(), label, out)?;
-        walls.push(wall_s);
-    }
-    writeln!(
-        out,
-        "refinement: {:.2}× the wall time of --no-refine",
-        walls[1] / walls[0]
     )?;
     Ok(())
 }
 
 /// Maps `recording` with `settings` into `dir` and prints, under `label`, points/s (wall
 /// and per CPU-second), the CPU time and the peak resident memory of the mapping alone;
-/// returns the wall time, s.
+/// returns the wall time, s, and the points per CPU-second.
 fn map_measured(
     recording: &std::path::Path,
     settings: &MapSettings,
     dir: &std::path::Path,
     label: &str,
     out: &mut dyn Write,
-) -> anyhow::Result<f64> {
+) -> anyhow::Result<(f64, Option<f64>)> {
     // Peak RSS of the mapping alone: reset the high-water mark first (Linux).
     let reset = std::fs::write("/proc/self/clear_refs", "5").is_ok();
     let before_kib = resident_kib("VmRSS");
@@ -308,7 +352,7 @@ fn map_measured(
                 .map_or_else(String::new, |why| format!(", declined: {why}"))
         )?;
     }
-    Ok(wall_s)
+    Ok((wall_s, cpu_s.map(|cpu_s| summary.points as f64 / cpu_s)))
 }
 
 /// The bench's drive: a circle of 2 m radius at 0.2 m/s, turning left from the origin,
@@ -395,19 +439,35 @@ impl CircleDrive {
 
     /// One revolution from `t_s`: each beam's range to the room's surfaces from the
     /// pose at its own time (nominal mount), 1 % noise, quantised; 0 (no return) beyond
-    /// the range limit.
-    fn scan(&self, t_s: f64, robot: &RobotDescription, noise: &mut Noise) -> LidarScan {
+    /// the range limit. With `sample_angles` each beam is off the grid by up to a third
+    /// of a step (as the triangulation correction moves a device's samples) and the
+    /// scan holds every sample's angle and time.
+    fn scan(
+        &self,
+        t_s: f64,
+        robot: &RobotDescription,
+        noise: &mut Noise,
+        sample_angles: bool,
+    ) -> LidarScan {
         let scan_time_s = 1.0 / SCAN_HZ;
         let increment = std::f64::consts::TAU / BEAMS_PER_SCAN as f64;
         let time_increment_s = scan_time_s / BEAMS_PER_SCAN as f64;
         let lever = robot.lidar_mount.lever_arm_m;
         let (range_min_m, range_max_m) = (0.12_f32, 10.0_f32);
         let step_m = robot.lidar.range_step_m;
-        let ranges_m = (0..BEAMS_PER_SCAN)
+        let angle = |i: usize| {
+            let off = if sample_angles {
+                increment / 3.0 * (0.37 * i as f64).sin()
+            } else {
+                0.0
+            };
+            -std::f64::consts::PI + i as f64 * increment + off
+        };
+        let ranges_m: Vec<f32> = (0..BEAMS_PER_SCAN)
             .map(|i| {
                 let (x, y, yaw) = self.pose(t_s + i as f64 * time_increment_s);
                 let (sin_yaw, cos_yaw) = yaw.sin_cos();
-                let (sin, cos) = (-std::f64::consts::PI + i as f64 * increment).sin_cos();
+                let (sin, cos) = angle(i).sin_cos();
                 // Lidar +y is the base's left, +z up; the scan plane is the base's y-z.
                 let origin = [
                     x + cos_yaw * lever[0] - sin_yaw * lever[1],
@@ -431,6 +491,19 @@ impl CircleDrive {
                 }
             })
             .collect();
+        if sample_angles {
+            let samples = ranges_m
+                .iter()
+                .enumerate()
+                .map(|(i, &r)| (angle(i) as f32, r, (i as f64 * time_increment_s) as f32));
+            return LidarScan::from_samples(
+                (t_s * 1e9) as i64,
+                samples,
+                time_increment_s as f32,
+                scan_time_s as f32,
+                (range_min_m, range_max_m),
+            );
+        }
         LidarScan {
             stamp_ns: (t_s * 1e9) as i64,
             angle_min_rad: -std::f32::consts::PI,

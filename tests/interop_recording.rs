@@ -4,6 +4,8 @@
 //! value written — a scan's ranges and time increment, an IMU sample's angular velocity,
 //! the wheel joints' names and velocities, the truth, and both metadata records.
 //!
+//! `rosbags`' own CDR deserialiser decodes the `/scan/points` point clouds the same.
+//!
 //! The interpreter is `$SCANTWIN_PYTHON`, else `<repo>/.venv/bin/python`. Without it the
 //! test fails (it never passes silently): run `scripts/setup-python.sh`.
 
@@ -429,5 +431,36 @@ fn the_mcap_projects_python_reader_decodes_exactly_what_scantwin_wrote() {
             }
             _ => assert_same(got, want, &what),
         }
+    }
+}
+
+#[test]
+fn rosbags_decodes_the_scan_points_exactly_as_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("recording.mcap");
+    let messages = messages();
+    let mut writer = RecordingWriter::create(&path, &robot(), Some(&truth())).unwrap();
+    for message in &messages {
+        writer.write(message).unwrap();
+    }
+    writer.finish().unwrap();
+    let sample_scans: Vec<&LidarScan> = messages
+        .iter()
+        .filter_map(|m| match m {
+            Message::Scan(scan) if scan.has_sample_angles() => Some(scan),
+            _ => None,
+        })
+        .collect();
+    let decoded = run_reader("read_points_rosbags.py", &path);
+    let decoded = decoded["messages"].as_array().unwrap();
+    assert_eq!(decoded.len(), sample_scans.len());
+    assert!(decoded.len() >= 3);
+    for got in decoded {
+        let sequence = got["sequence"].as_u64().unwrap() as usize;
+        assert_points(
+            got,
+            sample_scans[sequence],
+            &format!("rosbags /scan/points #{sequence}"),
+        );
     }
 }

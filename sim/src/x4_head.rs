@@ -250,6 +250,7 @@ mod tests {
     #[test]
     fn the_head_turns_at_its_rate_and_rings_once_a_turn() {
         let spec = LidarSpec {
+            scan_rate_hz: 8.36,
             rate_jitter_fraction: 0.0,
             rate_drift_fraction: 0.0,
             ..LidarSpec::default()

@@ -64,9 +64,10 @@ fn a_still_x4_samples_as_the_calm_capture_and_drops_as_the_captures() {
         for i in 1..scan.len() {
             let step = scan.beam_angle_rad(i) - scan.beam_angle_rad(i - 1);
             assert!(step > -0.18 && step < 0.19, "{step}");
-            // 200 µs apart (each stamp rounded to the ns, the offset held in f32).
+            // 200 µs apart: each offset is held in f32, whose step is 7.5 ns at the
+            // end of a revolution (0.12 s), and rounded to the ns.
             let dt = scan.beam_stamp_ns(i) - scan.beam_stamp_ns(i - 1);
-            assert!((dt - 200_000).abs() <= 2, "{dt}");
+            assert!((dt - 200_000).abs() <= 9, "{dt}");
         }
     }
 }

@@ -52,7 +52,7 @@ pub(super) fn print_recorded(outcome: &RecordOutcome) {
         let a = c.assembly;
         if a.revolutions_dropped + a.revolutions_short + a.packets_backwards > 0 {
             println!(
-                "  lidar input dropped: {} revolutions too long, {} too short (a ring start inside a turn), {} packets going backwards",
+                "  lidar input: {} revolutions dropped as too long, {} as too short (a ring start inside a turn); {} packets going backwards (kept)",
                 a.revolutions_dropped, a.revolutions_short, a.packets_backwards
             );
         }

@@ -14,7 +14,8 @@
 //! is dropped for sharing a bin (the YDLidar ROS driver's 0.5° bins move them by up to
 //! 0.25°). The angle is the *unwrapped* corrected one: a sample whose correction moves
 //! it before 0° at the start of a revolution, or past 360° at its end, keeps its place
-//! in time, so the scan can span a little more than 360°.
+//! in time, so the scan can span a little more than 360° (two turns when a ring start was
+//! missed: every sample is kept, its angle good modulo a turn).
 //!
 //! # Time
 //! A sample's measuring time is estimated from its packet's receive time: the packet
@@ -157,13 +158,9 @@ impl ScanConfig {
     /// (see the module docs): samples with no return are `NaN`, and an all-zero
     /// revolution ([`Revolution::is_all_zero`]) gives a scan of `NaN`s.
     pub fn to_lidar_scan(&self, rev: &Revolution) -> LidarScan {
-        // One turn and a margin for the correction (under 8°): anything further out is
-        // not one revolution (a lost ring start, or a corrupted stream).
-        let kept: Vec<&super::RevolutionSample> = rev
-            .samples
-            .iter()
-            .filter(|s| (-90.0..450.0).contains(&s.unwrapped_deg))
-            .collect();
+        // Every sample, however far the revolution turned: a missed ring start makes
+        // one of two turns, each sample still at its own angle and time.
+        let kept: Vec<&super::RevolutionSample> = rev.samples.iter().collect();
         let limits = (self.range_min_m, self.range_max_m);
         let period_ns = 1e9 / self.sample_rate_hz;
         if kept.is_empty() {
@@ -434,12 +431,18 @@ mod tests {
     }
 
     #[test]
-    fn samples_beyond_one_turn_are_dropped() {
+    fn a_revolution_past_one_turn_keeps_every_sample() {
+        // A missed ring start: the second half of the samples one turn further on.
         let mut rev = revolution(|_| 2000.0, AngleCorrection::None);
-        rev.samples[700].unwrapped_deg += 3600.0;
+        for s in &mut rev.samples[360..] {
+            s.unwrapped_deg += 360.0;
+            s.raw_unwrapped_deg += 360.0;
+        }
         let scan = ScanConfig::default().to_lidar_scan(&rev);
-        assert_eq!(scan.len(), 719);
+        assert_eq!(scan.len(), 720);
         assert!(scan.ranges_m.iter().all(|&r| r == 2.0));
+        let turned = scan.beam_angle_rad(700) - scan.beam_angle_rad(0);
+        assert!((turned.abs() - (700.0 * 0.5 + 360.0_f64).to_radians()).abs() < 1e-5);
     }
 
     #[test]

@@ -218,18 +218,25 @@ impl ScanPacket {
         angle_from_raw(self.lsa)
     }
 
-    /// Angle between samples: `(LSA − FSA) / (LSN − 1)`, adding 360° when LSA < FSA;
-    /// 0 for a single sample.
+    /// Angle between samples: `(LSA − FSA) / (LSN − 1)`, the span taken in (−180°, 180°]
+    /// (a packet spans about 24°: LSA a little below FSA is a head that barely moved and
+    /// a jittering angle, as in a motor's spin-up, not a turn of 359°, which the SDK's
+    /// `+ 360°` would make of it); 0 for a single sample.
     pub fn step_deg(&self) -> f64 {
         let n = self.samples.len();
         if n < 2 {
             return 0.0;
         }
-        let mut span = self.last_angle_deg() - self.first_angle_deg();
-        if span < 0.0 {
-            span += 360.0;
+        let mut span = (self.last_angle_deg() - self.first_angle_deg()).rem_euclid(360.0);
+        if span > 180.0 {
+            span -= 360.0;
         }
         span / (n - 1) as f64
+    }
+
+    /// Whether the packet's angles go backwards (LSA behind FSA).
+    pub fn goes_backwards(&self) -> bool {
+        self.step_deg() < 0.0
     }
 
     /// Angle of sample `i`, degrees, uncorrected, not wrapped (may pass 360°).

@@ -18,21 +18,16 @@ pub struct AssemblerConfig {
     /// A revolution with fewer samples than this is dropped: its ring start came
     /// within the packets of a turn (a spurious ring-start flag), not at its end.
     pub min_samples: usize,
-    /// A packet whose last angle is more than this far behind its first goes backwards
-    /// (the head only turns one way; a packet spans about 24°) and is dropped, degrees.
-    pub max_packet_span_deg: f64,
 }
 
 impl Default for AssemblerConfig {
-    /// The X4: triangulation correction, 2 s, 32 to 16384 samples, packets spanning
-    /// at most 180°.
+    /// The X4: triangulation correction, 2 s, 32 to 16384 samples.
     fn default() -> Self {
         Self {
             correction: AngleCorrection::Triangulation,
             max_duration_ns: 2_000_000_000,
             max_samples: 16_384,
             min_samples: 32,
-            max_packet_span_deg: 180.0,
         }
     }
 }
@@ -100,7 +95,8 @@ pub struct AssemblerCounters {
     /// Revolutions dropped for having fewer than the least samples (a ring start inside
     /// a turn).
     pub revolutions_short: u64,
-    /// Packets dropped because their angles go backwards.
+    /// Packets whose angles go backwards (kept, their samples along the line as sent:
+    /// a motor's spin-up).
     pub packets_backwards: u64,
 }
 
@@ -146,12 +142,8 @@ impl RevolutionAssembler {
     /// Adds a packet received at `received_ns` (its last byte); returns the revolution
     /// this packet closed, if it is a ring start.
     pub fn push(&mut self, received_ns: i64, packet: &ScanPacket) -> Option<Revolution> {
-        if packet.len() > 1 {
-            let span = (packet.last_angle_deg() - packet.first_angle_deg()).rem_euclid(360.0);
-            if span > self.config.max_packet_span_deg {
-                self.counters.packets_backwards += 1;
-                return None;
-            }
+        if packet.goes_backwards() {
+            self.counters.packets_backwards += 1;
         }
         let mut done = None;
         if packet.is_ring_start() {
@@ -271,19 +263,22 @@ mod tests {
     }
 
     #[test]
-    fn backwards_packets_and_short_revolutions_are_dropped_and_counted() {
+    fn backwards_packets_are_counted_and_short_revolutions_dropped() {
         let mut a = RevolutionAssembler::new(AssemblerConfig {
             correction: AngleCorrection::None,
             ..Default::default()
         });
         a.push(0, &packet(1, 0.0, 0.0, 1, 1000.0));
         a.push(1, &packet(0, 1.0, 100.0, 80, 1000.0));
-        // 100° back to 90°: not 350° forward.
-        assert!(a.push(2, &packet(0, 100.0, 90.0, 20, 1000.0)).is_none());
+        // 100° back to 99°: a head that barely moved, not 359° forward.
+        assert!(a.push(2, &packet(0, 100.0, 99.0, 20, 1000.0)).is_none());
         a.push(3, &packet(0, 101.0, 230.0, 80, 1000.0));
         a.push(3, &packet(0, 231.0, 359.0, 80, 1000.0));
         let rev = a.push(4, &packet(1, 359.5, 359.5, 1, 1000.0)).unwrap();
-        assert_eq!(rev.samples.len(), 241);
+        assert_eq!(rev.samples.len(), 261);
+        let back = &rev.samples[81..101];
+        assert!((back[0].unwrapped_deg - 100.0).abs() < 1e-9);
+        assert!((back[19].unwrapped_deg - 99.0).abs() < 1e-9);
         // A ring start a few samples later: the revolution it closes is too short.
         a.push(5, &packet(0, 0.5, 5.0, 10, 1000.0));
         assert!(a.push(6, &packet(1, 5.5, 5.5, 1, 1000.0)).is_none());
