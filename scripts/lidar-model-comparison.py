@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
-"""The lidar's two samplings side by side: the X4 as the device samples (the default) and
-the fixed grid of 714 beams at 7 Hz, on the reference robot with the same seeds.
+"""The lidar's two samplings side by side: the X4 as the device samples
+(`sampling = "device"`, at the calm capture's 8.36 Hz) and the fixed grid of 714 beams at
+7 Hz (the default), on the reference robot with the same seeds.
 
 Per sampling and seed: `simulate` the `calibration-wide` circle and the `lab` loop
 (the paper's mount error, 2 % slip), `calibrate` the mount from the circle, `map` the lab
@@ -30,8 +31,8 @@ wheel_separation_m = 0.2
 xyz_m = [0.15, 0.0, 0.30]
 """
 SAMPLINGS = {
-    "device": "",
-    "grid": 'sampling = "grid"\nscan_rate_hz = 7.0\n',
+    "device": 'sampling = "device"\nscan_rate_hz = 8.36\n',
+    "grid": "",
 }
 
 

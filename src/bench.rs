@@ -439,9 +439,9 @@ impl CircleDrive {
 
     /// One revolution from `t_s`: each beam's range to the room's surfaces from the
     /// pose at its own time (nominal mount), 1 % noise, quantised; 0 (no return) beyond
-    /// the range limit. With `sample_angles` each beam is off the grid by up to a third
-    /// of a step (as the triangulation correction moves a device's samples) and the
-    /// scan holds every sample's angle and time.
+    /// the range limit. With `sample_angles` the scan holds every sample's angle and time
+    /// (the same beams: what differs is only how the scan carries them, so the two maps
+    /// cost the same but for that).
     fn scan(
         &self,
         t_s: f64,
@@ -455,14 +455,7 @@ impl CircleDrive {
         let lever = robot.lidar_mount.lever_arm_m;
         let (range_min_m, range_max_m) = (0.12_f32, 10.0_f32);
         let step_m = robot.lidar.range_step_m;
-        let angle = |i: usize| {
-            let off = if sample_angles {
-                increment / 3.0 * (0.37 * i as f64).sin()
-            } else {
-                0.0
-            };
-            -std::f64::consts::PI + i as f64 * increment + off
-        };
+        let angle = |i: usize| -std::f64::consts::PI + i as f64 * increment;
         let ranges_m: Vec<f32> = (0..BEAMS_PER_SCAN)
             .map(|i| {
                 let (x, y, yaw) = self.pose(t_s + i as f64 * time_increment_s);

@@ -3,6 +3,8 @@
 //! (`docs/lidar.md`): samples per revolution (calm capture: median 598) and the share of
 //! samples without a return (captures: 11.8–24.3 %).
 
+#![allow(clippy::expect_used)] // A test: a failure to load is a test failure.
+
 mod common;
 
 use scantwin_core::robot::LidarSampling;
