@@ -27,17 +27,10 @@ import time
 import tty
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-ROBOT = """format = 1
-
-[drive]
-wheel_radius_m = 0.035
-wheel_separation_m = 0.2
-
-[lidar]
-xyz_m = [0.15, 0.0, 0.30]
-sampling = "device"
-scan_rate_hz = 8.36
-"""
+# The reference robot, its lidar sampled as the device samples at 8.36 Hz.
+ROBOT = (ROOT / "tests/fixtures/robots/reference.toml").read_text() + (
+    'sampling = "device"\nscan_rate_hz = 8.36\n'
+)
 
 
 def still_lab(seconds):

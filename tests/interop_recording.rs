@@ -20,7 +20,7 @@ use std::collections::BTreeMap;
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use scantwin_core::frames::MountAngles;
-use scantwin_core::recording::RecordingWriter;
+use scantwin_core::recording::{RecordingSummary, RecordingWriter};
 use scantwin_core::robot::RobotDescription;
 use scantwin_core::sensor::{ImuSample, LidarScan, Message, Topic, WheelState};
 use scantwin_core::truth::{BeamHits, SimulationTruth, TruthDimension, TruthPlane, TruthPose};
@@ -191,6 +191,16 @@ fn messages() -> Vec<Message> {
     out
 }
 
+/// Writes [`messages`] with the robot and truth to `path`.
+fn write_recording(path: &std::path::Path) -> (Vec<Message>, RecordingSummary) {
+    let messages = messages();
+    let mut writer = RecordingWriter::create(path, &robot(), Some(&truth())).unwrap();
+    for message in &messages {
+        writer.write(message).unwrap();
+    }
+    (messages, writer.finish().unwrap())
+}
+
 /// A `/scan/points` message: every sample's six float32 fields as written.
 fn assert_points(got: &Value, scan: &LidarScan, what: &str) {
     let msg = &got["msg"];
@@ -359,12 +369,7 @@ fn assert_same(got: &Value, want: &Message, what: &str) {
 fn the_mcap_projects_python_reader_decodes_exactly_what_scantwin_wrote() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("recording.mcap");
-    let messages = messages();
-    let mut writer = RecordingWriter::create(&path, &robot(), Some(&truth())).unwrap();
-    for message in &messages {
-        writer.write(message).unwrap();
-    }
-    let summary = writer.finish().unwrap();
+    let (messages, summary) = write_recording(&path);
 
     let decoded = run_reader("read_mcap.py", &path);
 
@@ -438,12 +443,7 @@ fn the_mcap_projects_python_reader_decodes_exactly_what_scantwin_wrote() {
 fn rosbags_decodes_the_scan_points_exactly_as_written() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("recording.mcap");
-    let messages = messages();
-    let mut writer = RecordingWriter::create(&path, &robot(), Some(&truth())).unwrap();
-    for message in &messages {
-        writer.write(message).unwrap();
-    }
-    writer.finish().unwrap();
+    let (messages, _) = write_recording(&path);
     let sample_scans: Vec<&LidarScan> = messages
         .iter()
         .filter_map(|m| match m {
