@@ -389,6 +389,13 @@ fn convert(
             bag.describe_topics()
         )));
     };
+    // A scantwin recording's `/scan/points` beside `/scan`: the scans as measured.
+    let mut topics = topics.clone();
+    let points_topic = format!("{}/points", topics.scan);
+    if topics.scan_points.is_none() && need(&points_topic, RosType::PointCloud2)? {
+        topics.scan_points = Some(points_topic);
+    }
+    let topics = &topics;
     let has_imu = need(&topics.imu, RosType::Imu)?;
     let has_tf = need(&topics.tf_static, RosType::TfMessage)?;
 

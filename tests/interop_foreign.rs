@@ -530,6 +530,69 @@ fn reference_robot() -> std::path::PathBuf {
 
 /// A robot described by a URDF (with the robot.toml of the same name beside it for
 /// what a URDF cannot say), as a ROS robot's bag comes with.
+/// A bag of a recording whose scans are samples at their own angles (the simulated X4
+/// as it samples) keeps `/scan/points`; `map` reads the scans from it, not from the
+/// `/scan` grid beside it, and makes the recording's own cloud.
+#[test]
+fn a_bag_with_scan_points_maps_its_samples_as_measured() {
+    let dir = tempfile::tempdir().unwrap();
+    let robot = dir.path().join("x4.toml");
+    let reference =
+        std::fs::read_to_string(repo_root().join("tests/fixtures/robots/reference.toml")).unwrap();
+    std::fs::write(
+        &robot,
+        format!("{reference}sampling = \"device\"\nscan_rate_hz = 8.36\n"),
+    )
+    .unwrap();
+    let sim = dir.path().join("sim");
+    run_ok(&[
+        "simulate",
+        "--scene",
+        "lab",
+        "--robot",
+        s(&robot),
+        "--out",
+        s(&sim),
+        "--duration",
+        "6",
+    ]);
+    let recording = sim.join("recording.mcap");
+    let plain = dir.path().join("plain.mcap");
+    without_truth(&recording, &plain);
+    let own = dir.path().join("own.ply");
+    run_ok(&["map", s(&plain), "--no-refine", "--out", s(&own)]);
+    let want = points(&own);
+    assert!(want.len() > 10_000, "{}", want.len());
+    let bag = dir.path().join("bag-mcap");
+    write_bag(&recording, &bag, "mcap", None);
+    let cloud = dir.path().join("bag.ply");
+    let report = dir.path().join("bag.json");
+    run_ok(&[
+        "map",
+        s(&bag),
+        "--robot",
+        s(&robot),
+        "--no-refine",
+        "--out",
+        s(&cloud),
+        "--report",
+        s(&report),
+    ]);
+    let got = points(&cloud);
+    assert_eq!(got.len(), want.len());
+    let worst = got
+        .iter()
+        .zip(&want)
+        .map(|(a, b)| (0..3).map(|k| (a[k] - b[k]).abs()).fold(0.0f32, f32::max))
+        .fold(0.0f32, f32::max);
+    assert!(worst <= 1e-6, "{worst} m");
+    let bag_report = &json(&report)["bag"];
+    assert!(
+        bag_report["skipped"]["/scan"].as_u64().unwrap() > 0,
+        "{bag_report}"
+    );
+}
+
 fn urdf_robot() -> std::path::PathBuf {
     repo_root().join("tests/fixtures/robots/turtlebot3-like.urdf")
 }

@@ -36,6 +36,7 @@ from rosbags.typesys import Stores, get_typestore
 
 TYPES = {
     "/scan": "sensor_msgs/msg/LaserScan",
+    "/scan/points": "sensor_msgs/msg/PointCloud2",
     "/imu": "sensor_msgs/msg/Imu",
     "/joint_states": "sensor_msgs/msg/JointState",
 }
@@ -96,7 +97,11 @@ def main():
             )
         rosout = writer.add_connection("/rosout", "std_msgs/msg/String", typestore=ts)
         connections = {}
+        present = {c.topic for c in make_reader(f).get_summary().channels.values()}
+        f.seek(0)
         for topic, msgtype in TYPES.items():
+            if topic not in present:
+                continue
             if topic == "/scan" and defect == "no-scan":
                 continue
             if topic == "/joint_states" and defect == "no-wheels":

@@ -7,6 +7,7 @@
 //! | bag topic (default) | ROS 2 type | becomes |
 //! | --- | --- | --- |
 //! | `/scan` | `sensor_msgs/msg/LaserScan` | [`Message::Scan`] (`time_increment` 0 filled, see below) |
+//! | `/scan/points` ([`BagTopics::scan_points`], when set) | `sensor_msgs/msg/PointCloud2` with `range`, `angle`, `t` | [`Message::Scan`] of samples at their own angles; `/scan` is then skipped as its summary |
 //! | `/imu` | `sensor_msgs/msg/Imu` | [`Message::Imu`], rotated into the base frame by the IMU's `/tf_static` |
 //! | `/joint_states` | `sensor_msgs/msg/JointState` | [`Message::Wheels`] (the two wheel joints, by name) |
 //! | `/odom` | `nav_msgs/msg/Odometry` | [`Message::Wheels`]: pose increments as wheel angles, twist as wheel rates |
@@ -33,6 +34,10 @@ use crate::sensor::{Message, Topic, WheelState};
 pub struct BagTopics {
     /// `sensor_msgs/msg/LaserScan`.
     pub scan: String,
+    /// `sensor_msgs/msg/PointCloud2` of each scan's samples as measured (fields
+    /// `range`, `angle`, `t`, as scantwin records `/scan/points`): when set, the scans
+    /// come from it and the LaserScans are skipped as its summary.
+    pub scan_points: Option<String>,
     /// `sensor_msgs/msg/Imu` (optional in the bag).
     pub imu: String,
     /// `sensor_msgs/msg/JointState` (this or `odom`).
@@ -51,6 +56,7 @@ impl Default for BagTopics {
     fn default() -> Self {
         Self {
             scan: "/scan".to_owned(),
+            scan_points: None,
             imu: "/imu".to_owned(),
             joint_states: "/joint_states".to_owned(),
             odom: "/odom".to_owned(),
@@ -66,6 +72,8 @@ impl Default for BagTopics {
 pub enum RosType {
     /// `sensor_msgs/msg/LaserScan`.
     LaserScan,
+    /// `sensor_msgs/msg/PointCloud2`.
+    PointCloud2,
     /// `sensor_msgs/msg/Imu`.
     Imu,
     /// `sensor_msgs/msg/JointState`.
@@ -81,6 +89,7 @@ impl RosType {
     pub fn name(self) -> &'static str {
         match self {
             Self::LaserScan => "sensor_msgs/msg/LaserScan",
+            Self::PointCloud2 => "sensor_msgs/msg/PointCloud2",
             Self::Imu => "sensor_msgs/msg/Imu",
             Self::JointState => "sensor_msgs/msg/JointState",
             Self::Odometry => "nav_msgs/msg/Odometry",
@@ -279,7 +288,12 @@ impl BagConverter {
             *seen += 1;
             *seen - 1
         };
-        let want = if topic == self.topics.scan {
+        let points = self.topics.scan_points.as_deref();
+        let want = if Some(topic) == points {
+            Some(RosType::PointCloud2)
+        } else if topic == self.topics.scan && points.is_some() {
+            None
+        } else if topic == self.topics.scan {
             Some(RosType::LaserScan)
         } else if topic == self.topics.imu {
             Some(RosType::Imu)
@@ -349,6 +363,15 @@ impl BagConverter {
                     }
                 }
                 Message::Scan(scan)
+            }
+            RosType::PointCloud2 => {
+                let message = decode_message(Topic::ScanPoints, cdr).map_err(decode)?;
+                if let Message::Scan(scan) = &message
+                    && scan.is_empty()
+                {
+                    return Err(content("a PointCloud2 with no points".to_owned()));
+                }
+                message
             }
             RosType::Imu => {
                 let mut message = decode_message(Topic::Imu, cdr).map_err(decode)?;

@@ -93,6 +93,7 @@ impl BagTopicArgs {
         };
         Ok(BagTopics {
             scan: self.scan_topic.clone(),
+            scan_points: None,
             imu: self.imu_topic.clone(),
             joint_states: self.joint_states_topic.clone(),
             odom: self.odom_topic.clone(),
