@@ -5,7 +5,8 @@
 //! from the lidar pose at each sample's instant as below, with the same noise.
 //!
 //! With [`LidarSampling::Grid`] (the default) a revolution has
-//! `N = round(sample_rate / scan_rate)` beams (714 at 5 kHz / 7 Hz) over 360°; beam `i`'s angle and time are [`LidarScan::beam_angle_rad`] and
+//! `N = round(sample_rate / scan_rate)` beams (714 at 5 kHz / 7 Hz) over 360°; beam
+//! `i`'s angle and time are [`LidarScan::beam_angle_rad`] and
 //! [`LidarScan::beam_stamp_ns`] of the scan being built, the very methods the
 //! estimator uses, so both agree bit for bit. Each beam is cast from the lidar pose at
 //! its instant: the base pose interpolated (lerp + slerp, [`TruthPose::interpolate`])

@@ -53,9 +53,9 @@ impl AngleTable {
         });
         if key.is_none() || key != self.key || self.sin_cos.len() != scan.len() {
             self.key = key;
-            self.sin_cos = (0..scan.len())
-                .map(|i| scan.beam_angle_rad(i).sin_cos())
-                .collect();
+            self.sin_cos.clear();
+            self.sin_cos
+                .extend((0..scan.len()).map(|i| scan.beam_angle_rad(i).sin_cos()));
         }
     }
 }
