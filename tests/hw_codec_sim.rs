@@ -4,11 +4,13 @@
 
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
 use scantwin_core::sensor::{LidarScan, Message};
 use scantwin_hw::port::{Device, Event, Transmit};
 use scantwin_hw::x4::{
     AngleCorrection, AssemblerConfig, EmulatorConfig, EncodeConfig, ScanConfig, X4Emulator, X4Host,
-    encode_scan, wire_scan_angles_rad,
+    encode_scan,
 };
 use scantwin_scenes::Scene;
 use scantwin_sim::{SimConfig, Simulation};
@@ -94,15 +96,8 @@ fn simulated_lab_scans_survive_the_x4_wire() {
     for (a, b) in sent.iter().zip(&got) {
         // Every sample, at the angle the wire gives it: the host moves none of them.
         assert_eq!(a.len(), b.len());
-        let wire = wire_scan_angles_rad(&encode_scan(a, &encode).unwrap(), &encode);
-        for (i, want) in wire.iter().enumerate() {
-            let e = (b.beam_angle_rad(i) - want + std::f64::consts::PI)
-                .rem_euclid(std::f64::consts::TAU)
-                - std::f64::consts::PI;
-            if a.is_valid(i) {
-                max_wire_angle_error = max_wire_angle_error.max(e.abs().to_degrees());
-            }
-        }
+        max_wire_angle_error =
+            max_wire_angle_error.max(common::worst_wire_angle_error_deg(a, b, &encode));
         for (ra, rb) in a.ranges_m.iter().zip(&b.ranges_m) {
             assert_eq!(ra.is_nan(), rb.is_nan());
             if !ra.is_nan() {

@@ -13,6 +13,8 @@
 // Real-time tests wait for the emulator and pace the unplug on the wall clock.
 #![allow(clippy::disallowed_methods)]
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::Mutex;
@@ -24,9 +26,7 @@ use scantwin::twin::{
 };
 use scantwin_core::recording::RecordingReader;
 use scantwin_core::sensor::{ImuSample, LidarScan, Message, Topic};
-use scantwin_hw::x4::{
-    AngleCorrection, EncodeConfig, ScanConfig, encode_scan, wire_scan_angles_rad,
-};
+use scantwin_hw::x4::{AngleCorrection, EncodeConfig, ScanConfig, encode_scan};
 use scantwin_scenes::Scene;
 use scantwin_sim::{SimConfig, Simulation};
 
@@ -197,16 +197,11 @@ fn emulated_lidar_and_imu_record_as_the_simulation_made_them() {
             scan: ScanConfig::for_lidar_spec(&SimConfig::default().robot.lidar),
             ..Default::default()
         };
-        let wire = wire_scan_angles_rad(&encode_scan(sim, &encode).unwrap(), &encode);
-        for (i, want) in wire.iter().enumerate() {
-            let e = (scan.beam_angle_rad(i) - want + std::f64::consts::PI)
-                .rem_euclid(std::f64::consts::TAU)
-                - std::f64::consts::PI;
-            assert!(
-                !sim.is_valid(i) || e.abs().to_degrees() <= 1.0 / 64.0,
-                "revolution {k} sample {i}: {e} rad off the wire's angle"
-            );
-        }
+        let worst_deg = common::worst_wire_angle_error_deg(sim, scan, &encode);
+        assert!(
+            worst_deg <= 1.0 / 64.0,
+            "revolution {k}: a sample {worst_deg}° off the wire's angle"
+        );
         let (worst, mismatched) = compare(scan, sim);
         assert_eq!(mismatched, 0, "revolution {k}");
         max_range_m = max_range_m.max(worst);
@@ -742,15 +737,8 @@ fn a_pty_recording_maps_within_twice_the_cloud_error_of_the_simulations_own() {
     let mut worst_recorded_deg: f64 = 0.0;
     for (k, scan) in hw_scans.iter().enumerate() {
         let sim = sim_scans[first + k];
-        let wire = wire_scan_angles_rad(&encode_scan(sim, &encode).unwrap(), &encode);
-        for (i, want) in wire.iter().enumerate() {
-            let e = (scan.beam_angle_rad(i) - want + std::f64::consts::PI)
-                .rem_euclid(std::f64::consts::TAU)
-                - std::f64::consts::PI;
-            if sim.is_valid(i) {
-                worst_recorded_deg = worst_recorded_deg.max(e.abs().to_degrees());
-            }
-        }
+        worst_recorded_deg =
+            worst_recorded_deg.max(common::worst_wire_angle_error_deg(sim, scan, &encode));
     }
     assert!(worst_recorded_deg <= 1.0 / 64.0, "{worst_recorded_deg}°");
     let bin_deg = 360.0 / scan_config.bins_per_rev as f64;

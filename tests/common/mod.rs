@@ -225,3 +225,26 @@ pub fn resting_attitude_calibration(recording: &Path, path: &Path) {
     )
     .unwrap();
 }
+
+/// The largest difference, degrees, between a recorded scan's sample angles and the
+/// angles `simulated`'s samples decode to from the emulator's packets (compared modulo
+/// a turn), over the samples with a return: how far the host moved any sample off the
+/// angle the wire gives it.
+pub fn worst_wire_angle_error_deg(
+    simulated: &scantwin_core::sensor::LidarScan,
+    recorded: &scantwin_core::sensor::LidarScan,
+    encode: &scantwin_hw::x4::EncodeConfig,
+) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let packets = scantwin_hw::x4::encode_scan(simulated, encode).unwrap();
+    scantwin_hw::x4::wire_scan_angles_rad(&packets, encode)
+        .iter()
+        .enumerate()
+        .filter(|&(i, _)| simulated.is_valid(i))
+        .map(|(i, want)| {
+            ((recorded.beam_angle_rad(i) - want + PI).rem_euclid(TAU) - PI)
+                .abs()
+                .to_degrees()
+        })
+        .fold(0.0, f64::max)
+}

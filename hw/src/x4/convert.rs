@@ -160,24 +160,14 @@ impl ScanConfig {
     pub fn to_lidar_scan(&self, rev: &Revolution) -> LidarScan {
         // Every sample, however far the revolution turned: a missed ring start makes
         // one of two turns, each sample still at its own angle and time.
-        let kept: Vec<&super::RevolutionSample> = rev.samples.iter().collect();
-        let limits = (self.range_min_m, self.range_max_m);
         let period_ns = 1e9 / self.sample_rate_hz;
-        if kept.is_empty() {
-            return LidarScan::from_samples(
-                rev.first_received_ns,
-                std::iter::empty(),
-                (period_ns * 1e-9) as f32,
-                0.0,
-                limits,
-            );
-        }
-        let x = sample_clock(&kept);
-        // Least-squares time line over the samples, t = a + b·x, in ns from the first
-        // packet's stamp (absolute stamps would lose f64 precision).
+        let x = sample_clock(&rev.samples);
+        // The time line t = a + period · x, in ns from the first packet's stamp
+        // (absolute stamps would lose f64 precision).
         let t0 = rev.first_received_ns;
         let wire = |s: &super::RevolutionSample| rev.layout.packet_len(usize::from(s.packet_len));
-        let pts: Vec<(f64, f64)> = kept
+        let pts: Vec<(f64, f64)> = rev
+            .samples
             .iter()
             .zip(&x)
             .map(|(s, &x)| {
@@ -186,24 +176,24 @@ impl ScanConfig {
                 (x, t.saturating_sub(t0) as f64)
             })
             .collect();
-        let (a, b) = (lower_offset(&pts, period_ns), period_ns);
-        let samples = kept.iter().zip(&x).map(|(s, &x)| {
+        let a = lower_offset(&pts, period_ns);
+        let samples = rev.samples.iter().zip(&x).map(|(s, &x)| {
             let range = if s.range_m > 0.0 {
                 s.range_m as f32
             } else {
                 f32::NAN
             };
             let angle = self.scan_angle_rad(s.unwrapped_deg) as f32;
-            ((angle, range, (b * x * 1e-9) as f32), s.intensity)
+            ((angle, range, (period_ns * x * 1e-9) as f32), s.intensity)
         });
         let (samples, intensities): (Vec<_>, Vec<u8>) = samples.unzip();
         let turn = x.last().copied().unwrap_or(0.0) + 1.0;
         let mut scan = LidarScan::from_samples(
             t0.saturating_add(a.round() as i64),
             samples,
-            (b * 1e-9) as f32,
-            (b * 1e-9 * turn) as f32,
-            limits,
+            (period_ns * 1e-9) as f32,
+            (period_ns * 1e-9 * turn) as f32,
+            (self.range_min_m, self.range_max_m),
         );
         if rev.layout != super::SampleLayout::Plain {
             scan.intensities = intensities.into_iter().map(f32::from).collect();
@@ -212,6 +202,11 @@ impl ScanConfig {
     }
 }
 
+/// The jump between two packets' uncorrected angles, in along-packet spacings, beyond
+/// which samples were lost between them: above the correction's span (10.3°, 17 spacings
+/// of 0.6°), below a full packet of 40.
+const LOST_PACKET_SPACINGS: f64 = 24.0;
+
 /// Each sample's place on the device's sample clock, in sample periods from the first:
 /// one period to the next sample, unless the uncorrected angle jumps by more than
 /// [`LOST_PACKET_SPACINGS`] along-packet spacings between two packets: then a packet was
@@ -219,12 +214,7 @@ impl ScanConfig {
 /// (A smaller jump is not a lost packet: an encoder that bends a packet's line to the
 /// corrections of its ranges, as the emulator must for a scan on a grid, moves the
 /// uncorrected angles by up to the correction's span, 10.3° over the X4's ranges.)
-/// The jump between two packets' uncorrected angles, in along-packet spacings, beyond
-/// which samples were lost between them: above the correction's span (10.3°, 17 spacings
-/// of 0.6°), below a full packet of 40.
-const LOST_PACKET_SPACINGS: f64 = 24.0;
-
-fn sample_clock(samples: &[&super::RevolutionSample]) -> Vec<f64> {
+fn sample_clock(samples: &[super::RevolutionSample]) -> Vec<f64> {
     let mut steps: Vec<f64> = samples
         .windows(2)
         .filter(|w| w[1].index_in_packet == w[0].index_in_packet + 1)
@@ -241,7 +231,7 @@ fn sample_clock(samples: &[&super::RevolutionSample]) -> Vec<f64> {
     let mut at = 0.0;
     for (i, s) in samples.iter().enumerate() {
         if i > 0 {
-            let previous = samples[i - 1];
+            let previous = &samples[i - 1];
             let same_packet = s.index_in_packet == previous.index_in_packet + 1;
             let jump = match spacing {
                 Some(spacing) if !same_packet => {

@@ -566,19 +566,21 @@ impl RobotSpec {
                 format!("expected lidar.range_max_m ({max} m) > lidar.range_min_m ({min} m)"),
             );
         }
-        for key in [
-            "rate_jitter_fraction",
-            "rate_drift_fraction",
-            "missed_ring_start_fraction",
-            "zero_fraction",
-            "mixed_pixel_fraction",
+        // (key, largest value, whether the largest itself is allowed): a share of every
+        // sample without a return would leave no scan.
+        for (key, most, inclusive) in [
+            ("rate_jitter_fraction", 0.1, true),
+            ("rate_drift_fraction", 0.1, true),
+            ("missed_ring_start_fraction", 1.0, true),
+            ("zero_fraction", 1.0, false),
+            ("mixed_pixel_fraction", 1.0, true),
         ] {
             let value = self.number("lidar", key);
-            let most = if key.starts_with("rate_") { 0.1 } else { 1.0 };
-            if value > most || key == "zero_fraction" && value >= 1.0 {
+            if value > most || !inclusive && value == most {
+                let bound = if inclusive { "at most" } else { "below" };
                 return fail(
                     &[("lidar", key)],
-                    format!("expected a fraction below {most}, got {value}"),
+                    format!("expected {bound} {most}, got {value}"),
                 );
             }
         }

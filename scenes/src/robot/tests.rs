@@ -233,6 +233,15 @@ fn bad_toml_files_are_one_line_errors_naming_key_and_line() {
             with("0.035", "0.9"),
             vec!["line 4", "drive.wheel_radius_m", "0.5 m"],
         ),
+        // The device sampling's fractions.
+        (
+            append("zero_fraction = 1.0\n"),
+            vec!["line 9", "lidar.zero_fraction", "below 1"],
+        ),
+        (
+            append("rate_jitter_fraction = 0.2\n"),
+            vec!["line 9", "lidar.rate_jitter_fraction", "at most 0.1"],
+        ),
         // Unknown models.
         (
             append("model = \"x2\"\n"),
